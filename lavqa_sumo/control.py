@@ -1,0 +1,86 @@
+"""The ego's local planner and longitudinal controller (pure Python/numpy, no simulator).
+
+The ego follows its reference path by arc length ``s``. What it executes is an :class:`EgoPlan`:
+
+* ``EgoPlan.CONTINUE``: track the reference speed at the current position;
+* ``EgoPlan.stop_before(s_stop)``: brake to a stop with the front bumper at or before ``s_stop`` (the
+  start of the conflict area), then hold. The deceleration is the constant one that stops exactly at
+  ``s_stop``, limited by the vehicle type's emergency deceleration; a stop needing more than that is
+  infeasible and the ego overshoots at full emergency braking. Once its speed is below what the
+  comfortable deceleration removes in one step, it comes to rest (no creeping towards the line).
+
+So the later operator's answers map to plans: "proceed" -> CONTINUE, "yield"/"stop" -> stop_before.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+__all__ = ["EgoPlan", "EgoState", "Limits", "required_deceleration", "longitudinal_step"]
+
+
+@dataclass(frozen=True)
+class EgoPlan:
+    """What the ego is executing: follow the reference (``stop_s_m is None``) or stop before ``stop_s_m``."""
+
+    stop_s_m: float | None = None
+
+    @staticmethod
+    def stop_before(stop_s_m: float) -> "EgoPlan":
+        return EgoPlan(float(stop_s_m))
+
+    @property
+    def is_stop(self) -> bool:
+        return self.stop_s_m is not None
+
+
+EgoPlan.CONTINUE = EgoPlan()
+
+
+@dataclass(frozen=True)
+class EgoState:
+    """Longitudinal state along the reference: arc length [m], speed [m/s], last acceleration [m/s^2]."""
+
+    s_m: float
+    v_mps: float
+    a_mps2: float = 0.0
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Acceleration limits of the ego's vehicle type [m/s^2] (all positive)."""
+
+    accel_mps2: float
+    decel_mps2: float
+    emergency_decel_mps2: float
+
+
+def required_deceleration(s_m: float, v_mps: float, stop_s_m: float) -> float:
+    """Constant deceleration that stops a vehicle at ``s_m`` with speed ``v_mps`` exactly at ``stop_s_m``.
+
+    ``v^2 / (2 d)``; infinite when the stop line is reached or passed while still moving.
+    """
+    gap = stop_s_m - s_m
+    if v_mps <= 0.0:
+        return 0.0
+    if gap <= 0.0:
+        return float("inf")
+    return v_mps * v_mps / (2.0 * gap)
+
+
+def longitudinal_step(state: EgoState, plan: EgoPlan, reference, limits: Limits, dt_s: float) -> EgoState:
+    """Advance the ego by one step under ``plan`` (Euler, as SUMO: ``s += v_new * dt``)."""
+    v = state.v_mps
+    if plan.stop_s_m is None:
+        target = reference.target_speed(state.s_m)
+        a = (target - v) / dt_s
+        # the reference obeys the same limits; the tolerance absorbs rounding in SUMO's output
+        a = min(max(a, -limits.emergency_decel_mps2), limits.accel_mps2 * (1 + 1e-9) + 1e-9)
+    else:
+        d = required_deceleration(state.s_m, v, plan.stop_s_m)
+        a = -min(d, limits.emergency_decel_mps2)
+        if v <= limits.decel_mps2 * dt_s:  # come to rest instead of creeping towards the line forever
+            a = -v / dt_s
+    v_new = max(0.0, v + a * dt_s)
+    a = (v_new - v) / dt_s
+    return EgoState(state.s_m + v_new * dt_s, v_new, a)

@@ -1,0 +1,133 @@
+"""Planar geometry of vehicle footprints (pure numpy).
+
+Conventions used everywhere in the package:
+
+* A *pose* is ``(x_m, y_m, heading_rad)`` of a rectangle's **centre**, heading counter-clockwise from +x.
+* A *size* is ``(length_m, width_m)``.
+* SUMO reports the **front bumper** centre and a **compass angle** in degrees (0 = north = +y,
+  clockwise). :func:`compass_to_heading`, :func:`front_to_centre` and their inverses convert; they are the
+  only place those conventions are handled.
+
+Every function accepts arrays and broadcasts over leading dimensions, so a whole trajectory is judged in
+one call.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = [
+    "compass_to_heading",
+    "heading_to_compass",
+    "front_to_centre",
+    "centre_to_front",
+    "rectangle_corners",
+    "rectangles_overlap",
+    "rectangles_distance",
+]
+
+
+def compass_to_heading(angle_deg):
+    """SUMO compass angle [deg] (0 = +y, clockwise) -> math heading [rad] in (-pi, pi]."""
+    h = np.radians(90.0 - np.asarray(angle_deg, dtype=float))
+    return np.arctan2(np.sin(h), np.cos(h))
+
+
+def heading_to_compass(heading_rad):
+    """Math heading [rad] -> SUMO compass angle [deg] in [0, 360)."""
+    return np.mod(90.0 - np.degrees(np.asarray(heading_rad, dtype=float)), 360.0)
+
+
+def front_to_centre(x_front_m, y_front_m, heading_rad, length_m):
+    """Front-bumper centre -> rectangle centre, by moving half a length back along the heading."""
+    half = 0.5 * np.asarray(length_m, dtype=float)
+    return (
+        np.asarray(x_front_m, dtype=float) - half * np.cos(heading_rad),
+        np.asarray(y_front_m, dtype=float) - half * np.sin(heading_rad),
+    )
+
+
+def centre_to_front(x_m, y_m, heading_rad, length_m):
+    """Rectangle centre -> front-bumper centre (inverse of :func:`front_to_centre`)."""
+    half = 0.5 * np.asarray(length_m, dtype=float)
+    return (
+        np.asarray(x_m, dtype=float) + half * np.cos(heading_rad),
+        np.asarray(y_m, dtype=float) + half * np.sin(heading_rad),
+    )
+
+
+def rectangle_corners(pose, size):
+    """Corners of oriented rectangles.
+
+    Parameters
+    ----------
+    pose : array_like, shape (..., 3)
+        Centre ``(x_m, y_m, heading_rad)``.
+    size : array_like, shape (..., 2)
+        ``(length_m, width_m)``.
+
+    Returns
+    -------
+    ndarray, shape (..., 4, 2)
+        Corners counter-clockwise: front-left, rear-left, rear-right, front-right.
+    """
+    pose = np.asarray(pose, dtype=float)
+    size = np.asarray(size, dtype=float)
+    c, s = np.cos(pose[..., 2]), np.sin(pose[..., 2])
+    hl, hw = 0.5 * size[..., 0], 0.5 * size[..., 1]
+    # local corner offsets (front-left, rear-left, rear-right, front-right)
+    lx = np.stack([hl, -hl, -hl, hl], axis=-1)
+    ly = np.stack([hw, hw, -hw, -hw], axis=-1)
+    x = pose[..., 0, None] + c[..., None] * lx - s[..., None] * ly
+    y = pose[..., 1, None] + s[..., None] * lx + c[..., None] * ly
+    return np.stack([x, y], axis=-1)
+
+
+def _axes(heading):
+    c, s = np.cos(heading), np.sin(heading)
+    return np.stack([np.stack([c, s], -1), np.stack([-s, c], -1)], axis=-2)  # (..., 2, 2)
+
+
+def rectangles_overlap(pose_a, size_a, pose_b, size_b):
+    """Whether two oriented rectangles overlap (touching counts), by the separating-axis theorem.
+
+    Broadcasts over leading dimensions; returns a bool array of the broadcast shape.
+    """
+    ca = rectangle_corners(pose_a, size_a)
+    cb = rectangle_corners(pose_b, size_b)
+    ca, cb = np.broadcast_arrays(ca, cb)
+    pa = np.asarray(pose_a, dtype=float)
+    pb = np.asarray(pose_b, dtype=float)
+    axes = np.concatenate(np.broadcast_arrays(_axes(pa[..., 2]), _axes(pb[..., 2])), axis=-2)  # (...,4,2)
+    proj_a = np.einsum("...ij,...kj->...ik", axes, ca)  # (..., 4 axes, 4 corners)
+    proj_b = np.einsum("...ij,...kj->...ik", axes, cb)
+    separated = (proj_a.max(-1) < proj_b.min(-1)) | (proj_b.max(-1) < proj_a.min(-1))
+    return ~separated.any(-1)
+
+
+def _point_segment_distance(p, a, b):
+    """Distance from points p (..., P, 2) to segments a->b (..., S, 2); returns (..., P, S)."""
+    ab = b - a
+    ap = p[..., :, None, :] - a[..., None, :, :]
+    denom = np.maximum(np.einsum("...sj,...sj->...s", ab, ab), 1e-18)
+    t = np.clip(np.einsum("...psj,...sj->...ps", ap, ab) / denom[..., None, :], 0.0, 1.0)
+    closest = a[..., None, :, :] + t[..., None] * ab[..., None, :, :]
+    return np.linalg.norm(p[..., :, None, :] - closest, axis=-1)
+
+
+def rectangles_distance(pose_a, size_a, pose_b, size_b):
+    """Euclidean distance [m] between two oriented rectangles; 0 where they overlap.
+
+    For disjoint convex polygons the distance is attained between a vertex of one and an edge of the
+    other, so it is the minimum over the 2 x 16 vertex-edge distances.
+    """
+    ca = rectangle_corners(pose_a, size_a)
+    cb = rectangle_corners(pose_b, size_b)
+    ca, cb = np.broadcast_arrays(ca, cb)
+    ea0, ea1 = ca, np.roll(ca, -1, axis=-2)
+    eb0, eb1 = cb, np.roll(cb, -1, axis=-2)
+    d = np.minimum(
+        _point_segment_distance(ca, eb0, eb1).min(axis=(-1, -2)),
+        _point_segment_distance(cb, ea0, ea1).min(axis=(-1, -2)),
+    )
+    return np.where(rectangles_overlap(pose_a, size_a, pose_b, size_b), 0.0, d)

@@ -1,0 +1,187 @@
+"""libsumo behind the :mod:`lavqa_sumo.simulator` boundary: the only module that imports libsumo.
+
+One simulation per process (libsumo links SUMO into the process); trials run one after another with
+``close()`` and ``start()``. SUMO errors become :class:`~lavqa_sumo.simulator.SimulationError` with SUMO's
+own message (read back from its error log), so they can cross process boundaries.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+
+from .geometry import centre_to_front, compass_to_heading, front_to_centre, heading_to_compass
+from .simulator import (
+    EGO_ID,
+    ChangeLane,
+    EgoCommand,
+    PlaceEgo,
+    SimulationError,
+    SumoCollision,
+    TrialSetup,
+    VehicleState,
+    World,
+)
+
+__all__ = ["SumoSimulator", "SumoSimulation", "sumo_options"]
+
+# speedMode 32: all of SUMO's safety checks off, so the vehicle holds the commanded speed regardless of
+# other vehicles, junction right of way or red lights (../shared/notes/sumo.md, "Forcing a real conflict").
+SPEED_MODE_IGNORE_ALL = 32
+LANE_CHANGE_MODE_TRACI_ONLY = 0
+# moveToXY keepRoute=2: place the vehicle exactly at the given position, even between lanes.
+KEEP_ROUTE_EXACT = 2
+
+
+def sumo_options(step_s: float, seed: int, lane_change_duration_s: float) -> list[str]:
+    """SUMO options of every trial (also written into each scenario's ``.sumocfg``)."""
+    return [
+        "--step-length", f"{step_s:g}",
+        "--seed", str(int(seed)),
+        "--lanechange.duration", f"{lane_change_duration_s:g}",
+        "--collision.check-junctions", "true",
+        "--collision.action", "warn",
+        "--collision.mingap-factor", "0",
+        "--time-to-teleport", "-1",
+        "--no-step-log", "true",
+    ]
+
+
+def _libsumo():
+    import libsumo  # deferred: importing the package must not load SUMO
+
+    return libsumo
+
+
+class SumoSimulator:
+    """Starts trials in libsumo (one at a time in this process)."""
+
+    def start(self, setup: TrialSetup) -> "SumoSimulation":
+        return SumoSimulation(setup)
+
+
+class SumoSimulation:
+    """One trial running in libsumo."""
+
+    def __init__(self, setup: TrialSetup):
+        self._ls = _libsumo()
+        self._setup = setup
+        self._step = 0
+        self._sizes: dict[str, tuple[float, float]] = {}
+        self._pending_obstacles = {o.vehicle_id: o for o in setup.obstacles}
+        fd, self._error_log = tempfile.mkstemp(prefix="lavqa_sumo_", suffix=".log")
+        os.close(fd)
+        args = ["sumo", "-n", str(setup.network), "-r", str(setup.routes),
+                *sumo_options(setup.step_s, setup.seed, setup.lane_change_duration_s),
+                "--no-warnings", "true", "--error-log", self._error_log]
+        self._guard(self._ls.start, args)
+        self._running = True
+        try:
+            for spawn in (setup.ego, *setup.obstacles):
+                route_id = f"route_{spawn.vehicle_id}"
+                self._guard(self._ls.route.add, route_id, list(spawn.edges))
+                self._guard(self._ls.vehicle.add, spawn.vehicle_id, route_id, typeID=spawn.type_id,
+                            depart=f"{spawn.depart_time_s:.6f}", departLane="first",
+                            departPos=f"{spawn.depart_pos_m:.6f}", departSpeed=f"{spawn.depart_speed_mps:.6f}")
+            self._world = self._advance(first=True)
+            if self._world.ego is None:
+                raise SimulationError(f"ego was not inserted at {setup.ego.edges[0]} pos {setup.ego.depart_pos_m:.2f}")
+        except BaseException:
+            self.close()
+            raise
+
+    # -- helpers ---------------------------------------------------------------------------------
+
+    def _sumo_message(self) -> str:
+        try:
+            with open(self._error_log, encoding="utf-8", errors="replace") as fh:
+                lines = [l.strip() for l in fh if l.strip()]
+        except OSError:
+            return ""
+        errors = [l for l in lines if l.startswith("Error")]
+        return (errors or lines or [""])[-1]
+
+    def _guard(self, fn, *args, **kwargs):
+        ls = self._ls
+        try:
+            return fn(*args, **kwargs)
+        except (ls.TraCIException, ls.FatalTraCIError) as exc:
+            detail = self._sumo_message()
+            msg = str(exc)
+            if detail and detail not in msg:
+                msg = f"{msg}: {detail}"
+            raise SimulationError(f"SUMO: {msg}") from None
+
+    def _state(self, vid: str) -> VehicleState:
+        v = self._ls.vehicle
+        length, width = self._sizes[vid]
+        xf, yf = v.getPosition(vid)
+        heading = float(compass_to_heading(v.getAngle(vid)))
+        x, y = front_to_centre(xf, yf, heading, length)
+        return VehicleState(vid, float(x), float(y), heading, v.getSpeed(vid), length, width,
+                            v.getRoadID(vid), v.getLanePosition(vid), v.getDistance(vid))
+
+    def _advance(self, first: bool = False) -> World:
+        ls = self._ls
+        self._guard(ls.simulationStep)
+        if not first:
+            self._step += 1
+        for vid in ls.simulation.getDepartedIDList():
+            self._sizes[vid] = (ls.vehicle.getLength(vid), ls.vehicle.getWidth(vid))
+            ls.vehicle.setSpeedMode(vid, SPEED_MODE_IGNORE_ALL if (vid != EGO_ID or not self._setup.ego_autopilot) else 31)
+            ls.vehicle.setLaneChangeMode(vid, LANE_CHANGE_MODE_TRACI_ONLY)
+            if vid in self._pending_obstacles:
+                ls.vehicle.setSpeed(vid, self._pending_obstacles.pop(vid).depart_speed_mps)
+        ids = ls.vehicle.getIDList()
+        ego = self._state(EGO_ID) if EGO_ID in ids else None
+        obstacles = tuple(self._state(vid) for vid in ids if vid != EGO_ID)
+        collisions = tuple(SumoCollision(self._step, c.collider, c.victim, c.type, c.lane)
+                           for c in ls.simulation.getCollisions())
+        return World(self._step, ego, obstacles, collisions)
+
+    # -- the boundary ----------------------------------------------------------------------------
+
+    def world(self) -> World:
+        return self._world
+
+    def command_ego(self, command: EgoCommand) -> None:
+        v = self._ls.vehicle
+        if isinstance(command, PlaceEgo):
+            if self._setup.ego_autopilot:
+                raise SimulationError("PlaceEgo is for a commanded ego, not the autopilot")
+            length = self._sizes[EGO_ID][0]
+            xf, yf = centre_to_front(command.x_m, command.y_m, command.heading_rad, length)
+            self._guard(v.moveToXY, EGO_ID, "", -1, float(xf), float(yf),
+                        float(heading_to_compass(command.heading_rad)), KEEP_ROUTE_EXACT)
+            self._guard(v.setSpeed, EGO_ID, max(0.0, float(command.speed_mps)))
+        elif isinstance(command, ChangeLane):
+            if not self._setup.ego_autopilot:
+                raise SimulationError("ChangeLane is for the autopilot")
+            lane = v.getLaneIndex(EGO_ID) + command.lane_offset
+            self._guard(v.changeLane, EGO_ID, lane, self._setup.lane_change_duration_s + 10.0)
+        else:  # pragma: no cover - a programming error
+            raise TypeError(f"unknown ego command {command!r}")
+
+    def step(self) -> World:
+        if not self._running:
+            raise SimulationError("simulation is closed")
+        self._world = self._advance()
+        return self._world
+
+    def close(self) -> None:
+        if getattr(self, "_running", False):
+            self._running = False
+            try:
+                self._ls.close()
+            except (self._ls.TraCIException, self._ls.FatalTraCIError):
+                pass
+        try:
+            os.unlink(self._error_log)
+        except OSError:
+            pass
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()

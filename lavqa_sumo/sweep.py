@@ -1,0 +1,311 @@
+"""``python -m lavqa_sumo.sweep``: scenarios x latencies x methods x trials on real SUMO.
+
+Writes into ``--out`` (default ``results/``):
+
+* ``trials.csv``: one row per trial (see the README, "Outputs");
+* ``summary.csv``: per scenario, latency and method the collision rate with its Wilson 95% interval;
+* ``config.json``: the effective configuration, the scenarios as loaded, SUMO's options and the
+  package versions.
+
+Trial ``i`` of a scenario has the same seed, hence the same start conditions, for every method and
+latency (paired comparison); results do not depend on ``--workers``.
+Exit codes: 0 done, 1 some trials failed (counted on stderr), 2 bad input (one line on stderr).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import datetime as _dt
+import json
+import multiprocessing
+import os
+import platform
+import sys
+from dataclasses import dataclass
+from importlib import metadata
+from pathlib import Path
+
+from . import __version__
+from .config import FieldError, InputError, check, from_mapping, load_toml
+from .methods import METHODS
+from .progress import Progress
+from .scenario import BUILTIN_SCENARIOS, Scenario, load_scenario, scenario_summary
+from .stats import wilson_interval
+from .sumo_backend import sumo_options
+
+__all__ = ["SweepConfig", "Task", "build_tasks", "run_task", "summarise", "main"]
+
+
+@dataclass(frozen=True)
+class SweepConfig:
+    """The sweep's settings: defaults here, overridden by ``--config`` (table ``[sweep]``) and flags."""
+
+    scenarios: tuple[str, ...] = BUILTIN_SCENARIOS
+    """Built-in scenario names or paths of scenario files."""
+    latency_ms: tuple[float, ...] = (200.0, 300.0, 400.0)
+    """Decision latencies tau [ms]."""
+    methods: tuple[str, ...] = ("proceed",)
+    trials: int = 100
+    """Trials per scenario, latency and method."""
+    seed: int = 2026
+    workers: int = 0
+    """Worker processes (one libsumo each); 0 = one per CPU."""
+    out: str = "results"
+    obstacle: bool = True
+    """False runs every trial without the obstacle (a control: nothing may collide)."""
+    step_s: float = 0.01
+
+    def __post_init__(self):
+        check(len(self.scenarios) > 0, "scenarios", "must not be empty")
+        check(len(self.latency_ms) > 0, "latency_ms", "must not be empty")
+        for v in self.latency_ms:
+            check(0 <= v <= 60_000, "latency_ms", f"must be in [0, 60000] ms, got {v:g}")
+        check(len(self.methods) > 0, "methods", "must not be empty")
+        for m in self.methods:
+            check(m in METHODS, "methods", f"unknown method {m!r} (known: {', '.join(METHODS)})")
+        check(len(set(self.methods)) == len(self.methods), "methods", "lists a method twice")
+        check(len(set(self.latency_ms)) == len(self.latency_ms), "latency_ms", "lists a latency twice")
+        check(1 <= self.trials <= 1_000_000, "trials", f"must be in [1, 1000000], got {self.trials}")
+        check(0 <= self.seed < 2**63, "seed", f"must be in [0, 2^63), got {self.seed}")
+        check(0 <= self.workers <= 512, "workers", f"must be in [0, 512], got {self.workers}")
+        check(bool(self.out), "out", "must not be empty")
+        check(self.step_s == 0.01, "step_s", "only 0.01 s (100 Hz, as in the paper) is supported")
+
+
+@dataclass(frozen=True)
+class Task:
+    """One trial to run; the key ``(scenario, method, latency_ms, trial)`` is unique in a sweep."""
+
+    scenario: Scenario
+    method: str
+    latency_ms: float
+    trial: int
+    seed: int
+    obstacle: bool
+    step_s: float
+
+
+def build_tasks(config: SweepConfig, scenarios: list[Scenario]) -> list[Task]:
+    """All trials, ordered so that one trial's methods and latencies are adjacent (they share a reference)."""
+    from .trial import trial_seed
+
+    tasks = []
+    for sc in scenarios:
+        for i in range(config.trials):
+            seed = trial_seed(config.seed, sc.name, i)
+            for lat in config.latency_ms:
+                for m in config.methods:
+                    tasks.append(Task(sc, m, float(lat), i, seed, config.obstacle, config.step_s))
+    return tasks
+
+
+_SIMULATOR = None
+
+
+def run_task(task: Task) -> dict:
+    """Run one trial in this process; any failure becomes a row with ``error`` set (never an exception)."""
+    global _SIMULATOR
+    from .trial import run_trial
+
+    try:
+        if _SIMULATOR is None:
+            from .sumo_backend import SumoSimulator
+
+            _SIMULATOR = SumoSimulator()
+        return run_trial(_SIMULATOR, task.scenario, method=task.method, latency_ms=task.latency_ms,
+                         trial=task.trial, seed=task.seed, with_obstacle=task.obstacle, step_s=task.step_s).row
+    except Exception as exc:  # the row records it; the sweep goes on
+        return {"scenario": task.scenario.name, "method": task.method, "latency_ms": task.latency_ms,
+                "trial": task.trial, "seed": task.seed, "error": f"{type(exc).__name__}: {exc}"}
+
+
+def summarise(trials):
+    """``summary.csv``: per scenario, latency and method (pandas DataFrame in, DataFrame out)."""
+    import pandas as pd
+
+    rows = []
+    ok = trials[trials["error"].fillna("") == ""]
+    for (sc, lat, m), g in trials.groupby(["scenario", "latency_ms", "method"], sort=False):
+        good = ok[(ok["scenario"] == sc) & (ok["latency_ms"] == lat) & (ok["method"] == m)]
+        n = len(good)
+        k = int(good["collided"].astype(bool).sum())
+        lo, hi = wilson_interval(k, n)
+        rows.append({
+            "scenario": sc, "latency_ms": lat, "method": m, "trials": n, "failed": len(g) - n,
+            "collisions": k, "collision_rate": k / n if n else float("nan"), "ci_low": lo, "ci_high": hi,
+            "sumo_collisions": int(good["sumo_collision"].astype(bool).sum()),
+            "sumo_agreement": float((good["sumo_collision"].astype(bool) == good["collided"].astype(bool)).mean())
+            if n else float("nan"),
+            "completion_rate": float(good["completed"].astype(bool).mean()) if n else float("nan"),
+            "mean_time_to_complete_s": float(good["time_to_complete_s"].mean()) if n else float("nan"),
+            "mean_min_distance_m": float(good["min_distance_m"].mean()) if n else float("nan"),
+        })
+    return pd.DataFrame(rows)
+
+
+def _versions() -> dict:
+    out = {"lavqa_sumo": __version__, "python": platform.python_version()}
+    for dist in ("eclipse-sumo", "libsumo", "sumolib", "numpy", "pandas", "scipy", "filterpy"):
+        try:
+            out[dist] = metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            out[dist] = None
+    return out
+
+
+def _atomic_write(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, exit 2 (argparse's default also prints the usage)
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _parser() -> argparse.ArgumentParser:
+    d = SweepConfig()
+    p = _Parser(prog="python -m lavqa_sumo.sweep",
+                description="Run scenarios x latencies x methods x trials on SUMO and write trials.csv, "
+                            "summary.csv and config.json.")
+    g = p.add_argument_group("what to run")
+    g.add_argument("--config", metavar="TOML", help="sweep settings file (table [sweep], keys as below)")
+    g.add_argument("--scenario", nargs="+", metavar="NAME_OR_FILE",
+                   help=f"built-in scenario ({', '.join(BUILTIN_SCENARIOS)}) or scenario .toml file "
+                        f"(default: the three built-ins)")
+    g.add_argument("--latency-ms", nargs="+", type=float, metavar="MS",
+                   help=f"decision latencies tau in ms (default: {' '.join(f'{v:g}' for v in d.latency_ms)})")
+    g.add_argument("--methods", nargs="+", metavar="METHOD",
+                   help=f"methods, of: {', '.join(METHODS)} (default: {' '.join(d.methods)})")
+    g.add_argument("--trials", type=int, help=f"trials per scenario, latency and method (default: {d.trials})")
+    g.add_argument("--seed", type=int, help=f"base seed (default: {d.seed})")
+    g.add_argument("--no-obstacle", action="store_true",
+                   help="control run: every trial without its obstacle (nothing may collide)")
+    g = p.add_argument_group("how to run it")
+    g.add_argument("--workers", type=int, help="worker processes, one libsumo each (default: one per CPU)")
+    g.add_argument("--out", metavar="DIR", help=f"output folder (default: {d.out})")
+    g.add_argument("--quiet", action="store_true", help="no progress bar and no summary on stdout")
+    return p
+
+
+def _config_from_args(args) -> SweepConfig:
+    base = {}
+    source = "command line"
+    if args.config:
+        raw = load_toml(Path(args.config))
+        unknown = sorted(set(raw) - {"sweep"})
+        if unknown:
+            raise InputError(f"{args.config}: {unknown[0]}: unknown table (expected [sweep])")
+        if not isinstance(raw.get("sweep", {}), dict):
+            raise InputError(f"{args.config}: sweep: expected a table")
+        base = dict(raw.get("sweep", {}))
+        cfg_dir = Path(args.config).parent
+        # scenario paths in a config file are relative to it, like the paths in a scenario file
+        if isinstance(base.get("scenarios"), list):
+            base["scenarios"] = [s if (not isinstance(s, str) or s in BUILTIN_SCENARIOS) else str(cfg_dir / s)
+                                 for s in base["scenarios"]]
+        source = args.config
+    cfg = from_mapping(SweepConfig, base, source=source, prefix="sweep" if args.config else "")
+    overrides = {}
+    if args.scenario is not None:
+        overrides["scenarios"] = tuple(args.scenario)
+    if args.latency_ms is not None:
+        overrides["latency_ms"] = tuple(args.latency_ms)
+    if args.methods is not None:
+        overrides["methods"] = tuple(args.methods)
+    for key in ("trials", "seed", "workers", "out"):
+        if getattr(args, key) is not None:
+            overrides[key] = getattr(args, key)
+    if args.no_obstacle:
+        overrides["obstacle"] = False
+    try:
+        return dataclasses.replace(cfg, **overrides)
+    except FieldError as exc:
+        flag = {"latency_ms": "--latency-ms", "scenarios": "--scenario"}.get(exc.key, f"--{exc.key}")
+        raise InputError(f"{flag}: {exc.problem}") from None
+
+
+def _print_summary(summary, stream) -> None:
+    cols = ["scenario", "latency_ms", "method", "trials", "collisions", "collision_rate", "ci_low", "ci_high",
+            "completion_rate"]
+    table = summary[cols].copy()
+    for c in ("collision_rate", "ci_low", "ci_high", "completion_rate"):
+        table[c] = table[c].map(lambda v: f"{v:.1%}")
+    stream.write(table.to_string(index=False) + "\n")
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    prog = "python -m lavqa_sumo.sweep"
+    try:
+        config = _config_from_args(args)
+        scenarios = [load_scenario(s) for s in config.scenarios]
+        names = [s.name for s in scenarios]
+        if len(set(names)) != len(names):
+            raise InputError(f"--scenario: two scenarios share the name {sorted(n for n in names if names.count(n) > 1)[0]!r}")
+        out = Path(config.out)
+        if out.exists() and not out.is_dir():
+            raise InputError(f"{out}: --out exists and is not a folder")
+    except InputError as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return 2
+
+    import pandas as pd  # at the edge: only for the tables
+
+    out.mkdir(parents=True, exist_ok=True)
+    tasks = build_tasks(config, scenarios)
+    workers = config.workers or os.cpu_count() or 1
+    workers = max(1, min(workers, len(tasks)))
+    effective = {
+        "package": "lavqa_sumo", "version": __version__, "versions": _versions(),
+        "started_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "argv": list(sys.argv[1:] if argv is None else argv),
+        "sweep": {**dataclasses.asdict(config), "workers_used": workers, "tasks": len(tasks)},
+        "scenarios": [scenario_summary(s) for s in scenarios],
+        "sumo_options": {s.name: sumo_options(config.step_s, 0, s.spec.maneuver.duration_s) for s in scenarios},
+        "sumo_options_note": "--seed is each trial's seed (column seed of trials.csv), not the 0 shown",
+    }
+    _atomic_write(out / "config.json", json.dumps(effective, indent=2, default=str) + "\n")
+
+    progress = Progress(len(tasks), enabled=not args.quiet)
+    rows = []
+    per_trial = len(config.latency_ms) * len(config.methods)
+    if workers == 1:
+        for t in tasks:
+            rows.append(run_task(t))
+            progress.update()
+    else:
+        ctx = multiprocessing.get_context("spawn")
+        with ctx.Pool(workers) as pool:
+            for row in pool.imap(run_task, tasks, chunksize=per_trial):
+                rows.append(row)
+                progress.update()
+    progress.close()
+
+    trials = pd.DataFrame(rows)
+    if "error" not in trials:
+        trials["error"] = ""
+    trials["error"] = trials["error"].fillna("")
+    order = {n: i for i, n in enumerate(names)}
+    morder = {m: i for i, m in enumerate(config.methods)}
+    trials = trials.sort_values(["scenario", "method", "latency_ms", "trial"],
+                                key=lambda c: c.map(order) if c.name == "scenario" else
+                                (c.map(morder) if c.name == "method" else c), kind="stable").reset_index(drop=True)
+    _atomic_write(out / "trials.csv", trials.to_csv(index=False))
+    summary = summarise(trials)
+    _atomic_write(out / "summary.csv", summary.to_csv(index=False))
+    if not args.quiet:
+        _print_summary(summary, sys.stdout)
+        print(f"wrote {out / 'trials.csv'}, {out / 'summary.csv'}, {out / 'config.json'}")
+    failed = int((trials["error"] != "").sum())
+    if failed:
+        first = trials.loc[trials["error"] != "", "error"].iloc[0]
+        print(f"{prog}: {failed} of {len(trials)} trials failed; first: {first}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,170 @@
+"""One closed-loop trial: the ego follows its reference under a method's plans while SUMO steps.
+
+The loop is plain Python over the :mod:`lavqa_sumo.simulator` boundary, with integer step indices:
+
+1. draw the start conditions from the trial's ``numpy.random.Generator``;
+2. fetch (or record) the ego's reference trajectory for its start condition;
+3. each step: read the world, ask the method for a plan, advance the longitudinal controller, command
+   the ego to the reference pose at its new arc length, step the simulator;
+4. judge collisions on every step's true footprints (oriented rectangles from SUMO's poses and the
+   vehicle types' sizes), beside SUMO's own collision reports.
+
+A trial ends when the ego reaches the end of its reference path, or at the time limit (the reference's
+duration plus ``trial.extra_time_s``).
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .control import EgoState, Limits, longitudinal_step
+from .geometry import rectangles_distance, rectangles_overlap
+from .methods import make_method
+from .reference import ReferenceTrajectory, record_reference
+from .scenario import Scenario, StartConditions, draw_start_conditions
+from .simulator import EGO_ID, PlaceEgo, Simulator, TrialSetup, VehicleSpawn
+
+__all__ = ["TrialResult", "run_trial", "trial_seed", "reference_for", "OBSTACLE_ID", "STEP_S"]
+
+STEP_S = 0.01
+"""Simulation step [s]: 100 Hz, as in the paper."""
+OBSTACLE_ID = "obstacle"
+_REFERENCE_CACHE: "OrderedDict[tuple, ReferenceTrajectory]" = OrderedDict()
+_REFERENCE_CACHE_SIZE = 64
+
+
+def trial_seed(base_seed: int, scenario_name: str, trial: int) -> int:
+    """The seed of trial ``trial`` of a scenario: the same for every method and latency (paired trials).
+
+    Derived with ``numpy.random.SeedSequence`` from the sweep's seed, the scenario's name and the trial
+    index; a 31-bit integer, so it is also a valid SUMO ``--seed``.
+    """
+    name_key = [b for b in scenario_name.encode("utf-8")]
+    ss = np.random.SeedSequence([int(base_seed), int(trial), len(name_key), *name_key])
+    return int(ss.generate_state(1, dtype=np.uint32)[0] >> 1)
+
+
+def reference_for(simulator: Simulator, scenario: Scenario, ego_depart_pos_m: float,
+                  ego_depart_speed_mps: float, step_s: float = STEP_S) -> ReferenceTrajectory:
+    """The reference for a scenario and ego start condition, recorded once per process and cached."""
+    key = (str(scenario.source), scenario.spec, ego_depart_pos_m, ego_depart_speed_mps, step_s)
+    ref = _REFERENCE_CACHE.get(key)
+    if ref is None:
+        ref = record_reference(simulator, scenario, ego_depart_pos_m, ego_depart_speed_mps, step_s)
+        _REFERENCE_CACHE[key] = ref
+        while len(_REFERENCE_CACHE) > _REFERENCE_CACHE_SIZE:
+            _REFERENCE_CACHE.popitem(last=False)
+    else:
+        _REFERENCE_CACHE.move_to_end(key)
+    return ref
+
+
+@dataclass
+class TrialResult:
+    """The outcome of one trial: ``row`` is its line of ``trials.csv``; the arrays are the time series."""
+
+    row: dict
+    start: StartConditions
+    reference: ReferenceTrajectory
+    ego_pose: np.ndarray = field(repr=False)
+    """(K, 3) ego centre pose per step."""
+    obstacle_pose: np.ndarray = field(repr=False)
+    """(K, 3) obstacle centre pose per step, NaN while it is not in the network."""
+    overlap: np.ndarray = field(repr=False)
+    """(K,) bool: footprints overlap at that step."""
+    distance_m: np.ndarray = field(repr=False)
+    """(K,) footprint distance [m], NaN without obstacle."""
+
+
+def run_trial(simulator: Simulator, scenario: Scenario, *, method: str, latency_ms: float, trial: int,
+              seed: int, with_obstacle: bool = True, step_s: float = STEP_S) -> TrialResult:
+    """Run one closed-loop trial and judge it."""
+    rng = np.random.default_rng(seed)
+    start = draw_start_conditions(scenario, rng)
+    ref = reference_for(simulator, scenario, start.ego_depart_pos_m, start.ego_depart_speed_mps, step_s)
+    policy = make_method(method, latency_s=latency_ms / 1000.0, reference=ref, rng=rng)
+    et = scenario.ego_type
+    limits = Limits(et.accel_mps2, et.decel_mps2, et.emergency_decel_mps2)
+    obstacles = ()
+    if with_obstacle:
+        obstacles = (VehicleSpawn(OBSTACLE_ID, scenario.obstacle_type.id, scenario.obstacle_edges,
+                                  start.obstacle_depart_time_s, start.obstacle_depart_pos_m,
+                                  start.obstacle_speed_mps),)
+    setup = TrialSetup(
+        network=scenario.network, routes=scenario.routes, seed=seed, step_s=step_s,
+        ego=VehicleSpawn(EGO_ID, et.id, scenario.ego_edges, 0.0, start.ego_depart_pos_m,
+                         start.ego_depart_speed_mps),
+        obstacles=obstacles, ego_autopilot=False, lane_change_duration_s=scenario.spec.maneuver.duration_s,
+    )
+    max_steps = ref.n_steps - 1 + int(round(scenario.spec.trial.extra_time_s / step_s))
+    state = EgoState(float(ref.s_m[0]), float(ref.speed_mps[0]))
+    ego_rows: list[tuple] = []
+    obs_rows: list[tuple] = []
+    sumo_hits = []
+    completed_step = None
+    nan3 = (np.nan, np.nan, np.nan)
+    ego_size = obs_size = None
+    sim = simulator.start(setup)
+    try:
+        world = sim.world()
+        for k in range(max_steps + 1):
+            ego = world.ego
+            ego_rows.append(ego.pose)
+            ego_size = ego.size
+            obs = world.obstacles[0] if world.obstacles else None
+            if obs is not None:
+                obs_size = obs.size
+            obs_rows.append(obs.pose if obs is not None else nan3)
+            sumo_hits.extend(c for c in world.collisions if EGO_ID in (c.collider, c.victim))
+            if state.s_m >= ref.end_s_m - 1e-9:
+                completed_step = k
+                break
+            if k == max_steps:
+                break
+            plan = policy.plan(k, world, state)
+            state = longitudinal_step(state, plan, ref, limits, step_s)
+            x, y, h = ref.pose_at(state.s_m)
+            sim.command_ego(PlaceEgo(x, y, h, state.v_mps))
+            world = sim.step()
+    finally:
+        sim.close()
+
+    ego_pose = np.asarray(ego_rows, dtype=float)
+    obstacle_pose = np.asarray(obs_rows, dtype=float)
+    present = ~np.isnan(obstacle_pose[:, 0])
+    overlap = np.zeros(len(ego_pose), dtype=bool)
+    distance = np.full(len(ego_pose), np.nan)
+    if present.any():
+        overlap[present] = rectangles_overlap(ego_pose[present], ego_size, obstacle_pose[present], obs_size)
+        distance[present] = rectangles_distance(ego_pose[present], ego_size, obstacle_pose[present], obs_size)
+    hit_steps = np.flatnonzero(overlap)
+    collided = hit_steps.size > 0
+    row = {
+        "scenario": scenario.name,
+        "method": method,
+        "latency_ms": float(latency_ms),
+        "trial": int(trial),
+        "seed": int(seed),
+        "collided": bool(collided),
+        "collision_time_s": float(hit_steps[0] * step_s) if collided else np.nan,
+        "min_distance_m": float(np.nanmin(distance)) if present.any() else np.nan,
+        "completed": bool(completed_step is not None and not collided),
+        "time_to_complete_s": float(completed_step * step_s) if completed_step is not None and not collided else np.nan,
+        "sumo_collision": bool(sumo_hits),
+        "sumo_collision_time_s": float(sumo_hits[0].step * step_s) if sumo_hits else np.nan,
+        "sumo_collision_type": sumo_hits[0].kind if sumo_hits else "",
+        "ego_depart_pos_m": start.ego_depart_pos_m,
+        "ego_depart_speed_mps": start.ego_depart_speed_mps,
+        "obstacle_depart_time_s": start.obstacle_depart_time_s,
+        "obstacle_depart_pos_m": start.obstacle_depart_pos_m,
+        "obstacle_speed_mps": start.obstacle_speed_mps,
+        "reference_duration_s": ref.duration_s,
+        "maneuver_start_s": ref.maneuver_start_s,
+        "maneuver_end_s": ref.maneuver_end_s,
+        "steps": len(ego_pose),
+        "error": "",
+    }
+    return TrialResult(row, start, ref, ego_pose, obstacle_pose, overlap, distance)

@@ -1,0 +1,139 @@
+"""Closed-loop trials on real SUMO (libsumo): references, replay, genuine conflicts, determinism."""
+
+import numpy as np
+import pytest
+
+from lavqa_sumo import trial as trial_mod
+from lavqa_sumo.scenario import BUILTIN_SCENARIOS, draw_start_conditions
+from lavqa_sumo.trial import run_trial, trial_seed
+
+N_TRIALS = 30
+SEED = 7
+
+
+@pytest.fixture(scope="module")
+def proceed_runs(simulator, scenarios):
+    return {name: [run_trial(simulator, scenarios[name], method="proceed", latency_ms=200, trial=i,
+                             seed=trial_seed(SEED, name, i)) for i in range(N_TRIALS)]
+            for name in BUILTIN_SCENARIOS}
+
+
+# final heading of the ego and where it ends up, per scenario (networks: ../networks/*.nod.xml)
+END_HEADING = {"merge": 0.0, "right_turn": 0.0, "left_turn": np.pi}
+
+
+@pytest.mark.parametrize("name", BUILTIN_SCENARIOS)
+def test_reference_matches_the_papers_setup(simulator, scenarios, name):
+    sc = scenarios[name]
+    ref = trial_mod.reference_for(simulator, sc, sc.spec.ego.depart_pos_m.mid, sc.spec.ego.depart_speed_mps.mid)
+    # starts about 90 m before the merge point / intersection
+    assert 85.0 <= ref.conflict_s_m <= 95.0
+    # about 5 s straight, about 2.5 s of maneuver, 2 s after it
+    assert 4.5 <= ref.maneuver_start_s <= 6.5
+    assert 1.8 <= ref.maneuver_end_s - ref.maneuver_start_s <= 2.8
+    assert ref.duration_s - ref.maneuver_end_s == pytest.approx(2.0, abs=0.011)
+    start_heading, end_heading = ref.pose[0, 2], ref.pose[-1, 2]
+    assert np.isclose(np.cos(end_heading), np.cos(END_HEADING[name]), atol=0.02)
+    assert np.isclose(np.sin(end_heading), np.sin(END_HEADING[name]), atol=0.02)
+    if name == "merge":
+        # from the centre of its own lane (y = -1.6) to the centre of the oncoming lane (y = +1.6)
+        assert ref.pose[0, 1] == pytest.approx(-1.6, abs=0.01)
+        assert ref.pose[-1, 1] == pytest.approx(1.6, abs=0.05)
+    else:
+        assert np.isclose(start_heading % (2 * np.pi), np.pi / 2, atol=0.01)  # northbound on S2C
+    assert np.all(np.diff(ref.s_m) >= 0)
+
+
+@pytest.mark.parametrize("name", BUILTIN_SCENARIOS)
+def test_commanded_ego_replays_its_reference_without_the_obstacle(simulator, scenarios, name):
+    r = run_trial(simulator, scenarios[name], method="proceed", latency_ms=0, trial=0,
+                  seed=trial_seed(SEED, name, 0), with_obstacle=False)
+    ref = r.reference
+    assert r.row["completed"] and not r.row["collided"] and not r.row["sumo_collision"]
+    assert len(r.ego_pose) == ref.n_steps
+    # SUMO's reported pose each step is the reference pose we commanded (moveToXY, exact placement)
+    assert np.abs(r.ego_pose[:, :2] - ref.pose[:, :2]).max() < 0.01
+    dh = np.angle(np.exp(1j * (r.ego_pose[:, 2] - ref.pose[:, 2])))
+    assert np.abs(dh).max() < 1e-3
+    assert r.row["time_to_complete_s"] == pytest.approx(ref.duration_s)
+
+
+@pytest.mark.parametrize("name", BUILTIN_SCENARIOS)
+def test_without_the_obstacle_nothing_collides(simulator, scenarios, name):
+    rows = [run_trial(simulator, scenarios[name], method="proceed", latency_ms=0, trial=i,
+                      seed=trial_seed(SEED, name, i), with_obstacle=False).row for i in range(10)]
+    assert not any(r["collided"] for r in rows)
+    assert not any(r["sumo_collision"] for r in rows)
+    assert all(r["completed"] for r in rows)
+
+
+@pytest.mark.parametrize("name", BUILTIN_SCENARIOS)
+def test_an_ego_that_always_proceeds_collides_in_most_trials(proceed_runs, name):
+    rows = [r.row for r in proceed_runs[name]]
+    rate = np.mean([r["collided"] for r in rows])
+    assert rate >= 0.5, f"{name}: proceed collision rate {rate:.0%}"
+    # collided trials do not complete; the others do
+    assert all(r["completed"] != r["collided"] for r in rows)
+    assert all((r["min_distance_m"] == 0.0) == r["collided"] for r in rows)
+
+
+@pytest.mark.parametrize("name", BUILTIN_SCENARIOS)
+def test_sumos_own_collision_reports_agree_with_the_footprints(proceed_runs, name):
+    rows = [r.row for r in proceed_runs[name]]
+    agree = np.mean([r["sumo_collision"] == r["collided"] for r in rows])
+    assert agree >= 0.9, f"{name}: SUMO and footprints agree in {agree:.0%}"
+    both = [r for r in rows if r["sumo_collision"] and r["collided"]]
+    assert both
+    lag_steps = np.rint([(r["sumo_collision_time_s"] - r["collision_time_s"]) / 0.01 for r in both])
+    if name != "merge":
+        # at the junction SUMO reports the same contact, never earlier and at most 10 steps later
+        assert lag_steps.min() >= 0 and lag_steps.max() <= 10
+    else:
+        # in the oncoming lane SUMO reports contact early (see README, "How a trial works", 5)
+        assert lag_steps.max() < 0
+        assert {r["sumo_collision_type"] for r in both} <= {"junction", "collision"}
+
+
+@pytest.mark.parametrize("name", BUILTIN_SCENARIOS)
+def test_the_obstacle_does_not_yield(proceed_runs, name):
+    r = next(r for r in proceed_runs[name] if r.row["collided"])
+    present = ~np.isnan(r.obstacle_pose[:, 0])
+    xy = r.obstacle_pose[present, :2]
+    speed = np.linalg.norm(np.diff(xy, axis=0), axis=1) / 0.01
+    straight = speed[5:]  # after insertion
+    assert np.allclose(straight, r.row["obstacle_speed_mps"], rtol=2e-3), "the obstacle braked"
+    k = int(round(r.row["collision_time_s"] / 0.01))
+    assert r.overlap[k]
+
+
+def test_a_trial_is_deterministic_for_its_seed(simulator, scenarios, monkeypatch):
+    sc = scenarios["left_turn"]
+    seed = trial_seed(SEED, sc.name, 3)
+    a = run_trial(simulator, sc, method="proceed", latency_ms=300, trial=3, seed=seed)
+    monkeypatch.setattr(trial_mod, "_REFERENCE_CACHE", type(trial_mod._REFERENCE_CACHE)())
+    b = run_trial(simulator, sc, method="proceed", latency_ms=300, trial=3, seed=seed)
+    assert a.reference is not b.reference  # recorded afresh
+    assert a.row == b.row or all((a.row[k] == b.row[k]) or (a.row[k] != a.row[k] and b.row[k] != b.row[k]) for k in a.row)
+    assert np.array_equal(a.ego_pose, b.ego_pose)
+    assert np.array_equal(a.obstacle_pose, b.obstacle_pose, equal_nan=True)
+
+
+def test_trial_seeds_pair_methods_and_differ_between_trials():
+    s = [trial_seed(1, "merge", i) for i in range(100)]
+    assert len(set(s)) == 100 and all(0 <= v < 2**31 for v in s)
+    assert trial_seed(1, "merge", 5) == trial_seed(1, "merge", 5)
+    assert trial_seed(1, "merge", 5) != trial_seed(1, "left_turn", 5)
+    assert trial_seed(1, "merge", 5) != trial_seed(2, "merge", 5)
+
+
+@pytest.mark.parametrize("name", BUILTIN_SCENARIOS)
+def test_start_conditions_are_drawn_inside_their_ranges(scenarios, name):
+    sc = scenarios[name]
+    rng = np.random.default_rng(0)
+    draws = [draw_start_conditions(sc, rng) for _ in range(200)]
+    e, o = sc.spec.ego, sc.spec.obstacle
+    for d in draws:
+        assert e.depart_pos_m.low <= d.ego_depart_pos_m <= e.depart_pos_m.high
+        assert e.depart_speed_mps.low <= d.ego_depart_speed_mps <= e.depart_speed_mps.high
+        assert o.depart_time_s.low <= d.obstacle_depart_time_s <= o.depart_time_s.high
+        assert o.speed_mps.low <= d.obstacle_speed_mps <= o.speed_mps.high
