@@ -1,0 +1,78 @@
+"""Benchmark of lavqa_sumo.risk.collision_probability: batched and scalar, against Monte Carlo.
+
+    python benchmarks/bench_risk.py
+
+Prints microseconds per evaluation (median of repeats) for a 40-step horizon x 3 modes in one batched
+call at three heading uncertainties, a single scalar call, and a vectorised 1000-sample Monte Carlo
+of the same cases (the cheapest sampling estimate, with RMSE ~0.015), with the ratio MC / exact.
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+
+import numpy as np
+
+from lavqa_sumo.geometry import rectangles_overlap
+from lavqa_sumo.risk import collision_probability, collision_probability_batch
+
+EGO_SIZE = (4.6, 1.9)
+OBSTACLE_SIZE = (4.5, 1.8)
+
+
+def timed(fn, repeats=7, number=50):
+    fn()
+    runs = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        for _ in range(number):
+            fn()
+        runs.append((time.perf_counter() - t) / number)
+    return statistics.median(runs)
+
+
+def horizon_case(heading_sd, coupling):
+    """Ego driving east at 10 m/s, an oncoming obstacle in 3 modes (lateral offsets), 40 steps of 0.01 s.
+
+    ``coupling`` is the correlation of the obstacle's x with its heading (0 for the covariances the
+    along-path prediction produces).
+    """
+    t = np.arange(40) * 0.01
+    ego = np.column_stack([5.0 + 10.0 * t, np.full(40, -1.6), np.zeros(40)])
+    means = np.stack([np.column_stack([18.0 - 12.0 * t, np.full(40, 1.6 - 1.2 * j), np.full(40, np.pi)])
+                      for j in range(3)])
+    sd = np.array([0.9, 0.55, heading_sd])
+    corr = np.array([[1.0, 0.2, coupling], [0.2, 1.0, coupling / 3], [coupling, coupling / 3, 1.0]])
+    cov = corr * np.outer(sd, sd)
+    return ego, np.broadcast_to(ego, (3, 40, 3)), means, np.broadcast_to(cov, (3, 40, 3, 3))
+
+
+def mc_batch(ego, means, covs, n=1000, seed=0):
+    rng = np.random.default_rng(seed)
+    flat_m, flat_c = means.reshape(-1, 3), covs.reshape(-1, 3, 3)
+    flat_e = np.broadcast_to(ego, means.shape).reshape(-1, 3)
+    z = rng.standard_normal((flat_m.shape[0], n, 3))
+    chol = np.linalg.cholesky(flat_c)
+    samples = flat_m[:, None, :] + np.einsum("bij,bnj->bni", chol, z)
+    return rectangles_overlap(flat_e[:, None, :], EGO_SIZE, samples, OBSTACLE_SIZE).mean(axis=1)
+
+
+def main() -> int:
+    print("collision_probability, 40-step horizon x 3 modes = 120 evaluations per call")
+    print(f"{'x-heading corr':>15} {'heading sd [rad]':>17} {'exact [us/eval]':>16} {'MC 1e3 [us/eval]':>17} "
+          f"{'MC / exact':>11}")
+    for coupling in (0.0, 0.3):
+        for sd in (0.02, 0.1, 0.3):
+            _, ego_b, means, covs = horizon_case(sd, coupling)
+            exact = timed(lambda: collision_probability_batch(ego_b, EGO_SIZE, means, covs, OBSTACLE_SIZE)) / 120
+            mc = timed(lambda: mc_batch(ego_b, means, covs), number=5) / 120
+            print(f"{coupling:>15.1f} {sd:>17.2f} {exact * 1e6:>16.2f} {mc * 1e6:>17.2f} {mc / exact:>10.1f}x")
+    args = ((0.0, 0.0, 0.0), EGO_SIZE, (3.0, 1.0, 0.3), np.diag([1.0, 1.0, 0.01]), OBSTACLE_SIZE)
+    scalar = timed(lambda: collision_probability(*args), number=500)
+    print(f"single scalar call: {scalar * 1e6:.1f} us")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
