@@ -1,0 +1,173 @@
+"""Perception noise and obstacle tracking with an extended Kalman filter (pure numpy + filterpy).
+
+The paper (Section "Experimental Setup"): "motion prediction for dynamic obstacles is performed using
+an Extended Kalman Filter (EKF)". Here the obstacle is observed every step from SUMO's true state with
+seeded Gaussian noise (:func:`observe`), and tracked by :class:`CTRVTracker`, filterpy's
+``ExtendedKalmanFilter`` with the constant turn rate and velocity (CTRV) model:
+
+* state ``x = (x_m, y_m, heading_rad, speed_mps, yaw_rate_radps)`` of the obstacle's centre;
+* motion :func:`ctrv_transition`, Jacobian :func:`ctrv_jacobian` (filterpy's ``predict`` is linear, so
+  ``predict_x`` is overridden and ``F`` is set to the Jacobian at each step);
+* process noise :func:`ctrv_process_noise`: white longitudinal acceleration and yaw acceleration, each
+  constant over a step;
+* measurement ``z = (x_m, y_m, heading_rad, speed_mps)``, linear, heading residual wrapped.
+
+The filter's state covariance is what the prediction and risk layers use.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from filterpy.kalman import ExtendedKalmanFilter
+
+from .config import check
+
+__all__ = ["PerceptionSpec", "TrackingSpec", "observe", "ctrv_transition", "ctrv_jacobian",
+           "ctrv_process_noise", "CTRVTracker", "wrap_angle"]
+
+_EPS_YAW = 1e-6
+
+
+@dataclass(frozen=True)
+class PerceptionSpec:
+    """``[perception]``: noise of each observation of the obstacle (one per step), standard deviations."""
+
+    position_sd_m: float = 0.3
+    heading_sd_rad: float = 0.05
+    speed_sd_mps: float = 0.3
+
+    def __post_init__(self):
+        check(0 < self.position_sd_m <= 10, "position_sd_m", "must be in (0, 10]")
+        check(0 < self.heading_sd_rad <= 1, "heading_sd_rad", "must be in (0, 1]")
+        check(0 < self.speed_sd_mps <= 10, "speed_sd_mps", "must be in (0, 10]")
+
+
+@dataclass(frozen=True)
+class TrackingSpec:
+    """``[tracking]``: the EKF's process noise and initial yaw-rate uncertainty."""
+
+    accel_sd_mps2: float = 1.0
+    """Longitudinal acceleration noise [m/s^2]."""
+    yaw_accel_sd_radps2: float = 0.5
+    """Yaw acceleration noise [rad/s^2]."""
+    initial_yaw_rate_sd_radps: float = 0.3
+
+    def __post_init__(self):
+        check(0 < self.accel_sd_mps2 <= 20, "accel_sd_mps2", "must be in (0, 20]")
+        check(0 < self.yaw_accel_sd_radps2 <= 20, "yaw_accel_sd_radps2", "must be in (0, 20]")
+        check(0 < self.initial_yaw_rate_sd_radps <= 5, "initial_yaw_rate_sd_radps", "must be in (0, 5]")
+
+
+def wrap_angle(a):
+    """Angle(s) wrapped to [-pi, pi)."""
+    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
+
+
+def observe(x_m, y_m, heading_rad, speed_mps, spec: PerceptionSpec, rng) -> np.ndarray:
+    """One noisy observation ``(x, y, heading, speed)`` of a true state; draws 4 normals from ``rng``."""
+    n = rng.standard_normal(4)
+    return np.array([x_m + spec.position_sd_m * n[0], y_m + spec.position_sd_m * n[1],
+                     float(wrap_angle(heading_rad + spec.heading_sd_rad * n[2])), speed_mps + spec.speed_sd_mps * n[3]])
+
+
+def ctrv_transition(x, dt_s):
+    """CTRV motion over ``dt_s``: an arc of constant speed and yaw rate."""
+    px, py, th, v, w = x
+    if abs(w) > _EPS_YAW:
+        th2 = th + w * dt_s
+        return np.array([px + v / w * (np.sin(th2) - np.sin(th)), py + v / w * (np.cos(th) - np.cos(th2)),
+                         th2, v, w])
+    # small yaw rate: the arc to second order in w (continuous with the branch above)
+    c, s, h = np.cos(th), np.sin(th), 0.5 * w * dt_s * dt_s
+    return np.array([px + v * (c * dt_s - s * h), py + v * (s * dt_s + c * h), th + w * dt_s, v, w])
+
+
+def ctrv_jacobian(x, dt_s):
+    """Jacobian of :func:`ctrv_transition` with respect to the state."""
+    _, _, th, v, w = x
+    F = np.eye(5)
+    if abs(w) > _EPS_YAW:
+        th2 = th + w * dt_s
+        s1, c1, s2, c2 = np.sin(th), np.cos(th), np.sin(th2), np.cos(th2)
+        F[0, 2] = v / w * (c2 - c1)
+        F[0, 3] = (s2 - s1) / w
+        F[0, 4] = v * dt_s * c2 / w - v / (w * w) * (s2 - s1)
+        F[1, 2] = v / w * (s2 - s1)
+        F[1, 3] = (c1 - c2) / w
+        F[1, 4] = v * dt_s * s2 / w - v / (w * w) * (c1 - c2)
+    else:
+        c, s = np.cos(th), np.sin(th)
+        F[0, 2], F[0, 3], F[0, 4] = -v * s * dt_s, c * dt_s, -0.5 * v * s * dt_s * dt_s
+        F[1, 2], F[1, 3], F[1, 4] = v * c * dt_s, s * dt_s, 0.5 * v * c * dt_s * dt_s
+    F[2, 4] = dt_s
+    return F
+
+
+def ctrv_noise_gain(x, dt_s):
+    """How a step's constant acceleration and yaw acceleration enter the state (5 x 2)."""
+    th = x[2]
+    h = 0.5 * dt_s * dt_s
+    return np.array([[h * np.cos(th), 0.0], [h * np.sin(th), 0.0], [0.0, h], [dt_s, 0.0], [0.0, dt_s]])
+
+
+def ctrv_process_noise(x, dt_s, accel_sd_mps2, yaw_accel_sd_radps2):
+    """Process noise ``Q = G diag(sa^2, sw^2) G^T`` for accelerations constant over the step."""
+    G = ctrv_noise_gain(x, dt_s)
+    return G @ np.diag([accel_sd_mps2 ** 2, yaw_accel_sd_radps2 ** 2]) @ G.T
+
+
+_H = np.hstack([np.eye(4), np.zeros((4, 1))])
+
+
+def _residual(z, hx):
+    y = z - hx
+    y[2] = wrap_angle(y[2])
+    return y
+
+
+class CTRVTracker(ExtendedKalmanFilter):
+    """filterpy's EKF with the CTRV model; initialised from the first observation.
+
+    Use :meth:`step` once per simulation step with that step's observation.
+    """
+
+    def __init__(self, z0, perception: PerceptionSpec, tracking: TrackingSpec):
+        super().__init__(dim_x=5, dim_z=4)
+        self.tracking = tracking
+        self.R = np.diag([perception.position_sd_m ** 2, perception.position_sd_m ** 2,
+                          perception.heading_sd_rad ** 2, perception.speed_sd_mps ** 2])
+        self.x = np.array([z0[0], z0[1], z0[2], z0[3], 0.0])
+        self.P = np.diag([*np.diag(self.R), tracking.initial_yaw_rate_sd_radps ** 2])
+        self._dt = None
+
+    def predict_x(self, u=0):
+        self.x = ctrv_transition(self.x, self._dt)
+
+    def predict_dt(self, dt_s: float) -> None:
+        """Propagate the state and covariance by ``dt_s`` (F is the Jacobian at the prior state)."""
+        self._dt = dt_s
+        self.F = ctrv_jacobian(self.x, dt_s)
+        self.Q = ctrv_process_noise(self.x, dt_s, self.tracking.accel_sd_mps2, self.tracking.yaw_accel_sd_radps2)
+        self.predict()
+        self.x[2] = float(wrap_angle(self.x[2]))
+
+    def correct(self, z) -> None:
+        self.update(np.asarray(z, dtype=float), lambda x: _H, lambda x: _H @ x, residual=_residual)
+        self.x[2] = float(wrap_angle(self.x[2]))
+
+    def step(self, z, dt_s: float) -> None:
+        """Predict over one step, then update with its observation ``z``."""
+        self.predict_dt(dt_s)
+        self.correct(z)
+
+    @property
+    def pose_mean(self) -> np.ndarray:
+        """``(x, y, heading)`` of the estimate."""
+        return self.x[:3].copy()
+
+    @property
+    def pose_cov(self) -> np.ndarray:
+        """3 x 3 covariance of ``(x, y, heading)``."""
+        return self.P[:3, :3].copy()
