@@ -2,26 +2,29 @@
 
     python benchmarks/bench_risk.py
 
-Prints microseconds per evaluation (median of repeats) for a 40-step horizon x 3 modes in one batched
+Prints microseconds per evaluation (fastest of 9 repeats) for a 40-step horizon x 3 modes in one batched
 call at three heading uncertainties, a single scalar call, and a vectorised 1000-sample Monte Carlo
 of the same cases (the cheapest sampling estimate, with RMSE ~0.015), with the ratio MC / exact.
 """
 
 from __future__ import annotations
 
-import statistics
 import time
 
 import numpy as np
 
 from lavqa_sumo.geometry import rectangles_overlap
+from lavqa_sumo.network import Path
+from lavqa_sumo.prediction import predict_mixture
 from lavqa_sumo.risk import collision_probability, collision_probability_batch
+from lavqa_sumo.tracking import CTRVTracker, PerceptionSpec, TrackingSpec, observe
 
 EGO_SIZE = (4.6, 1.9)
 OBSTACLE_SIZE = (4.5, 1.8)
 
 
-def timed(fn, repeats=7, number=50):
+def timed(fn, repeats=9, number=40):
+    """Seconds per call: the fastest of ``repeats`` runs (the least disturbed by a noisy machine)."""
     fn()
     runs = []
     for _ in range(repeats):
@@ -29,7 +32,7 @@ def timed(fn, repeats=7, number=50):
         for _ in range(number):
             fn()
         runs.append((time.perf_counter() - t) / number)
-    return statistics.median(runs)
+    return min(runs)
 
 
 def horizon_case(heading_sd, coupling):
@@ -48,14 +51,43 @@ def horizon_case(heading_sd, coupling):
     return ego, np.broadcast_to(ego, (3, 40, 3)), means, np.broadcast_to(cov, (3, 40, 3, 3))
 
 
+def tracked_case():
+    """As LICP uses it: an EKF that tracked an oncoming car for 2 s at 100 Hz (default noise), its
+    three-mode prediction (one mode per path of a junction ahead, here parallel) 0.4 s ahead over a
+    40-step horizon, against an ego merging into the car's lane: probabilities from 0 to near 1."""
+    rng = np.random.default_rng(0)
+    perception, tracking = PerceptionSpec(), TrackingSpec()
+    f = None
+    for k in range(200):
+        z = observe(40.0 - 0.12 * k, 1.6, np.pi, 12.0, perception, rng)
+        if f is None:
+            f = CTRVTracker(z, perception, tracking)
+        else:
+            f.step(z, 0.01)
+    paths = [Path.from_points(["L"], [(100.0, 1.6 + dy), (-100.0, 1.6 + dy)]) for dy in (0.0, -1.6, -3.2)]
+    t = 0.4 + np.arange(40) * 0.01
+    mix = predict_mixture(f.x, f.P, paths, t)
+    ego = np.column_stack([4.0 + 10.0 * t, np.linspace(-0.8, 0.4, 40), np.full(40, 0.1)])
+    return np.broadcast_to(ego, (3, 40, 3)), mix.means, mix.covs, float(np.sqrt(mix.covs[0, -1, 2, 2]))
+
+
 def mc_batch(ego, means, covs, n=1000, seed=0):
+    """Monte Carlo with n samples per evaluation and a lean separating-axis test (4 axes, projected radii)."""
     rng = np.random.default_rng(seed)
-    flat_m, flat_c = means.reshape(-1, 3), covs.reshape(-1, 3, 3)
-    flat_e = np.broadcast_to(ego, means.shape).reshape(-1, 3)
-    z = rng.standard_normal((flat_m.shape[0], n, 3))
-    chol = np.linalg.cholesky(flat_c)
-    samples = flat_m[:, None, :] + np.einsum("bij,bnj->bni", chol, z)
-    return rectangles_overlap(flat_e[:, None, :], EGO_SIZE, samples, OBSTACLE_SIZE).mean(axis=1)
+    m, c = means.reshape(-1, 3), covs.reshape(-1, 3, 3)
+    e = np.broadcast_to(ego, means.shape).reshape(-1, 3)
+    z = rng.standard_normal((m.shape[0], n, 3))
+    s = m[:, None, :] + np.einsum("bij,bnj->bni", np.linalg.cholesky(c), z)
+    tx, ty = s[..., 0] - e[:, None, 0], s[..., 1] - e[:, None, 1]
+    ae, ao = e[:, None, 2], s[..., 2]
+    (le, we), (lo, wo) = np.multiply(EGO_SIZE, 0.5), np.multiply(OBSTACLE_SIZE, 0.5)
+    ce, se, co, so = np.cos(ae), np.sin(ae), np.cos(ao), np.sin(ao)
+    cd, sd = np.abs(ce * co + se * so), np.abs(se * co - ce * so)  # |cos|, |sin| of the relative heading
+    sep = np.abs(tx * ce + ty * se) > le + lo * cd + wo * sd
+    sep |= np.abs(-tx * se + ty * ce) > we + lo * sd + wo * cd
+    sep |= np.abs(tx * co + ty * so) > lo + le * cd + we * sd
+    sep |= np.abs(-tx * so + ty * co) > wo + le * sd + we * cd
+    return (~sep).mean(axis=1)
 
 
 def main() -> int:
@@ -68,6 +100,11 @@ def main() -> int:
             exact = timed(lambda: collision_probability_batch(ego_b, EGO_SIZE, means, covs, OBSTACLE_SIZE)) / 120
             mc = timed(lambda: mc_batch(ego_b, means, covs), number=5) / 120
             print(f"{coupling:>15.1f} {sd:>17.2f} {exact * 1e6:>16.2f} {mc * 1e6:>17.2f} {mc / exact:>10.1f}x")
+    ego_b, means, covs, sd = tracked_case()
+    exact = timed(lambda: collision_probability_batch(ego_b, EGO_SIZE, means, covs, OBSTACLE_SIZE)) / 120
+    mc = timed(lambda: mc_batch(ego_b, means, covs), number=5) / 120
+    print(f"{'as in LICP':>15} {sd:>17.3f} {exact * 1e6:>16.2f} {mc * 1e6:>17.2f} {mc / exact:>10.1f}x"
+          "   (EKF after 2 s, 3-mode prediction 0.4 s ahead)")
     args = ((0.0, 0.0, 0.0), EGO_SIZE, (3.0, 1.0, 0.3), np.diag([1.0, 1.0, 0.01]), OBSTACLE_SIZE)
     scalar = timed(lambda: collision_probability(*args), number=500)
     print(f"single scalar call: {scalar * 1e6:.1f} us")

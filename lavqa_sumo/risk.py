@@ -10,7 +10,7 @@ up to a heading quadrature, following ../shared/notes/risk.md:
    octagon is exact: whiten the Gaussian (the octagon stays a convex polygon), fan it into triangles from
    the mean and sum each edge's closed-form term with Owen's T function (:func:`gaussian_polygon_mass`).
 3. **Heading.** The octagon depends on ``|cos phi|`` and ``|sin phi|``, so the integrand has kinks at
-   multiples of pi/2. The heading integral runs over mean +- 5 sd (mass outside 6e-7), split at the
+   multiples of pi/2. The heading integral runs over mean +- 4 sd (mass outside 6e-5), split at the
    kinks and into pieces as narrow as the integrand's variation needs, with Gauss-Legendre nodes per
    piece in probability space (``u = Phi(z)``); the position is conditioned on each node's heading when
    the covariance couples them.
@@ -39,8 +39,8 @@ __all__ = [
     "NODES_PER_PIECE",
 ]
 
-HEADING_SPAN_SD = 5.0
-"""Half-width of the heading integral in standard deviations (mass left out: 5.7e-7)."""
+HEADING_SPAN_SD = 4.0
+"""Half-width of the heading integral in standard deviations (mass left out, renormalised: 6.3e-5)."""
 NODES_PER_PIECE = 2
 """Gauss-Legendre nodes per smooth piece of the heading integral."""
 PIECE_WIDTH_PER_SCALE = 1.5
@@ -114,28 +114,34 @@ def _octagon(phi, le, we, lo, wo):
 def _edge_mass(wx, wy, prune=True):
     """Standard bivariate normal mass of the convex polygon with whitened vertices (N, V), summed by edge.
 
-    ``prune`` skips Owen's T for edges far from the mean (worth its indexing cost on large batches).
+    Fanning the polygon into triangles from the mean (the origin), each edge contributes
+    ``sign(h) [M(|h|, t2) - M(|h|, t1)]`` with ``M(h, t) = atan(t / h) / (2 pi) - T(h, t / h)``, ``h``
+    the signed distance of the origin from the edge's line and ``t1, t2`` the ends' positions along it
+    from the foot of the perpendicular. The angle terms sum to the winding number (1 if the mean is
+    inside, else 0), so ``mass = [inside] - sum_e sign(h) (T(|h|, t2/|h|) - T(|h|, t1/|h|))``; and
+    ``T(h, a) < exp(-h^2 / 2) / 4`` is below 1e-17 beyond ``h = 8.7``, so only edges near the mean
+    need Owen's T. ``prune`` skips the far ones (worth its indexing cost on large batches).
     """
-    dx = wx[:, _NEXT] - wx
-    dy = wy[:, _NEXT] - wy
+    nxt = _NEXT if wx.shape[1] == 8 else np.roll(np.arange(wx.shape[1]), -1)
+    dx = wx[:, nxt] - wx
+    dy = wy[:, nxt] - wy
     length = np.hypot(dx, dy)
     safe = length + 1e-300  # a zero-length edge gives u = 0, hence h = t = 0 and no contribution
     ux, uy = dx / safe, dy / safe
-    h = uy * wx - ux * wy  # signed distance of the mean (origin) from the edge's line, > 0 inside
-    t1 = ux * wx + uy * wy  # position of the edge's ends along it, from the foot of the perpendicular
+    h = uy * wx - ux * wy  # > 0: the mean is on the inner side of this edge
+    t1 = ux * wx + uy * wy
     t2 = t1 + length
+    inside = (h >= 0).all(axis=1)
     ah = np.maximum(np.abs(h), 1e-12)
-    # triangle (origin, foot, foot + t u): atan(t / h) / 2 pi - T(h, t / h), odd in t. The angle terms
-    # alone sum to the winding number; Owen's T matters only for edges near the mean (T(h, a) <
-    # exp(-h^2 / 2) / 4 is below 1e-17 beyond h = 8.7), so it is evaluated for those edges only.
-    term = np.arctan2(t2, ah) - np.arctan2(t1, ah)
+    sign = np.where(h >= 0, 1.0, -1.0)
     if prune:
         near = ah < _OWENS_T_RANGE
         hn = ah[near]
-        term[near] -= _TWO_PI * (owens_t(hn, t2[near] / hn) - owens_t(hn, t1[near] / hn))
+        corr = np.zeros_like(h)
+        corr[near] = sign[near] * (owens_t(hn, t2[near] / hn) - owens_t(hn, t1[near] / hn))
     else:
-        term -= _TWO_PI * (owens_t(ah, t2 / ah) - owens_t(ah, t1 / ah))
-    return (np.sign(h) * term).sum(axis=1) / _TWO_PI
+        corr = sign * (owens_t(ah, t2 / ah) - owens_t(ah, t1 / ah))
+    return inside - corr.sum(axis=1)
 
 
 def _whitened_mass(vx, vy, mx, my, cxx, cxy, cyy, prune=True):
@@ -173,9 +179,9 @@ def gaussian_polygon_mass(vertices, mean, cov):
 def _integrate(mu_phi, sd, scale, mx, my, kx, ky, cxx, cxy, cyy, le, we, lo, wo):
     """Collision probability per element from its ego-frame Gaussian (all arguments (B,) arrays).
 
-    The heading (relative to the ego, mean ``mu_phi``, sd ``sd``) is integrated over mean +- 5 sd, cut
-    at the kinks (multiples of pi/2) and into pieces no wider than ``PIECE_WIDTH_PER_SCALE * scale``
-    sd, where ``scale`` is how many heading sd change the integrand by about one conditional position
+    The heading (relative to the ego, mean ``mu_phi``, sd ``sd``) is integrated over mean +-
+    ``HEADING_SPAN_SD`` sd, cut at the kinks (multiples of pi/2), each segment between them cut into
+    equal pieces no wider than ``PIECE_WIDTH_PER_SCALE * scale`` sd, where ``scale`` is how many heading sd change the integrand by about one conditional position
     sd; each piece gets ``NODES_PER_PIECE`` Gauss-Legendre nodes in probability space ``u = Phi(z)``.
     Given a node's heading offset ``d`` the centre is N((mx + kx d, my + ky d), [[cxx, cxy], [cxy,
     cyy]]) and its mass on that heading's octagon is exact.
@@ -185,20 +191,25 @@ def _integrate(mu_phi, sd, scale, mx, my, kx, ky, cxx, cxy, cyy, le, we, lo, wo)
     exact = sd < _MIN_HEADING_SD
     sd1 = np.where(exact, 1.0, sd)
     width = np.where(exact, 2 * span, np.clip(PIECE_WIDTH_PER_SCALE * scale, MIN_PIECE_WIDTH_SD, 2 * span))
-    n_grid = np.ceil(2 * span / width).astype(np.int64)  # regular pieces
+    # hard breakpoints (in sd from the mean): the ends and the kinks between them, ascending
     j_lo = np.ceil((mu_phi - span * sd1) / _HALF_PI)
     j_hi = np.floor((mu_phi + span * sd1) / _HALF_PI)
     n_kink = np.where(exact, 0, np.maximum(j_hi - j_lo + 1, 0)).astype(np.int64)
-    counts = n_grid + 1 + n_kink  # breakpoints per element
+    counts = n_kink + 2
     elem = np.repeat(np.arange(b), counts)
     local = np.arange(elem.shape[0]) - np.repeat(np.cumsum(counts) - counts, counts)
-    g = n_grid[elem]
-    z = np.where(local <= g, np.minimum(-span + local * width[elem], span),
-                 ((j_lo[elem] + (local - g - 1)) * _HALF_PI - mu_phi[elem]) / sd1[elem])
-    z = z[np.lexsort((z, elem))]  # elem is already sorted, so it stays as it is
-    za, zb = z[:-1], z[1:]
-    keep = (elem[:-1] == elem[1:]) & (zb > za)
-    pe = elem[:-1][keep]
+    kink_z = ((j_lo[elem] + local - 1) * _HALF_PI - mu_phi[elem]) / sd1[elem]
+    hard = np.where(local == 0, -span, np.where(local == counts[elem] - 1, span, np.clip(kink_z, -span, span)))
+    # each segment between hard breakpoints is cut into equal pieces no wider than the element's width
+    same = elem[:-1] == elem[1:]
+    se, sa, sb = elem[:-1][same], hard[:-1][same], hard[1:][same]
+    m = np.ceil((sb - sa) / width[se]).astype(np.int64)
+    ps = np.repeat(np.arange(se.shape[0]), m)
+    i = np.arange(ps.shape[0]) - np.repeat(np.cumsum(m) - m, m)
+    step = (sb - sa)[ps] / m[ps]
+    za, zb = sa[ps] + i * step, sa[ps] + (i + 1) * step
+    keep = zb > za
+    pe = se[ps][keep]
     ua, ub = ndtr(za[keep]), ndtr(zb[keep])
     du = (ub - ua) / (ndtr(span) - ndtr(-span))
     u = (ua[:, None] + (ub - ua)[:, None] * (0.5 * (_GL_X + 1.0))).ravel()
@@ -336,13 +347,17 @@ def _integrate_one(mu_phi, sd, scale, mx, my, kx, ky, cxx, cxy, cyy, le, we, lo,
         w = np.ones(1)
     else:
         width = min(max(PIECE_WIDTH_PER_SCALE * scale, MIN_PIECE_WIDTH_SD), 2 * span)
-        n_grid = math.ceil(2 * span / width)
-        cuts = [-span + i * width for i in range(1, n_grid)]
+        hard = [-span]
         j = math.ceil((mu_phi - span * sd) / _HALF_PI)
         while j * _HALF_PI <= mu_phi + span * sd:
-            cuts.append((j * _HALF_PI - mu_phi) / sd)
+            hard.append(min(max((j * _HALF_PI - mu_phi) / sd, -span), span))
             j += 1
-        z = np.array([-span, *sorted(c for c in cuts if -span < c < span), span])
+        hard.append(span)
+        cuts = [hard[0]]
+        for a, b in zip(hard, hard[1:]):
+            m = math.ceil((b - a) / width)
+            cuts.extend(a + (i + 1) * (b - a) / m for i in range(m))
+        z = np.array([c for c, nxt in zip(cuts, cuts[1:] + [math.inf]) if nxt > c] if len(cuts) > 1 else cuts)
         u = ndtr(z)
         du = np.diff(u)
         un = u[:-1, None] + du[:, None] * (0.5 * (_GL_X + 1.0))

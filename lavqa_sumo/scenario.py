@@ -21,6 +21,8 @@ from functools import lru_cache
 from pathlib import Path
 
 from .config import InputError, Range, check, from_mapping, load_toml
+from .prediction import PredictionSpec
+from .tracking import PerceptionSpec, TrackingSpec
 
 __all__ = [
     "BUILTIN_SCENARIOS",
@@ -158,6 +160,9 @@ class ScenarioSpec:
     obstacle: ObstacleSpec = ObstacleSpec()
     maneuver: ManeuverSpec = ManeuverSpec()
     trial: TrialTiming = TrialTiming()
+    perception: PerceptionSpec = PerceptionSpec()
+    tracking: TrackingSpec = TrackingSpec()
+    prediction: PredictionSpec = PredictionSpec()
 
     def __post_init__(self):
         check(bool(self.name) and all(c.isalnum() or c in "_-." for c in self.name), "name",

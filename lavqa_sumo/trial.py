@@ -20,12 +20,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .control import EgoState, Limits, longitudinal_step
+from .control import EgoPlan, EgoState, Limits, longitudinal_step
 from .geometry import rectangles_distance, rectangles_overlap
+from .licp import LICPSpec, TrackedObstacle, latency_induced_collision_probability
 from .methods import make_method
 from .reference import ReferenceTrajectory, record_reference
 from .scenario import Scenario, StartConditions, draw_start_conditions
 from .simulator import EGO_ID, PlaceEgo, Simulator, TrialSetup, VehicleSpawn
+from .tracking import CTRVTracker, observe
 
 __all__ = ["TrialResult", "run_trial", "trial_seed", "reference_for", "OBSTACLE_ID", "STEP_S"]
 
@@ -77,11 +79,24 @@ class TrialResult:
     """(K,) bool: footprints overlap at that step."""
     distance_m: np.ndarray = field(repr=False)
     """(K,) footprint distance [m], NaN without obstacle."""
+    estimate: np.ndarray | None = field(default=None, repr=False)
+    """(K, 5) the EKF's state estimate per step (NaN before the obstacle is seen); with ``track``."""
+    estimate_cov: np.ndarray | None = field(default=None, repr=False)
+    """(K, 5, 5) its covariance."""
+    risk_taus_s: tuple = ()
+    licp: np.ndarray | None = field(default=None, repr=False)
+    """(K, len(risk_taus_s)) LICP(t, tau) per step and latency (NaN where not evaluated)."""
 
 
 def run_trial(simulator: Simulator, scenario: Scenario, *, method: str, latency_ms: float, trial: int,
-              seed: int, with_obstacle: bool = True, step_s: float = STEP_S) -> TrialResult:
-    """Run one closed-loop trial and judge it."""
+              seed: int, with_obstacle: bool = True, step_s: float = STEP_S, track: bool = False,
+              risk_taus_s: tuple = (), risk_every_steps: int = 1, licp_spec: LICPSpec | None = None) -> TrialResult:
+    """Run one closed-loop trial and judge it.
+
+    ``track``: observe the obstacle every step (seeded noise, ``scenario.spec.perception``) and track it
+    with the EKF; ``risk_taus_s``: also evaluate LICP(t, tau) for each tau [s] every
+    ``risk_every_steps`` steps (implies ``track``). Both are recorded in the result.
+    """
     rng = np.random.default_rng(seed)
     start = draw_start_conditions(scenario, rng)
     ref = reference_for(simulator, scenario, start.ego_depart_pos_m, start.ego_depart_speed_mps, step_s)
@@ -107,6 +122,21 @@ def run_trial(simulator: Simulator, scenario: Scenario, *, method: str, latency_
     completed_step = None
     nan3 = (np.nan, np.nan, np.nan)
     ego_size = obs_size = None
+    track = track or bool(risk_taus_s)
+    risk_taus_s = tuple(float(t) for t in risk_taus_s)
+    licp_spec = licp_spec or LICPSpec(step_s=step_s)
+    spec = scenario.spec
+    # perception noise has its own stream, so tracking never changes a trial's start conditions
+    obs_rng = np.random.default_rng(np.random.SeedSequence([int(seed), 1]))
+    graph = None
+    if risk_taus_s:
+        from .network import load_road_graph  # reads the network once per process
+
+        graph = load_road_graph(scenario.network)
+    tracker = None
+    est_rows, est_cov_rows, licp_rows = [], [], []
+    nan5, nan55, nan_tau = np.full(5, np.nan), np.full((5, 5), np.nan), np.full(len(risk_taus_s), np.nan)
+    plan = EgoPlan.CONTINUE
     sim = simulator.start(setup)
     try:
         world = sim.world()
@@ -118,6 +148,30 @@ def run_trial(simulator: Simulator, scenario: Scenario, *, method: str, latency_
             if obs is not None:
                 obs_size = obs.size
             obs_rows.append(obs.pose if obs is not None else nan3)
+            if track:
+                if obs is None:
+                    tracker = None
+                else:
+                    z = observe(obs.x_m, obs.y_m, obs.heading_rad, obs.speed_mps, spec.perception, obs_rng)
+                    if tracker is None:
+                        tracker = CTRVTracker(z, spec.perception, spec.tracking)
+                    else:
+                        tracker.step(z, step_s)
+                est_rows.append(tracker.x.copy() if tracker is not None else nan5)
+                est_cov_rows.append(tracker.P.copy() if tracker is not None else nan55)
+                row = nan_tau
+                if risk_taus_s and tracker is not None and k % risk_every_steps == 0:
+                    lane = graph.match(*tracker.x[:3])
+                    tracked = TrackedObstacle(tracker.x.copy(), tracker.P.copy(), obs.size,
+                                              graph.paths(lane) if lane else ())
+                    row = np.array([latency_induced_collision_probability(
+                        tau, ref, state, plan, limits, ego.size, [tracked], licp_spec, spec.prediction).value
+                        for tau in risk_taus_s])
+                elif risk_taus_s and tracker is not None:
+                    row = nan_tau
+                elif risk_taus_s:
+                    row = np.zeros(len(risk_taus_s))  # no obstacle in the network: no risk
+                licp_rows.append(row)
             sumo_hits.extend(c for c in world.collisions if EGO_ID in (c.collider, c.victim))
             if state.s_m >= ref.end_s_m - 1e-9:
                 completed_step = k
@@ -167,4 +221,11 @@ def run_trial(simulator: Simulator, scenario: Scenario, *, method: str, latency_
         "steps": len(ego_pose),
         "error": "",
     }
-    return TrialResult(row, start, ref, ego_pose, obstacle_pose, overlap, distance)
+    result = TrialResult(row, start, ref, ego_pose, obstacle_pose, overlap, distance)
+    if track:
+        result.estimate = np.asarray(est_rows)
+        result.estimate_cov = np.asarray(est_cov_rows)
+    if risk_taus_s:
+        result.risk_taus_s = risk_taus_s
+        result.licp = np.asarray(licp_rows).reshape(len(ego_pose), len(risk_taus_s))
+    return result

@@ -1,0 +1,122 @@
+"""Latency-induced collision probability, LICP (pure numpy).
+
+The paper's Definition "Latency-Induced Collision Probability":
+``P_c(t_d, x_0(t_d)) = E[ P_c(t_d) | x_0(t_d), x_i(t) ]`` with ``t_d = t + tau``: the ego's pose at the
+decision time follows the plan it is executing, and the obstacle's distribution at ``t_d`` comes from
+the tracker's state at ``t`` through the transition model (Eq. "lico-integral": the outer integral
+over the current state distribution, the inner over the transition). Here the inner and outer
+integrals are done together: the mixture prediction (:mod:`lavqa_sumo.prediction`) maps the
+tracker's Gaussian at ``t`` to a Gaussian mixture at ``t_d``, and :mod:`lavqa_sumo.risk` integrates
+the footprint overlap over it exactly.
+
+The risk of carrying on is evaluated over the planning horizon after ``t_d`` (default 40 steps of
+0.01 s, as in the paper): the ego continues its maneuver from its state at ``t_d``, the obstacle is
+predicted to each horizon step, and the per-step probabilities are combined by their **maximum**.
+Why the maximum: it is what the paper's perceived-risk curves show (a probability of the worst moment,
+not a sum); consecutive steps 10 ms apart share almost all of their uncertainty, so the union of the
+per-step events is barely larger than the largest, and a union bound (sum) would count the same
+collision 40 times over. The maximum is a lower bound of the probability of any collision over the
+horizon and equals it when one moment dominates.
+
+Several obstacles combine per step as the probability that any collides, ``1 - prod(1 - p_i)``
+(independent obstacles); ``closest_only`` keeps the paper's choice of the obstacle closest to the ego.
+With ``tau = 0`` LICP is the latency-agnostic risk that the paper's baseline operator perceives.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .config import check
+from .control import EgoPlan, EgoState, longitudinal_step
+from .prediction import PredictionSpec, predict_mixture
+from .risk import collision_probability_batch
+
+__all__ = ["LICPSpec", "TrackedObstacle", "LICPResult", "ego_poses_after", "licp_from_poses",
+           "latency_induced_collision_probability"]
+
+
+@dataclass(frozen=True)
+class LICPSpec:
+    """How LICP is evaluated."""
+
+    horizon_steps: int = 40
+    """Planning horizon after t_d, in steps (the paper: 40)."""
+    step_s: float = 0.01
+    closest_only: bool = False
+    """Only the obstacle closest to the ego now (the paper's choice); default: any obstacle."""
+
+    def __post_init__(self):
+        check(1 <= self.horizon_steps <= 10_000, "horizon_steps", "must be in [1, 10000]")
+        check(0 < self.step_s <= 1, "step_s", "must be in (0, 1]")
+
+
+@dataclass(frozen=True, eq=False)
+class TrackedObstacle:
+    """What the risk layer knows of an obstacle at time t: the tracker's state and the paths it can take."""
+
+    mean5: np.ndarray
+    """``(x, y, heading, speed, yaw_rate)`` estimate."""
+    cov5: np.ndarray
+    size: tuple[float, float]
+    """``(length_m, width_m)``."""
+    paths: tuple = ()
+
+
+@dataclass(frozen=True, eq=False)
+class LICPResult:
+    value: float
+    """LICP: the maximum over the horizon of the per-step collision probability."""
+    per_step: np.ndarray
+    """(H,) per-step probability (all obstacles combined)."""
+    ego_poses: np.ndarray
+    """(H, 3) ego poses from t_d on."""
+
+
+def ego_poses_after(reference, state: EgoState, plan: EgoPlan, limits, step_s: float, delay_steps: int,
+                    horizon_steps: int) -> np.ndarray:
+    """Ego poses (H, 3) at ``t_d = t + delay_steps * dt`` and the ``horizon_steps - 1`` steps after it.
+
+    Up to ``t_d`` the ego executes ``plan`` (what it is doing while the answer is on its way); from
+    ``t_d`` on it carries on with its maneuver (``EgoPlan.CONTINUE``): the risk being asked about.
+    """
+    for _ in range(delay_steps):
+        state = longitudinal_step(state, plan, reference, limits, step_s)
+    poses = np.empty((horizon_steps, 3))
+    for h in range(horizon_steps):
+        poses[h] = reference.pose_at(state.s_m)
+        state = longitudinal_step(state, EgoPlan.CONTINUE, reference, limits, step_s)
+    return poses
+
+
+def licp_from_poses(ego_poses, ego_size, obstacles, t0_s: float, spec: LICPSpec = LICPSpec(),
+                    prediction: PredictionSpec = PredictionSpec()) -> LICPResult:
+    """LICP for given ego poses at ``t0_s, t0_s + dt, ...`` after the tracker's time (``t0_s = tau``)."""
+    ego_poses = np.asarray(ego_poses, dtype=float)
+    h = ego_poses.shape[0]
+    t = t0_s + np.arange(h) * spec.step_s
+    if spec.closest_only and len(obstacles) > 1:
+        d = [np.hypot(o.mean5[0] - ego_poses[0, 0], o.mean5[1] - ego_poses[0, 1]) for o in obstacles]
+        obstacles = [obstacles[int(np.argmin(d))]]
+    none = np.ones(h)
+    for o in obstacles:
+        mix = predict_mixture(o.mean5, o.cov5, o.paths, t, prediction)
+        p = collision_probability_batch(ego_poses[None], ego_size, mix.means, mix.covs, o.size)  # (J, H)
+        none *= 1.0 - mix.weights @ p
+    per_step = np.clip(1.0 - none, 0.0, 1.0)
+    return LICPResult(float(per_step.max()) if h else 0.0, per_step, ego_poses)
+
+
+def latency_induced_collision_probability(tau_s: float, reference, ego_state: EgoState, plan: EgoPlan, limits,
+                                          ego_size, obstacles, spec: LICPSpec = LICPSpec(),
+                                          prediction: PredictionSpec = PredictionSpec()) -> LICPResult:
+    """``LICP(t, tau)`` (paper, Definition "Latency-Induced Collision Probability").
+
+    ``ego_state``/``plan``: the ego at time t and what it is executing; ``obstacles``: the tracker's
+    states at t (:class:`TrackedObstacle`). ``tau_s`` is rounded to whole steps.
+    """
+    delay = int(round(tau_s / spec.step_s))
+    poses = ego_poses_after(reference, ego_state, plan, limits, spec.step_s, delay, spec.horizon_steps)
+    return licp_from_poses(poses, ego_size, obstacles, delay * spec.step_s, spec, prediction)

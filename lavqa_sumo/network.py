@@ -1,0 +1,171 @@
+"""The road network as the prediction sees it: lane polylines and the paths a vehicle can take.
+
+Read once per network with sumolib (an edge of the package: files in, plain numpy data out). From each
+lane, one :class:`Path` per outgoing connection, through the junction's internal lanes to the next
+lane, then onwards (straight on where there is a choice) until the path is ``MIN_PATH_LENGTH_M``
+long; from an internal lane, the one path it is already on. :meth:`RoadGraph.match` map-matches an
+estimated pose to a lane (nearest lane whose direction agrees within 60 degrees), so the prediction
+uses the tracker's estimate, never SUMO's truth.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path as FsPath
+
+import numpy as np
+
+__all__ = ["Path", "RoadGraph", "load_road_graph", "MIN_PATH_LENGTH_M"]
+
+MIN_PATH_LENGTH_M = 200.0
+"""Paths are extended along the network to at least this length [m] (then straight on)."""
+_MAX_HEADING_MISMATCH_RAD = np.radians(60.0)
+
+
+@dataclass(frozen=True, eq=False)
+class Path:
+    """A polyline a vehicle can follow: lane ids, points (N, 2), arc length (N,), segment headings (N-1,)."""
+
+    lanes: tuple[str, ...]
+    points: np.ndarray
+    s_m: np.ndarray
+    heading_rad: np.ndarray
+    curvature_1pm: np.ndarray
+    """|curvature| at each vertex [1/m] (0 at the ends)."""
+
+    @staticmethod
+    def from_points(lanes, pts) -> "Path":
+        pts = np.asarray(pts, dtype=float)
+        keep = np.concatenate([[True], np.linalg.norm(np.diff(pts, axis=0), axis=1) > 1e-6])
+        pts = pts[keep]
+        seg = np.diff(pts, axis=0)
+        length = np.linalg.norm(seg, axis=1)
+        s = np.concatenate([[0.0], np.cumsum(length)])
+        heading = np.unwrap(np.arctan2(seg[:, 1], seg[:, 0]))
+        curv = np.zeros(len(pts))
+        if len(pts) > 2:
+            curv[1:-1] = np.abs(np.diff(heading)) / (0.5 * (length[:-1] + length[1:]))
+        return Path(tuple(lanes), pts, s, heading, curv)
+
+    @property
+    def length_m(self) -> float:
+        return float(self.s_m[-1])
+
+    def project(self, x: float, y: float) -> tuple[float, float, float]:
+        """Arc length, signed lateral offset (left positive) and path heading at the closest point."""
+        a = self.points[:-1]
+        d = np.diff(self.points, axis=0)
+        l2 = np.einsum("ij,ij->i", d, d)
+        t = np.clip(((x - a[:, 0]) * d[:, 0] + (y - a[:, 1]) * d[:, 1]) / l2, 0.0, 1.0)
+        px, py = a[:, 0] + t * d[:, 0], a[:, 1] + t * d[:, 1]
+        dist2 = (x - px) ** 2 + (y - py) ** 2
+        i = int(np.argmin(dist2))
+        h = self.heading_rad[i]
+        lateral = -(x - px[i]) * np.sin(h) + (y - py[i]) * np.cos(h)
+        return float(self.s_m[i] + t[i] * np.sqrt(l2[i])), float(lateral), float(h)
+
+    def at(self, s_m):
+        """Points (..., 2) and headings (...) at arc lengths ``s_m``; straight on beyond either end."""
+        s_m = np.asarray(s_m, dtype=float)
+        i = np.clip(np.searchsorted(self.s_m, s_m, side="right") - 1, 0, len(self.heading_rad) - 1)
+        h = self.heading_rad[i]
+        ds = s_m - self.s_m[i]
+        base = self.points[i]
+        return np.stack([base[..., 0] + ds * np.cos(h), base[..., 1] + ds * np.sin(h)], axis=-1), h
+
+    def max_curvature_ahead(self, s0_m: float, distance_m: float) -> float:
+        """Largest |curvature| of the vertices between ``s0_m`` and ``s0_m + distance_m`` [1/m]."""
+        m = (self.s_m >= s0_m) & (self.s_m <= s0_m + distance_m)
+        return float(self.curvature_1pm[m].max()) if m.any() else 0.0
+
+
+@dataclass(frozen=True, eq=False)
+class RoadGraph:
+    """Lanes and paths of one network."""
+
+    lane_ids: tuple[str, ...]
+    seg_a: np.ndarray
+    seg_d: np.ndarray
+    seg_lane: np.ndarray
+    seg_heading: np.ndarray
+    paths_from: dict
+
+    def match(self, x: float, y: float, heading_rad: float) -> str | None:
+        """The lane an estimated pose is on: nearest lane with a direction within 60 degrees."""
+        a, d = self.seg_a, self.seg_d
+        l2 = np.einsum("ij,ij->i", d, d)
+        t = np.clip(((x - a[:, 0]) * d[:, 0] + (y - a[:, 1]) * d[:, 1]) / l2, 0.0, 1.0)
+        dist2 = (x - a[:, 0] - t * d[:, 0]) ** 2 + (y - a[:, 1] - t * d[:, 1]) ** 2
+        mismatch = np.abs((heading_rad - self.seg_heading + np.pi) % (2 * np.pi) - np.pi)
+        dist2 = np.where(mismatch <= _MAX_HEADING_MISMATCH_RAD, dist2, np.inf)
+        i = int(np.argmin(dist2))
+        return None if not np.isfinite(dist2[i]) else self.lane_ids[self.seg_lane[i]]
+
+    def paths(self, lane_id: str) -> tuple[Path, ...]:
+        return self.paths_from.get(lane_id, ())
+
+
+def _chain_to_normal(net, conn):
+    """Lanes from a connection's via lane(s) to its destination lane."""
+    lanes = []
+    via = conn.getViaLaneID()
+    while via:
+        lanes.append(net.getLane(via))
+        nxt = lanes[-1].getOutgoing()
+        via = nxt[0].getViaLaneID() if nxt else ""
+    lanes.append(conn.getToLane())
+    return lanes
+
+
+def _extend(net, lanes):
+    total = sum(l.getLength() for l in lanes)
+    while total < MIN_PATH_LENGTH_M:
+        out = lanes[-1].getOutgoing()
+        if not out:
+            break
+        conn = next((c for c in out if c.getDirection() == "s"), out[0])
+        nxt = _chain_to_normal(net, conn)
+        if any(l in lanes for l in nxt):
+            break
+        lanes += nxt
+        total += sum(l.getLength() for l in nxt)
+    return lanes
+
+
+def _path(lanes) -> Path:
+    pts = [p for lane in lanes for p in lane.getShape()]
+    return Path.from_points([l.getID() for l in lanes], pts)
+
+
+@lru_cache(maxsize=16)
+def _load(path: str, mtime_ns: int) -> RoadGraph:
+    import sumolib  # at the edge: reading the file
+
+    net = sumolib.net.readNet(path, withInternal=True)
+    lanes = [l for e in net.getEdges(withInternal=True) for l in e.getLanes()]
+    paths_from = {}
+    for lane in lanes:
+        if lane.getID().startswith(":"):
+            out = lane.getOutgoing()
+            chains = [[lane] + _chain_to_normal(net, out[0])] if out else [[lane]]
+        else:
+            out = lane.getOutgoing()
+            chains = [[lane] + _chain_to_normal(net, c) for c in out] or [[lane]]
+        paths_from[lane.getID()] = tuple(_path(_extend(net, c)) for c in chains)
+    ids = tuple(l.getID() for l in lanes)
+    a, d, owner = [], [], []
+    for i, lane in enumerate(lanes):
+        pts = np.asarray(lane.getShape(), dtype=float)
+        a.append(pts[:-1])
+        d.append(np.diff(pts, axis=0))
+        owner.append(np.full(len(pts) - 1, i))
+    a, d, owner = np.concatenate(a), np.concatenate(d), np.concatenate(owner)
+    keep = np.einsum("ij,ij->i", d, d) > 1e-12
+    return RoadGraph(ids, a[keep], d[keep], owner[keep], np.arctan2(d[keep, 1], d[keep, 0]), paths_from)
+
+
+def load_road_graph(net_path) -> RoadGraph:
+    """The :class:`RoadGraph` of a ``.net.xml`` (cached per file and modification time)."""
+    p = FsPath(net_path).resolve()
+    return _load(str(p), p.stat().st_mtime_ns)

@@ -1,0 +1,134 @@
+"""Multi-modal motion prediction along the road network (pure numpy).
+
+The paper's Section "Motion Prediction": the obstacle's future pose is a Gaussian mixture
+``sum_j Psi_j N(mu_j(t), Sigma_j(t))`` (its state transition model, Eq. "predict"). Here the modes
+are the paths of :mod:`lavqa_sumo.network` that the obstacle can still take from the lane its estimate
+is map-matched to: one on a straight road, one per outgoing connection before a junction, one inside it.
+
+For each mode, from the tracker's mean and covariance at time t (:func:`predict_mixture`):
+
+* the estimate is projected onto the path: arc length ``s0``, lateral offset ``d0``; the position
+  covariance is rotated into the path's (along, across) frame;
+* the obstacle keeps its speed along the path with an unknown constant acceleration of sd
+  ``accel_sd_mps2``: ``s(t) = s0 + v t``, ``var_s(t) = var_s0 + 2 t cov(s0, v) + t^2 var_v +
+  accel_sd^2 t^4 / 4``; it keeps its lateral offset, ``var_d(t) = var_d0 + (lateral_sd_rate t)^2``;
+* the mean pose is the path point at ``s(t)`` moved ``d0`` to the left, heading along the path;
+  the heading variance is the estimate's plus ``(heading_sd_rate t)^2`` plus ``kappa^2 var_s(t)``
+  (the path's curvature turns along-path uncertainty into heading uncertainty);
+* mode weights: ``Psi_j ∝ exp(-0.5 (max(0, v^2 kappa_j - a_comfort) / a_sd)^2)``, with ``kappa_j``
+  the path's largest curvature in the next ``v * 3 s + 10 m``: an obstacle approaching too fast for a
+  path's tightest curve is unlikely to take it (a uniform prior otherwise). Weights sum to 1.
+
+Prediction over a horizon is one vectorised call over all its times.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .config import check
+
+__all__ = ["PredictionSpec", "Mixture", "predict_mixture"]
+
+
+@dataclass(frozen=True)
+class PredictionSpec:
+    """``[prediction]``: how the mixture's modes spread with time."""
+
+    accel_sd_mps2: float = 1.0
+    """Sd of the obstacle's unknown constant acceleration over the prediction [m/s^2]."""
+    lateral_sd_rate_mps: float = 0.2
+    """Growth of the lateral sd [m per s of prediction]."""
+    heading_sd_rate_radps: float = 0.05
+    """Growth of the heading sd [rad per s of prediction]."""
+    comfort_lateral_accel_mps2: float = 3.0
+    """Lateral acceleration a driver takes without hesitation [m/s^2] (mode weights)."""
+    lateral_accel_sd_mps2: float = 1.0
+    """How sharply a path's weight falls with the lateral acceleration beyond that [m/s^2]."""
+    lookahead_s: float = 3.0
+    """Time ahead over which a path's tightest curve is sought [s]."""
+
+    def __post_init__(self):
+        check(0 <= self.accel_sd_mps2 <= 20, "accel_sd_mps2", "must be in [0, 20]")
+        check(0 <= self.lateral_sd_rate_mps <= 10, "lateral_sd_rate_mps", "must be in [0, 10]")
+        check(0 <= self.heading_sd_rate_radps <= 2, "heading_sd_rate_radps", "must be in [0, 2]")
+        check(0 <= self.comfort_lateral_accel_mps2 <= 20, "comfort_lateral_accel_mps2", "must be in [0, 20]")
+        check(0 < self.lateral_accel_sd_mps2 <= 20, "lateral_accel_sd_mps2", "must be in (0, 20]")
+        check(0 < self.lookahead_s <= 30, "lookahead_s", "must be in (0, 30]")
+
+
+@dataclass(frozen=True, eq=False)
+class Mixture:
+    """A Gaussian mixture over ``(x, y, heading)`` at times ``t_s`` (T,).
+
+    ``weights`` (J,), ``means`` (J, T, 3), ``covs`` (J, T, 3, 3), ``paths`` (J,) the modes' paths.
+    """
+
+    t_s: np.ndarray
+    weights: np.ndarray
+    means: np.ndarray
+    covs: np.ndarray
+    paths: tuple
+
+
+def _straight_path_mode(mean5, cov5, t):
+    """No lane to follow: constant velocity along the estimated heading."""
+    x, y, th, v = mean5[:4]
+    c, s = np.cos(th), np.sin(th)
+    means = np.stack([x + v * t * c, y + v * t * s, np.full_like(t, th)], axis=-1)
+    J = np.zeros((len(t), 3, 5))
+    J[:, 0, 0] = J[:, 1, 1] = J[:, 2, 2] = 1.0
+    J[:, 0, 2], J[:, 1, 2] = -v * t * s, v * t * c
+    J[:, 0, 3], J[:, 1, 3] = t * c, t * s
+    J[:, 2, 4] = t
+    return means, J @ cov5 @ J.transpose(0, 2, 1)
+
+
+def predict_mixture(mean5, cov5, paths, t_s, spec: PredictionSpec = PredictionSpec()) -> Mixture:
+    """Predict the obstacle to times ``t_s`` (T,) after the estimate, one mode per path.
+
+    ``mean5``, ``cov5``: the tracker's ``(x, y, heading, speed, yaw_rate)`` mean and covariance.
+    ``paths``: :class:`lavqa_sumo.network.Path` objects the obstacle can take (none: one mode moving
+    straight on at constant velocity, with the tracker's covariance propagated linearly).
+    """
+    mean5 = np.asarray(mean5, dtype=float)
+    cov5 = np.asarray(cov5, dtype=float)
+    t = np.atleast_1d(np.asarray(t_s, dtype=float))
+    if not paths:
+        m, c = _straight_path_mode(mean5, cov5, t)
+        return Mixture(t, np.ones(1), m[None], c[None], ())
+    x, y, _, v = mean5[:4]
+    v = max(float(v), 0.0)
+    means, covs, logw = [], [], []
+    t2 = t * t
+    for path in paths:
+        s0, d0, h0 = path.project(x, y)
+        ch, sh = np.cos(h0), np.sin(h0)
+        R = np.array([[ch, sh], [-sh, ch]])  # world -> (along, across)
+        P = R @ cov5[:2, :2] @ R.T
+        c_sv = (R @ cov5[:2, 3])[0]
+        var_s = P[0, 0] + 2 * t * c_sv + t2 * cov5[3, 3] + spec.accel_sd_mps2 ** 2 * t2 * t2 / 4
+        var_d = P[1, 1] + (spec.lateral_sd_rate_mps * t) ** 2
+        c_sd = P[0, 1]
+        s = s0 + v * t
+        pts, h = path.at(s)
+        nx, ny = -np.sin(h), np.cos(h)
+        kappa = np.interp(s, path.s_m, path.curvature_1pm)
+        var_h = cov5[2, 2] + (spec.heading_sd_rate_radps * t) ** 2 + kappa * kappa * var_s
+        mean = np.stack([pts[:, 0] + d0 * nx, pts[:, 1] + d0 * ny, h], axis=-1)
+        c, sn = np.cos(h), np.sin(h)
+        cov = np.zeros((len(t), 3, 3))
+        cov[:, 0, 0] = c * c * var_s - 2 * c * sn * c_sd + sn * sn * var_d
+        cov[:, 1, 1] = sn * sn * var_s + 2 * c * sn * c_sd + c * c * var_d
+        cov[:, 0, 1] = cov[:, 1, 0] = c * sn * (var_s - var_d) + (c * c - sn * sn) * c_sd
+        cov[:, 2, 2] = var_h
+        means.append(mean)
+        covs.append(cov)
+        k_max = path.max_curvature_ahead(s0, v * spec.lookahead_s + 10.0)
+        excess = max(0.0, v * v * k_max - spec.comfort_lateral_accel_mps2) / spec.lateral_accel_sd_mps2
+        logw.append(-0.5 * excess * excess)
+    logw = np.array(logw)
+    w = np.exp(logw - logw.max())
+    return Mixture(t, w / w.sum(), np.stack(means), np.stack(covs), tuple(paths))
