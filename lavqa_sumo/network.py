@@ -23,6 +23,14 @@ MIN_PATH_LENGTH_M = 200.0
 _MAX_HEADING_MISMATCH_RAD = np.radians(60.0)
 
 
+def _closest_on_segments(a, d, x, y):
+    """For segments ``a -> a + d`` (S, 2): the parameter t in [0, 1] of the closest point to (x, y) and
+    the squared distance to it."""
+    l2 = np.maximum(np.einsum("ij,ij->i", d, d), 1e-24)
+    t = np.clip(((x - a[:, 0]) * d[:, 0] + (y - a[:, 1]) * d[:, 1]) / l2, 0.0, 1.0)
+    return t, (x - a[:, 0] - t * d[:, 0]) ** 2 + (y - a[:, 1] - t * d[:, 1]) ** 2
+
+
 @dataclass(frozen=True, eq=False)
 class Path:
     """A polyline a vehicle can follow: lane ids, points (N, 2), arc length (N,), segment headings (N-1,)."""
@@ -56,14 +64,12 @@ class Path:
         """Arc length, signed lateral offset (left positive) and path heading at the closest point."""
         a = self.points[:-1]
         d = np.diff(self.points, axis=0)
-        l2 = np.einsum("ij,ij->i", d, d)
-        t = np.clip(((x - a[:, 0]) * d[:, 0] + (y - a[:, 1]) * d[:, 1]) / l2, 0.0, 1.0)
-        px, py = a[:, 0] + t * d[:, 0], a[:, 1] + t * d[:, 1]
-        dist2 = (x - px) ** 2 + (y - py) ** 2
+        t, dist2 = _closest_on_segments(a, d, x, y)
         i = int(np.argmin(dist2))
+        px, py = a[i, 0] + t[i] * d[i, 0], a[i, 1] + t[i] * d[i, 1]
         h = self.heading_rad[i]
-        lateral = -(x - px[i]) * np.sin(h) + (y - py[i]) * np.cos(h)
-        return float(self.s_m[i] + t[i] * np.sqrt(l2[i])), float(lateral), float(h)
+        lateral = -(x - px) * np.sin(h) + (y - py) * np.cos(h)
+        return float(self.s_m[i] + t[i] * (self.s_m[i + 1] - self.s_m[i])), float(lateral), float(h)
 
     def at(self, s_m):
         """Points (..., 2) and headings (...) at arc lengths ``s_m``; straight on beyond either end."""
@@ -93,10 +99,7 @@ class RoadGraph:
 
     def match(self, x: float, y: float, heading_rad: float) -> str | None:
         """The lane an estimated pose is on: nearest lane with a direction within 60 degrees."""
-        a, d = self.seg_a, self.seg_d
-        l2 = np.einsum("ij,ij->i", d, d)
-        t = np.clip(((x - a[:, 0]) * d[:, 0] + (y - a[:, 1]) * d[:, 1]) / l2, 0.0, 1.0)
-        dist2 = (x - a[:, 0] - t * d[:, 0]) ** 2 + (y - a[:, 1] - t * d[:, 1]) ** 2
+        _, dist2 = _closest_on_segments(self.seg_a, self.seg_d, x, y)
         mismatch = np.abs((heading_rad - self.seg_heading + np.pi) % (2 * np.pi) - np.pi)
         dist2 = np.where(mismatch <= _MAX_HEADING_MISMATCH_RAD, dist2, np.inf)
         i = int(np.argmin(dist2))
