@@ -125,22 +125,21 @@ def _edge_mass(wx, wy, prune=True):
     nxt = _NEXT if wx.shape[1] == 8 else np.roll(np.arange(wx.shape[1]), -1)
     dx = wx[:, nxt] - wx
     dy = wy[:, nxt] - wy
-    length = np.hypot(dx, dy)
-    safe = length + 1e-300  # a zero-length edge gives u = 0, hence h = t = 0 and no contribution
-    ux, uy = dx / safe, dy / safe
-    h = uy * wx - ux * wy  # > 0: the mean is on the inner side of this edge
-    t1 = ux * wx + uy * wy
-    t2 = t1 + length
-    inside = (h >= 0).all(axis=1)
-    ah = np.maximum(np.abs(h), 1e-12)
-    sign = np.where(h >= 0, 1.0, -1.0)
+    length = np.sqrt(dx * dx + dy * dy)
+    inv = 1.0 / (length + 1e-300)  # a zero-length edge gives u = 0, hence h = t = 0 and no contribution
+    h = (dy * wx - dx * wy) * inv  # > 0: the mean is on the inner side of this edge
+    t1 = (dx * wx + dy * wy) * inv
+    inside = h.min(axis=1) >= 0
     if prune:
-        near = ah < _OWENS_T_RANGE
-        hn = ah[near]
-        corr = np.zeros_like(h)
-        corr[near] = sign[near] * (owens_t(hn, t2[near] / hn) - owens_t(hn, t1[near] / hn))
-    else:
-        corr = sign * (owens_t(ah, t2 / ah) - owens_t(ah, t1 / ah))
+        rows, cols = np.nonzero(np.abs(h) < _OWENS_T_RANGE)
+        hs = h[rows, cols]
+        ah = np.maximum(np.abs(hs), 1e-12)
+        a1 = t1[rows, cols] / ah
+        a2 = a1 + length[rows, cols] / ah
+        corr = np.copysign(1.0, hs) * (owens_t(ah, a2) - owens_t(ah, a1))
+        return inside - np.bincount(rows, weights=corr, minlength=h.shape[0])
+    ah = np.maximum(np.abs(h), 1e-12)
+    corr = np.copysign(1.0, h) * (owens_t(ah, (t1 + length) / ah) - owens_t(ah, t1 / ah))
     return inside - corr.sum(axis=1)
 
 
