@@ -71,6 +71,9 @@ def test_user_file_with_relative_paths(scenario_dir):
     (("network = \"merge.net.xml\"", "network = \"missing.net.xml\""), "network: file not found"),
     (("name = \"my_merge\"\n", ""), "name: required key is missing"),
     (("[maneuver]", "[maneuver]\nduration_s = 0"), "maneuver.duration_s: must be in (0, 30]"),
+    (("[maneuver]", "[perception]\nposition_sd_m = -1.0\n[maneuver]"), "perception.position_sd_m: must be in (0, 10]"),
+    (("[maneuver]", "[tracking]\nyaw_accel_sd = 1.0\n[maneuver]"), "tracking.yaw_accel_sd: unknown key"),
+    (("[maneuver]", "[prediction]\nlookahead_s = 0\n[maneuver]"), "prediction.lookahead_s: must be in (0, 30]"),
 ])
 def test_bad_scenario_is_one_clear_line(scenario_dir, change, expected):
     old, new = change
