@@ -159,18 +159,16 @@ def run_trial(simulator: Simulator, scenario: Scenario, *, method: str, latency_
                         tracker.step(z, step_s)
                 est_rows.append(tracker.x.copy() if tracker is not None else nan5)
                 est_cov_rows.append(tracker.P.copy() if tracker is not None else nan55)
-                row = nan_tau
-                if risk_taus_s and tracker is not None and k % risk_every_steps == 0:
+                row = nan_tau  # not evaluated at this step
+                if risk_taus_s and tracker is None:
+                    row = np.zeros(len(risk_taus_s))  # no obstacle in the network: no risk
+                elif risk_taus_s and k % risk_every_steps == 0:
                     lane = graph.match(*tracker.x[:3])
                     tracked = TrackedObstacle(tracker.x.copy(), tracker.P.copy(), obs.size,
                                               graph.paths(lane) if lane else ())
                     row = np.array([latency_induced_collision_probability(
                         tau, ref, state, plan, limits, ego.size, [tracked], licp_spec, spec.prediction).value
                         for tau in risk_taus_s])
-                elif risk_taus_s and tracker is not None:
-                    row = nan_tau
-                elif risk_taus_s:
-                    row = np.zeros(len(risk_taus_s))  # no obstacle in the network: no risk
                 licp_rows.append(row)
             sumo_hits.extend(c for c in world.collisions if EGO_ID in (c.collider, c.victim))
             if state.s_m >= ref.end_s_m - 1e-9:
