@@ -81,14 +81,28 @@ def ego_poses_after(reference, state: EgoState, plan: EgoPlan, limits, step_s: f
 
     Up to ``t_d`` the ego executes ``plan`` (what it is doing while the answer is on its way); from
     ``t_d`` on it carries on with its maneuver (``EgoPlan.CONTINUE``): the risk being asked about.
+    When the ego is on its reference and carrying on anyway, the arc lengths are read off the
+    reference (:meth:`~lavqa_sumo.reference.ReferenceTrajectory.continue_from`) instead of stepping.
     """
-    for _ in range(delay_steps):
-        state = longitudinal_step(state, plan, reference, limits, step_s)
-    poses = np.empty((horizon_steps, 3))
-    for h in range(horizon_steps):
-        poses[h] = reference.pose_at(state.s_m)
-        state = longitudinal_step(state, EgoPlan.CONTINUE, reference, limits, step_s)
-    return poses
+    s_list = None
+    if (plan.stop_s_m is None or delay_steps == 0) and abs(step_s - reference.step_s) < 1e-12:
+        ahead = reference.continue_from(state.s_m, state.v_mps, delay_steps + horizon_steps - 1)
+        if ahead is not None:  # and the recording keeps within the limits the controller applies
+            speeds = np.diff(np.concatenate([[state.s_m], ahead])) / step_s
+            dv = np.diff(np.concatenate([[state.v_mps], speeds]))
+            if not (np.all(dv <= limits.accel_mps2 * step_s * (1 + 1e-6) + 1e-6)
+                    and np.all(dv >= -limits.emergency_decel_mps2 * step_s * (1 + 1e-6) - 1e-6)):
+                ahead = None
+        if ahead is not None:
+            s_list = np.concatenate([[state.s_m], ahead])[delay_steps:]
+    if s_list is None:
+        for _ in range(delay_steps):
+            state = longitudinal_step(state, plan, reference, limits, step_s)
+        s_list = np.empty(horizon_steps)
+        for h in range(horizon_steps):
+            s_list[h] = state.s_m
+            state = longitudinal_step(state, EgoPlan.CONTINUE, reference, limits, step_s)
+    return reference.poses_at(s_list)
 
 
 def licp_from_poses(ego_poses, ego_size, obstacles, t0_s: float, spec: LICPSpec = LICPSpec(),

@@ -78,6 +78,35 @@ class ReferenceTrajectory:
         p = self.pose[i] + f * (self.pose[i + 1] - self.pose[i])
         return (float(p[0]), float(p[1]), float(p[2]))
 
+    def poses_at(self, s_m) -> np.ndarray:
+        """:meth:`pose_at` for an array of arc lengths: (N, 3), the same interpolation, vectorised."""
+        q = np.asarray(s_m, dtype=float)
+        s = self.s_m
+        i = np.clip(np.searchsorted(s, q, side="right") - 1, 0, len(s) - 2)
+        ds = s[i + 1] - s[i]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            f = np.where(ds <= 0, 0.0, np.clip((q - s[i]) / np.where(ds <= 0, 1.0, ds), 0.0, 1.0))
+        return self.pose[i] + f[:, None] * (self.pose[i + 1] - self.pose[i])
+
+    def continue_from(self, s_m: float, v_mps: float, n_steps: int, tol: float = 1e-9) -> np.ndarray | None:
+        """Arc lengths after 1..n steps of following the reference from a state on it, else ``None``.
+
+        A state is on the reference when its arc length and speed match a recorded step (within
+        ``tol``); then following the reference (``EgoPlan.CONTINUE``) reproduces the recording, and past
+        its end the ego keeps the last speed. This is what :func:`lavqa_sumo.control.longitudinal_step`
+        computes step by step (a test checks it), without the Python loop.
+        """
+        s, v = self.s_m, self.speed_mps
+        # the last recorded step at this arc length, as target_speed reads it (a standstill repeats s)
+        i = int(np.searchsorted(s, s_m, side="right")) - 1
+        if i < 0 or abs(s[i] - s_m) > tol or abs(v[i] - v_mps) > tol:
+            return None
+        ahead = s[i + 1:i + 1 + n_steps]
+        if len(ahead) < n_steps:
+            extra = n_steps - len(ahead)
+            ahead = np.concatenate([ahead, s[-1] + v[-1] * self.step_s * np.arange(1, extra + 1)])
+        return ahead + (s_m - s[i])
+
     def target_speed(self, s_m: float) -> float:
         """The reference's speed on the step after the one at arc length ``s_m`` [m/s].
 

@@ -116,6 +116,9 @@ class ManeuverSpec:
     kind: str = "turn"
     question: str = "Should I proceed?"
     """The paper's name for the situation ("Should I merge?")."""
+    situation: str = ""
+    """Which visual-question template the ego asks with (``merge``, ``right_turn``, ``left_turn``,
+    ``generic``; :data:`lavqa_sumo.vqa.TEMPLATES`); empty: ``merge`` for a lane change, else ``generic``."""
     edge: str | None = None
     pos_m: float | None = None
     lane_offset: int = 1
@@ -134,6 +137,10 @@ class ManeuverSpec:
         else:
             check(self.edge is None and self.pos_m is None, "edge", "only for kind = \"lane_change\"")
         check(0 < self.duration_s <= 30, "duration_s", "must be in (0, 30]")
+        from .vqa import TEMPLATES
+
+        check(self.situation == "" or self.situation in TEMPLATES, "situation",
+              f"must be one of {', '.join(TEMPLATES)} (or empty), got {self.situation!r}")
         check(0 <= self.post_maneuver_s <= 60, "post_maneuver_s", "must be in [0, 60]")
 
 
@@ -185,6 +192,8 @@ class VehicleType:
     decel_mps2: float
     emergency_decel_mps2: float
     color: str
+    vclass: str = "passenger"
+    """SUMO's ``vClass`` (names the vehicle in a visual question: "red car")."""
 
 
 @dataclass(frozen=True)
@@ -302,6 +311,7 @@ def _vehicle_type(elem: ET.Element, path: Path) -> VehicleType:
         decel_mps2=decel,
         emergency_decel_mps2=max(num("emergencyDecel", 9.0), decel),
         color=elem.get("color", "yellow"),
+        vclass=elem.get("vClass", "passenger"),
     )
 
 

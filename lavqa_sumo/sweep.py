@@ -28,7 +28,7 @@ from pathlib import Path
 
 from . import __version__
 from .config import FieldError, InputError, check, from_mapping, load_toml
-from .methods import METHODS
+from .methods import METHODS, OPERATOR_METHODS, OperatorSpec
 from .progress import Progress
 from .scenario import BUILTIN_SCENARIOS, Scenario, load_scenario, scenario_summary
 from .stats import wilson_interval
@@ -45,7 +45,7 @@ class SweepConfig:
     """Built-in scenario names or paths of scenario files."""
     latency_ms: tuple[float, ...] = (200.0, 300.0, 400.0)
     """Decision latencies tau [ms]."""
-    methods: tuple[str, ...] = ("proceed",)
+    methods: tuple[str, ...] = ("proceed", "baseline", "lavqa", "zero_latency")
     trials: int = 100
     """Trials per scenario, latency and method."""
     seed: int = 2026
@@ -55,6 +55,8 @@ class SweepConfig:
     obstacle: bool = True
     """False runs every trial without the obstacle (a control: nothing may collide)."""
     step_s: float = 0.01
+    operator: OperatorSpec = OperatorSpec()
+    """Table ``[sweep.operator]``: lambda, the LICP horizon and the question trigger."""
 
     def __post_init__(self):
         check(len(self.scenarios) > 0, "scenarios", "must not be empty")
@@ -73,9 +75,19 @@ class SweepConfig:
         check(self.step_s == 0.01, "step_s", "only 0.01 s (100 Hz, as in the paper) is supported")
 
 
+LATENCY_FREE_METHODS = ("proceed", "zero_latency")
+"""Methods whose trials do not depend on the latency (no operator; an operator with tau = 0): run once
+per trial, their row is repeated for every latency of the sweep (a test checks it equals running it at
+each latency)."""
+
+
 @dataclass(frozen=True)
 class Task:
-    """One trial to run; the key ``(scenario, method, latency_ms, trial)`` is unique in a sweep."""
+    """One trial to run; the key ``(scenario, method, latency_ms, trial)`` is unique in a sweep.
+
+    ``latencies_ms``: the rows of ``trials.csv`` this run stands for (all the sweep's latencies for a
+    method in :data:`LATENCY_FREE_METHODS`, else just ``latency_ms``).
+    """
 
     scenario: Scenario
     method: str
@@ -84,6 +96,8 @@ class Task:
     seed: int
     obstacle: bool
     step_s: float
+    operator: OperatorSpec = OperatorSpec()
+    latencies_ms: tuple[float, ...] = ()
 
 
 def build_tasks(config: SweepConfig, scenarios: list[Scenario]) -> list[Task]:
@@ -94,17 +108,23 @@ def build_tasks(config: SweepConfig, scenarios: list[Scenario]) -> list[Task]:
     for sc in scenarios:
         for i in range(config.trials):
             seed = trial_seed(config.seed, sc.name, i)
-            for lat in config.latency_ms:
+            lats = tuple(float(v) for v in config.latency_ms)
+            for lat in lats:
                 for m in config.methods:
-                    tasks.append(Task(sc, m, float(lat), i, seed, config.obstacle, config.step_s))
+                    if m in LATENCY_FREE_METHODS:
+                        if lat == lats[0]:
+                            tasks.append(Task(sc, m, lat, i, seed, config.obstacle, config.step_s, config.operator, lats))
+                    else:
+                        tasks.append(Task(sc, m, lat, i, seed, config.obstacle, config.step_s, config.operator, (lat,)))
     return tasks
 
 
 _SIMULATOR = None
 
 
-def run_task(task: Task) -> dict:
-    """Run one trial in this process; any failure becomes a row with ``error`` set (never an exception)."""
+def run_task(task: Task) -> list[dict]:
+    """Run one trial in this process: its rows (one per latency it stands for); a failure becomes rows
+    with ``error`` set (never an exception)."""
     global _SIMULATOR
     from .trial import run_trial
 
@@ -113,11 +133,13 @@ def run_task(task: Task) -> dict:
             from .sumo_backend import SumoSimulator
 
             _SIMULATOR = SumoSimulator()
-        return run_trial(_SIMULATOR, task.scenario, method=task.method, latency_ms=task.latency_ms,
-                         trial=task.trial, seed=task.seed, with_obstacle=task.obstacle, step_s=task.step_s).row
+        row = run_trial(_SIMULATOR, task.scenario, method=task.method, latency_ms=task.latency_ms,
+                        trial=task.trial, seed=task.seed, with_obstacle=task.obstacle, step_s=task.step_s,
+                        operator=task.operator).row
     except Exception as exc:  # the row records it; the sweep goes on
-        return {"scenario": task.scenario.name, "method": task.method, "latency_ms": task.latency_ms,
-                "trial": task.trial, "seed": task.seed, "error": f"{type(exc).__name__}: {exc}"}
+        row = {"scenario": task.scenario.name, "method": task.method, "latency_ms": task.latency_ms,
+               "trial": task.trial, "seed": task.seed, "error": f"{type(exc).__name__}: {exc}"}
+    return [{**row, "latency_ms": float(lat)} for lat in (task.latencies_ms or (task.latency_ms,))]
 
 
 def summarise(trials):
@@ -141,7 +163,9 @@ def summarise(trials):
             "mean_time_to_complete_s": float(good["time_to_complete_s"].mean()) if n else float("nan"),
             "mean_min_distance_m": float(good["min_distance_m"].mean()) if n else float("nan"),
         })
-    return pd.DataFrame(rows)
+    from .report import add_reduction_ratio
+
+    return add_reduction_ratio(pd.DataFrame(rows))
 
 
 def _versions() -> dict:
@@ -181,6 +205,10 @@ def _parser() -> argparse.ArgumentParser:
                    help=f"methods, of: {', '.join(METHODS)} (default: {' '.join(d.methods)})")
     g.add_argument("--trials", type=int, help=f"trials per scenario, latency and method (default: {d.trials})")
     g.add_argument("--seed", type=int, help=f"base seed (default: {d.seed})")
+    g.add_argument("--lambda", dest="risk_threshold", type=float, metavar="P",
+                   help=f"the operator's risk threshold lambda (default: {d.operator.risk_threshold:g})")
+    g.add_argument("--horizon-s", type=float, metavar="S",
+                   help=f"LICP planning horizon after the answer takes effect (default: {d.operator.horizon_s:g} s)")
     g.add_argument("--no-obstacle", action="store_true",
                    help="control run: every trial without its obstacle (nothing may collide)")
     g = p.add_argument_group("how to run it")
@@ -220,19 +248,26 @@ def _config_from_args(args) -> SweepConfig:
             overrides[key] = getattr(args, key)
     if args.no_obstacle:
         overrides["obstacle"] = False
+    op = {k: getattr(args, k) for k in ("risk_threshold", "horizon_s") if getattr(args, k) is not None}
     try:
+        if op:
+            overrides["operator"] = dataclasses.replace(cfg.operator, **op)
         return dataclasses.replace(cfg, **overrides)
     except FieldError as exc:
-        flag = {"latency_ms": "--latency-ms", "scenarios": "--scenario"}.get(exc.key, f"--{exc.key}")
+        flag = {"latency_ms": "--latency-ms", "scenarios": "--scenario", "risk_threshold": "--lambda",
+                "horizon_s": "--horizon-s"}.get(exc.key, f"--{exc.key}")
         raise InputError(f"{flag}: {exc.problem}") from None
 
 
 def _print_summary(summary, stream) -> None:
+    from .report import format_ratio
+
     cols = ["scenario", "latency_ms", "method", "trials", "collisions", "collision_rate", "ci_low", "ci_high",
-            "completion_rate"]
+            "reduction_ratio", "completion_rate"]
     table = summary[cols].copy()
     for c in ("collision_rate", "ci_low", "ci_high", "completion_rate"):
         table[c] = table[c].map(lambda v: f"{v:.1%}")
+    table["reduction_ratio"] = table["reduction_ratio"].map(format_ratio)
     stream.write(table.to_string(index=False) + "\n")
 
 
@@ -271,16 +306,16 @@ def main(argv: list[str] | None = None) -> int:
 
     progress = Progress(len(tasks), enabled=not args.quiet)
     rows = []
-    per_trial = len(config.latency_ms) * len(config.methods)
+    per_trial = max(1, len(tasks) // max(1, len(scenarios) * config.trials))
     if workers == 1:
         for t in tasks:
-            rows.append(run_task(t))
+            rows.extend(run_task(t))
             progress.update()
     else:
         ctx = multiprocessing.get_context("spawn")
         with ctx.Pool(workers) as pool:
-            for row in pool.imap(run_task, tasks, chunksize=per_trial):
-                rows.append(row)
+            for got in pool.imap(run_task, tasks, chunksize=per_trial):
+                rows.extend(got)
                 progress.update()
     progress.close()
 
@@ -296,9 +331,17 @@ def main(argv: list[str] | None = None) -> int:
     _atomic_write(out / "trials.csv", trials.to_csv(index=False))
     summary = summarise(trials)
     _atomic_write(out / "summary.csv", summary.to_csv(index=False))
+    from .report import plot_collision_rates, summary_markdown
+
+    _atomic_write(out / "summary.md", summary_markdown(summary) + "\n")
+    png = out / "collision_rate_vs_latency.png"
+    tmp_png = out / f".{png.name}.tmp{os.getpid()}.png"
+    plot_collision_rates(summary, tmp_png)
+    os.replace(tmp_png, png)
     if not args.quiet:
         _print_summary(summary, sys.stdout)
-        print(f"wrote {out / 'trials.csv'}, {out / 'summary.csv'}, {out / 'config.json'}")
+        print(f"wrote {out / 'trials.csv'}, {out / 'summary.csv'}, {out / 'summary.md'}, {png.name}, "
+              f"{out / 'config.json'}")
     failed = int((trials["error"] != "").sum())
     if failed:
         first = trials.loc[trials["error"] != "", "error"].iloc[0]

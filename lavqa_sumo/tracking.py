@@ -154,6 +154,26 @@ class CTRVTracker(ExtendedKalmanFilter):
         self.x[2] = float(wrap_angle(self.x[2]))
 
     def correct(self, z) -> None:
+        """filterpy's ``update`` (Joseph form) for the linear observation ``z = H x``, ``H = [I4 0]``.
+
+        The same arithmetic as ``ExtendedKalmanFilter.update`` with ``HJacobian = H`` (a test checks
+        it), written out for the constant ``H``: 4 x 4 inverse by numpy instead of scipy's checked one,
+        about 4x faster, and this runs every step.
+        """
+        P = self.P
+        PHT = P[:, :4]
+        S = P[:4, :4] + self.R
+        K = PHT @ np.linalg.inv(S)
+        y = _residual(np.asarray(z, dtype=float), self.x[:4])
+        self.x = self.x + K @ y
+        I_KH = self._I.copy()
+        I_KH[:, :4] -= K
+        self.P = I_KH @ P @ I_KH.T + K @ self.R @ K.T
+        self.S, self.K, self.y, self.z = S, K, y, np.asarray(z, dtype=float).copy()
+        self.x[2] = float(wrap_angle(self.x[2]))
+
+    def correct_filterpy(self, z) -> None:
+        """The same update through filterpy's generic ``update`` (the reference for :meth:`correct`)."""
         self.update(np.asarray(z, dtype=float), lambda x: _H, lambda x: _H @ x, residual=_residual)
         self.x[2] = float(wrap_angle(self.x[2]))
 

@@ -4,8 +4,10 @@ The loop is plain Python over the :mod:`lavqa_sumo.simulator` boundary, with int
 
 1. draw the start conditions from the trial's ``numpy.random.Generator``;
 2. fetch (or record) the ego's reference trajectory for its start condition;
-3. each step: read the world, ask the method for a plan, advance the longitudinal controller, command
-   the ego to the reference pose at its new arc length, step the simulator;
+3. each step: read the world, (for the operator methods) observe and track the obstacle and hand the
+   method a :class:`~lavqa_sumo.methods.Scene` with LICP on demand, ask the method for a plan, advance
+   the longitudinal controller, command the ego to the reference pose at its new arc length, step the
+   simulator;
 4. judge collisions on every step's true footprints (oriented rectangles from SUMO's poses and the
    vehicle types' sizes), beside SUMO's own collision reports.
 
@@ -23,13 +25,15 @@ import numpy as np
 from .control import EgoPlan, EgoState, Limits, longitudinal_step
 from .geometry import rectangles_distance, rectangles_overlap
 from .licp import LICPSpec, TrackedObstacle, latency_induced_collision_probability
-from .methods import make_method
+from .methods import OperatorSpec, Scene, make_method
 from .reference import ReferenceTrajectory, record_reference
 from .scenario import Scenario, StartConditions, draw_start_conditions
 from .simulator import EGO_ID, PlaceEgo, Simulator, TrialSetup, VehicleSpawn
 from .tracking import CTRVTracker, observe
+from .vqa import describe_vehicle
 
-__all__ = ["TrialResult", "run_trial", "trial_seed", "reference_for", "OBSTACLE_ID", "STEP_S"]
+__all__ = ["TrialResult", "run_trial", "replay_commands", "trial_setup", "trial_seed", "reference_for",
+           "OBSTACLE_ID", "STEP_S"]
 
 STEP_S = 0.01
 """Simulation step [s]: 100 Hz, as in the paper."""
@@ -86,23 +90,41 @@ class TrialResult:
     risk_taus_s: tuple = ()
     licp: np.ndarray | None = field(default=None, repr=False)
     """(K, len(risk_taus_s)) LICP(t, tau) per step and latency (NaN where not evaluated)."""
+    ego_commands: np.ndarray | None = field(default=None, repr=False)
+    """(K - 1, 4) the ``PlaceEgo`` command of each step, ``(x, y, heading, speed)`` (for replays)."""
 
 
-def run_trial(simulator: Simulator, scenario: Scenario, *, method: str, latency_ms: float, trial: int,
-              seed: int, with_obstacle: bool = True, step_s: float = STEP_S, track: bool = False,
-              risk_taus_s: tuple = (), risk_every_steps: int = 1, licp_spec: LICPSpec | None = None) -> TrialResult:
-    """Run one closed-loop trial and judge it.
+class _LazyTracked:
+    """The tracker's state at one step; its map-matched paths are looked up only if the risk is asked."""
 
-    ``track``: observe the obstacle every step (seeded noise, ``scenario.spec.perception``) and track it
-    with the EKF; ``risk_taus_s``: also evaluate LICP(t, tau) for each tau [s] every
-    ``risk_every_steps`` steps (implies ``track``). Both are recorded in the result.
-    """
-    rng = np.random.default_rng(seed)
-    start = draw_start_conditions(scenario, rng)
-    ref = reference_for(simulator, scenario, start.ego_depart_pos_m, start.ego_depart_speed_mps, step_s)
-    policy = make_method(method, latency_s=latency_ms / 1000.0, reference=ref, rng=rng)
+    def __init__(self, mean5, cov5, size, graph):
+        self.mean5, self.cov5, self.size, self._graph, self._tracked = mean5, cov5, size, graph, None
+
+    def get(self) -> TrackedObstacle:
+        if self._tracked is None:
+            lane = self._graph.match(*self.mean5[:3])
+            self._tracked = TrackedObstacle(self.mean5, self.cov5, self.size, self._graph.paths(lane) if lane else ())
+        return self._tracked
+
+
+def _risk_function(ref, state, limits, ego_size, tracked: _LazyTracked, licp_spec, prediction):
+    """``risk(tau_s, plan)``: LICP(t, tau) against the tracked obstacle at this step, memoised."""
+    memo = {}
+
+    def risk(tau_s: float, plan: EgoPlan) -> float:
+        key = (round(tau_s / licp_spec.step_s), plan)
+        if key not in memo:
+            memo[key] = latency_induced_collision_probability(
+                tau_s, ref, state, plan, limits, ego_size, [tracked.get()], licp_spec, prediction).value
+        return memo[key]
+
+    return risk
+
+
+def trial_setup(scenario: Scenario, start: StartConditions, seed: int, with_obstacle: bool = True,
+                step_s: float = STEP_S) -> TrialSetup:
+    """What the simulator is asked to start for a trial (also used to replay a trial's commands)."""
     et = scenario.ego_type
-    limits = Limits(et.accel_mps2, et.decel_mps2, et.emergency_decel_mps2)
     obstacles = ()
     if with_obstacle:
         obstacles = (VehicleSpawn(OBSTACLE_ID, scenario.obstacle_type.id, scenario.obstacle_edges,
@@ -114,22 +136,51 @@ def run_trial(simulator: Simulator, scenario: Scenario, *, method: str, latency_
                          start.ego_depart_speed_mps),
         obstacles=obstacles, ego_autopilot=False, lane_change_duration_s=scenario.spec.maneuver.duration_s,
     )
+    return setup
+
+
+def run_trial(simulator: Simulator, scenario: Scenario, *, method: str, latency_ms: float, trial: int,
+              seed: int, with_obstacle: bool = True, step_s: float = STEP_S, track: bool = False,
+              risk_taus_s: tuple = (), risk_every_steps: int = 1, licp_spec: LICPSpec | None = None,
+              operator: OperatorSpec | None = None, respond=None) -> TrialResult:
+    """Run one closed-loop trial and judge it.
+
+    ``track``: observe the obstacle every step (seeded noise, ``scenario.spec.perception``) and track it
+    with the EKF; ``risk_taus_s``: also evaluate LICP(t, tau) for each tau [s] every
+    ``risk_every_steps`` steps (implies ``track``). Both are recorded in the result.
+    ``operator``: the remote operator's settings for the operator methods (default
+    :class:`~lavqa_sumo.methods.OperatorSpec`); ``respond``: replaces the simulated operator's answer
+    text (``respond(question, perceived_risk) -> str``, for tests).
+    """
+    rng = np.random.default_rng(seed)
+    start = draw_start_conditions(scenario, rng)
+    ref = reference_for(simulator, scenario, start.ego_depart_pos_m, start.ego_depart_speed_mps, step_s)
+    et = scenario.ego_type
+    operator = operator or OperatorSpec()
+    situation = scenario.spec.maneuver.situation or ("merge" if scenario.spec.maneuver.kind == "lane_change" else "generic")
+    ot = scenario.obstacle_type
+    policy = make_method(method, latency_s=latency_ms / 1000.0, reference=ref, rng=rng, operator=operator,
+                         situation=situation, vehicle=describe_vehicle(ot.vclass, ot.color),
+                         emergency_decel_mps2=et.emergency_decel_mps2, step_s=step_s, respond=respond)
+    limits = Limits(et.accel_mps2, et.decel_mps2, et.emergency_decel_mps2)
+    setup = trial_setup(scenario, start, seed, with_obstacle, step_s)
     max_steps = ref.n_steps - 1 + int(round(scenario.spec.trial.extra_time_s / step_s))
     state = EgoState(float(ref.s_m[0]), float(ref.speed_mps[0]))
     ego_rows: list[tuple] = []
     obs_rows: list[tuple] = []
     sumo_hits = []
+    commands: list[tuple] = []
     completed_step = None
     nan3 = (np.nan, np.nan, np.nan)
     ego_size = obs_size = None
-    track = track or bool(risk_taus_s)
+    track = track or bool(risk_taus_s) or policy.needs_scene
     risk_taus_s = tuple(float(t) for t in risk_taus_s)
     licp_spec = licp_spec or LICPSpec(step_s=step_s)
     spec = scenario.spec
     # perception noise has its own stream, so tracking never changes a trial's start conditions
     obs_rng = np.random.default_rng(np.random.SeedSequence([int(seed), 1]))
     graph = None
-    if risk_taus_s:
+    if risk_taus_s or policy.needs_scene:
         from .network import load_road_graph  # reads the network once per process
 
         graph = load_road_graph(scenario.network)
@@ -137,6 +188,8 @@ def run_trial(simulator: Simulator, scenario: Scenario, *, method: str, latency_
     est_rows, est_cov_rows, licp_rows = [], [], []
     nan5, nan55, nan_tau = np.full(5, np.nan), np.full((5, 5), np.nan), np.full(len(risk_taus_s), np.nan)
     plan = EgoPlan.CONTINUE
+    op_licp = LICPSpec(horizon_steps=max(1, int(round(operator.horizon_s / step_s))), step_s=step_s)
+    no_scene = Scene()
     sim = simulator.start(setup)
     try:
         world = sim.world()
@@ -159,27 +212,35 @@ def run_trial(simulator: Simulator, scenario: Scenario, *, method: str, latency_
                         tracker.step(z, step_s)
                 est_rows.append(tracker.x.copy() if tracker is not None else nan5)
                 est_cov_rows.append(tracker.P.copy() if tracker is not None else nan55)
-                row = nan_tau  # not evaluated at this step
-                if risk_taus_s and tracker is None:
-                    row = np.zeros(len(risk_taus_s))  # no obstacle in the network: no risk
-                elif risk_taus_s and k % risk_every_steps == 0:
-                    lane = graph.match(*tracker.x[:3])
-                    tracked = TrackedObstacle(tracker.x.copy(), tracker.P.copy(), obs.size,
-                                              graph.paths(lane) if lane else ())
-                    row = np.array([latency_induced_collision_probability(
-                        tau, ref, state, plan, limits, ego.size, [tracked], licp_spec, spec.prediction).value
-                        for tau in risk_taus_s])
-                licp_rows.append(row)
+                tracked = None
+                if tracker is not None and graph is not None:
+                    tracked = _LazyTracked(tracker.x.copy(), tracker.P.copy(), obs.size, graph)
+                if risk_taus_s:
+                    row = nan_tau  # not evaluated at this step
+                    if tracker is None:
+                        row = np.zeros(len(risk_taus_s))  # no obstacle in the network: no risk
+                    elif k % risk_every_steps == 0:
+                        row = np.array([latency_induced_collision_probability(
+                            tau, ref, state, plan, limits, ego.size, [tracked.get()], licp_spec, spec.prediction).value
+                            for tau in risk_taus_s])
+                    licp_rows.append(row)
             sumo_hits.extend(c for c in world.collisions if EGO_ID in (c.collider, c.victim))
             if state.s_m >= ref.end_s_m - 1e-9:
                 completed_step = k
                 break
             if k == max_steps:
                 break
-            plan = policy.plan(k, world, state)
+            scene = no_scene
+            if policy.needs_scene and tracked is not None:
+                a, b, c = tracked.cov5[0, 0], tracked.cov5[0, 1], tracked.cov5[1, 1]
+                sd = float(np.sqrt(0.5 * (a + c) + np.hypot(0.5 * (a - c), b)))  # larger axis of the 2x2
+                scene = Scene((obs.vehicle_id,), (sd,),
+                              _risk_function(ref, state, limits, ego.size, tracked, op_licp, spec.prediction))
+            plan = policy.plan(k, state, scene)
             state = longitudinal_step(state, plan, ref, limits, step_s)
             x, y, h = ref.pose_at(state.s_m)
             sim.command_ego(PlaceEgo(x, y, h, state.v_mps))
+            commands.append((x, y, h, state.v_mps))
             world = sim.step()
     finally:
         sim.close()
@@ -217,9 +278,11 @@ def run_trial(simulator: Simulator, scenario: Scenario, *, method: str, latency_
         "maneuver_start_s": ref.maneuver_start_s,
         "maneuver_end_s": ref.maneuver_end_s,
         "steps": len(ego_pose),
+        **policy.record(step_s),
         "error": "",
     }
-    result = TrialResult(row, start, ref, ego_pose, obstacle_pose, overlap, distance)
+    result = TrialResult(row, start, ref, ego_pose, obstacle_pose, overlap, distance,
+                         ego_commands=np.asarray(commands, dtype=float).reshape(-1, 4))
     if track:
         result.estimate = np.asarray(est_rows)
         result.estimate_cov = np.asarray(est_cov_rows)
@@ -227,3 +290,20 @@ def run_trial(simulator: Simulator, scenario: Scenario, *, method: str, latency_
         result.risk_taus_s = risk_taus_s
         result.licp = np.asarray(licp_rows).reshape(len(ego_pose), len(risk_taus_s))
     return result
+
+
+def replay_commands(simulator: Simulator, scenario: Scenario, result: TrialResult, seed: int,
+                    with_obstacle: bool = True, step_s: float = STEP_S) -> int:
+    """Bare SUMO: the same trial's ego commands replayed, stepping and reading the world, nothing else.
+
+    The cost floor of a trial (what any method pays for the simulator itself); returns the steps run.
+    """
+    sim = simulator.start(trial_setup(scenario, result.start, seed, with_obstacle, step_s))
+    try:
+        sim.world()
+        for x, y, h, v in result.ego_commands:
+            sim.command_ego(PlaceEgo(float(x), float(y), float(h), float(v)))
+            sim.step()
+    finally:
+        sim.close()
+    return len(result.ego_commands)

@@ -123,3 +123,46 @@ def test_the_plan_during_the_latency_moves_the_ego():
                                                     LIMITS, EGO, [ob])
     assert braking.ego_poses[0, 0] < go.ego_poses[0, 0]
     assert go.ego_poses[0, 0] == pytest.approx(10.0, abs=0.11)
+
+
+def test_reading_the_reference_gives_the_poses_stepping_gives():
+    """ego_poses_after's shortcut (read arc lengths off the reference) equals the step-by-step loop."""
+    from lavqa_sumo.control import longitudinal_step
+    from lavqa_sumo.licp import ego_poses_after
+
+    n = 900  # standstill (repeated arc lengths), accelerate, brake, cruise, accelerate: within the limits
+    acc = np.zeros(n)
+    acc[5:485], acc[500:633], acc[700:] = 2.5, -3.0, 1.0
+    v = np.maximum(np.cumsum(acc * 0.01), 0.0)
+    s = np.concatenate([[0.0], np.cumsum(v[1:] * 0.01)])
+    th = np.linspace(0.0, 1.2, n)
+    pose = np.column_stack([np.cumsum(np.cos(th)) * 0.1, np.cumsum(np.sin(th)) * 0.1, th])
+    ref = ReferenceTrajectory(0.01, pose, v, s, 300, 600)
+    limits = Limits(3.0, 4.5, 9.0)
+
+    def loop(state, plan, delay, horizon):
+        for _ in range(delay):
+            state = longitudinal_step(state, plan, ref, limits, 0.01)
+        out = []
+        for _ in range(horizon):
+            out.append(ref.pose_at(state.s_m))
+            state = longitudinal_step(state, EgoPlan.CONTINUE, ref, limits, 0.01)
+        return np.array(out)
+
+    state = EgoState(float(s[0]), float(v[0]))
+    for k in range(n + 60):  # on the reference, and past its end
+        for delay in (0, 30):
+            got = ego_poses_after(ref, state, EgoPlan.CONTINUE, limits, 0.01, delay, 40)
+            assert np.allclose(got, loop(state, EgoPlan.CONTINUE, delay, 40), rtol=0, atol=1e-9)
+        state = longitudinal_step(state, EgoPlan.CONTINUE, ref, limits, 0.01)
+    # off the reference (braking) the loop runs; the result is the same by construction
+    # a recording that breaks the limits (a jump in speed) is stepped, not read off
+    jump = ReferenceTrajectory(0.01, pose, np.where(np.arange(n) < 100, 0.0, 15.0), np.cumsum(np.where(np.arange(n) < 100, 0.0, 0.15)), 300, 600)
+    st = EgoState(float(jump.s_m[99]), 0.0)
+    got = ego_poses_after(jump, st, EgoPlan.CONTINUE, limits, 0.01, 0, 40)
+    ref_backup, ref = ref, jump
+    assert np.allclose(got, loop(st, EgoPlan.CONTINUE, 0, 40))
+    ref = ref_backup
+    braking = EgoState(float(s[400]), 5.0)
+    stop = EgoPlan.stop_before(float(s[500]))
+    assert np.allclose(ego_poses_after(ref, braking, stop, limits, 0.01, 30, 40), loop(braking, stop, 30, 40))

@@ -17,7 +17,7 @@ SUMMARY_COLUMNS = ["scenario", "latency_ms", "method", "trials", "collisions", "
 def sweep(tmp_path, *extra, name="out"):
     out = tmp_path / name
     rc = main(["--scenario", "right_turn", "left_turn", "--latency-ms", "200", "400", "--trials", "3",
-               "--seed", "11", "--out", str(out), "--quiet", *extra])
+               "--seed", "11", "--methods", "proceed", "--out", str(out), "--quiet", *extra])
     return rc, out
 
 
@@ -65,13 +65,14 @@ def test_a_scenario_file_of_ones_own(tmp_path, root):
     path.write_text(text)
     out = tmp_path / "out"
     assert main(["--scenario", str(path), "--latency-ms", "300", "--trials", "2", "--workers", "1",
-                 "--out", str(out), "--quiet"]) == 0
+                 "--methods", "proceed", "lavqa", "--out", str(out), "--quiet"]) == 0
     assert set(pd.read_csv(out / "trials.csv").scenario) == {"my_road"}
 
 
 def test_config_file_sets_the_sweep_and_flags_override(tmp_path, root):
     cfg = tmp_path / "study.toml"
-    cfg.write_text('[sweep]\nscenarios = ["left_turn"]\nlatency_ms = [250]\ntrials = 5\nseed = 3\n')
+    cfg.write_text('[sweep]\nscenarios = ["left_turn"]\nlatency_ms = [250]\ntrials = 5\nseed = 3\n'
+                   'methods = ["baseline"]\n')
     out = tmp_path / "out"
     assert main(["--config", str(cfg), "--trials", "2", "--workers", "1", "--out", str(out), "--quiet"]) == 0
     trials = pd.read_csv(out / "trials.csv")
@@ -113,3 +114,109 @@ def test_the_paper_study_file_is_the_default_sweep(root):
 
     raw = load_toml(root / "experiments" / "paper.toml")
     assert from_mapping(SweepConfig, raw["sweep"], source="paper.toml", prefix="sweep") == SweepConfig()
+
+
+OPERATOR_COLUMNS = ["questions", "first_question_s", "first_question", "answers", "executed", "rejected",
+                    "rejections", "peak_perceived_risk", "braked", "brake_time_s", "question_log",
+                    "completed", "time_to_complete_s"]
+
+
+def test_the_study_writes_the_papers_tables_and_plot(tmp_path):
+    out = tmp_path / "study"
+    rc = main(["--scenario", "right_turn", "--latency-ms", "200", "400", "--trials", "2", "--seed", "5",
+               "--horizon-s", "2", "--workers", "1", "--out", str(out), "--quiet"])
+    assert rc == 0
+    trials = pd.read_csv(out / "trials.csv", keep_default_na=False, na_values=[""])
+    summary = pd.read_csv(out / "summary.csv")
+    assert set(OPERATOR_COLUMNS) <= set(trials.columns)
+    assert set(trials.method) == {"proceed", "baseline", "lavqa", "zero_latency"}
+    ops = trials[trials.method != "proceed"]
+    assert (ops.questions > 0).all() and (trials[trials.method == "proceed"].questions == 0).all()
+    for _, t in ops.iterrows():
+        log = json.loads(t.question_log)
+        assert len(log) == t.questions
+        assert log[0]["text"] == "Can I turn right before the cross-traffic red car?" == t.first_question
+        tau = 0.0 if t.method == "zero_latency" else t.latency_ms / 1000
+        assert all(abs(e["effect_s"] - e["asked_s"] - tau) < 1e-9 for e in log)
+    # the reduction ratio is baseline / method, 1 for the baseline, per scenario and latency
+    for _, s in summary.iterrows():
+        base = summary[(summary.latency_ms == s.latency_ms) & (summary.method == "baseline")].iloc[0]
+        if s.method == "baseline":
+            assert s.reduction_ratio == 1.0 or (base.collision_rate == 0 and pd.isna(s.reduction_ratio))
+        elif s.collision_rate > 0:
+            assert s.reduction_ratio == pytest.approx(base.collision_rate / s.collision_rate)
+    md = (out / "summary.md").read_text()
+    assert "## right_turn (paper: Table III (right turn))" in md and "| 200 | LAVQA |" in md
+    assert "9.0%" in md  # the paper's LAVQA rate at 200 ms beside ours
+    png = (out / "collision_rate_vs_latency.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
+    config = json.loads((out / "config.json").read_text())
+    assert config["sweep"]["operator"]["horizon_s"] == 2.0 and config["sweep"]["operator"]["risk_threshold"] == 0.3
+
+
+@pytest.mark.parametrize("args, expected", [
+    (["--lambda", "1.5"], "--lambda: lambda must be in (0, 1), got 1.5"),
+    (["--lambda", "0"], "--lambda: lambda must be in (0, 1), got 0"),
+    (["--horizon-s", "0"], "--horizon-s: must be in [0.01, 10] s, got 0"),
+    (["--horizon-s", "nan"], "--horizon-s: must be in [0.01, 10] s, got nan"),
+    (["--latency-ms"], "argument --latency-ms: expected at least one argument"),
+    (["--methods", "baseline", "oracle"], "--methods: unknown method 'oracle'"),
+    (["--config", "op.toml"], "op.toml: sweep.operator.risk_treshold: unknown key"),
+    (["--config", "op2.toml"], "op2.toml: sweep.operator.horizon_s: must be in [0.01, 10] s, got 20"),
+])
+def test_bad_operator_input_is_one_line_exit_2(tmp_path, args, expected):
+    (tmp_path / "op.toml").write_text("[sweep.operator]\nrisk_treshold = 0.3\n")
+    (tmp_path / "op2.toml").write_text("[sweep.operator]\nhorizon_s = 20\n")
+    proc = run_cli(*args, "--out", str(tmp_path / "r"), cwd=tmp_path)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and expected in lines[0], proc.stderr
+    assert not (tmp_path / "r").exists()
+
+
+def test_bench_prints_its_figures(capsys):
+    from lavqa_sumo.bench import main as bench
+
+    assert bench(["--scenario", "left_turn", "--trials", "1", "--methods", "proceed", "lavqa"]) == 0
+    out = capsys.readouterr().out
+    assert "bare SUMO / trial" in out and "evaluations/s" in out
+    assert bench(["--methods", "teleport"]) == 2
+
+
+def test_latency_free_methods_run_once_and_equal_a_run_at_each_latency(tmp_path, simulator, scenarios):
+    from lavqa_sumo.sweep import LATENCY_FREE_METHODS
+    from lavqa_sumo.trial import run_trial
+
+    out = tmp_path / "free"
+    assert main(["--scenario", "right_turn", "--latency-ms", "200", "400", "--trials", "2", "--seed", "7",
+                 "--methods", *LATENCY_FREE_METHODS, "--horizon-s", "2", "--workers", "1", "--out", str(out),
+                 "--quiet"]) == 0
+    config = json.loads((out / "config.json").read_text())
+    assert config["sweep"]["tasks"] == 2 * len(LATENCY_FREE_METHODS)  # one run per trial, not per latency
+    trials = pd.read_csv(out / "trials.csv", keep_default_na=False, na_values=[""])
+    assert len(trials) == 2 * 2 * len(LATENCY_FREE_METHODS)
+    from lavqa_sumo.methods import OperatorSpec
+
+    for _, t in trials[trials.latency_ms == 400].iterrows():
+        direct = run_trial(simulator, scenarios["right_turn"], method=t.method, latency_ms=400, trial=int(t.trial),
+                           seed=int(t.seed), operator=OperatorSpec(horizon_s=2.0)).row
+        again = pd.read_csv(pd.io.common.StringIO(pd.DataFrame([direct]).to_csv(index=False)),
+                            keep_default_na=False, na_values=[""]).iloc[0]
+        assert again.equals(t[again.index]) or again.fillna(-1).equals(t[again.index].fillna(-1))
+        assert (t.method != "zero_latency") or t.questions > 0
+
+
+def test_lookahead_reads_a_sweep_and_prints_its_table(tmp_path, capsys):
+    from lavqa_sumo.lookahead import main as lookahead
+
+    out = tmp_path / "p"
+    assert main(["--scenario", "left_turn", "--latency-ms", "200", "--trials", "4", "--methods", "proceed",
+                 "--workers", "1", "--out", str(out), "--quiet"]) == 0
+    hits = int(pd.read_csv(out / "trials.csv").collided.sum())
+    assert hits > 0
+    capsys.readouterr()
+    assert lookahead(["--trials", str(out / "trials.csv"), "--horizons-s", "0.4", "100"]) == 0
+    row = [line for line in capsys.readouterr().out.splitlines() if line.startswith("| left_turn")][0]
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    assert cells[1] == str(hits) and cells[4] == "0 (0%)" and cells[5] == f"{hits} (100%)"
+    assert lookahead(["--trials", str(tmp_path / "none.csv")]) == 2

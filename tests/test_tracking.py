@@ -94,3 +94,20 @@ def test_observations_are_seeded_and_unbiased():
     z = np.array([observe(1.0, 2.0, 0.0, 10.0, spec, rng) for _ in range(20000)])
     assert np.allclose(z.mean(axis=0), [1.0, 2.0, 0.0, 10.0], atol=0.02)
     assert np.allclose(z.std(axis=0), [0.5, 0.5, 0.1, 0.2], rtol=0.03)
+
+
+def test_the_lean_update_is_filterpys_update():
+    """CTRVTracker.correct writes filterpy's Joseph-form update out for H = [I4 0]; same numbers."""
+    rng = np.random.default_rng(5)
+    spec = PerceptionSpec()
+    lean = CTRVTracker(np.array([1.0, 2.0, 3.1, 10.0]), spec, TrackingSpec())
+    ref = CTRVTracker(np.array([1.0, 2.0, 3.1, 10.0]), spec, TrackingSpec())
+    x = np.array([1.0, 2.0, 3.1, 10.0, 0.2])
+    for _ in range(300):  # heading crosses +-pi: the residual wraps
+        x = ctrv_transition(x, 0.01)
+        z = observe(x[0], x[1], x[2], x[3], spec, rng)
+        for t in (lean, ref):
+            t.predict_dt(0.01)
+        lean.correct(z)
+        ref.correct_filterpy(z)
+        assert np.allclose(lean.x, ref.x, rtol=0, atol=1e-10) and np.allclose(lean.P, ref.P, rtol=0, atol=1e-12)

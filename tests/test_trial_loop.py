@@ -59,13 +59,13 @@ def test_head_on_obstacle_passes_in_another_lane_never_collides_when_far():
     assert r.row["min_distance_m"] == pytest.approx(990.0 - 15.0 * r.reference.duration_s, abs=1e-6)
 
 
-class _StopAtConflict:
+class _StopAtConflict(methods.Proceed):
     name = "stop_at_conflict"
 
     def __init__(self, reference):
         self.reference = reference
 
-    def plan(self, step, world, ego_state):
+    def plan(self, step, ego_state, scene=None):
         return EgoPlan.stop_before(self.reference.conflict_s_m - 1.0)
 
 

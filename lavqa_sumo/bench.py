@@ -1,0 +1,134 @@
+"""``python -m lavqa_sumo.bench``: what a trial costs, per method, against bare SUMO on the same trials.
+
+For each scenario and trial (the sweep's seeds), each method is run once on the same trial and timed
+(wall clock, after the trial's reference is recorded, which is cached per process in a sweep too);
+then that trial's ego commands are replayed into SUMO with nothing else (no tracking, no risk, no
+operator): the bare-SUMO time of the same trial. Printed per method: the mean wall time per trial, the
+mean bare-SUMO time, and their ratio (the figure to compare across machines); and the
+collision-probability throughput of :func:`lavqa_sumo.risk.collision_probability_batch` at the
+operating point of an LICP call (3 modes x the horizon's steps, EKF covariance).
+
+Single process; run it on an idle machine. Exit 2 on bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import sys
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .config import InputError
+from .methods import METHODS, OperatorSpec
+from .scenario import BUILTIN_SCENARIOS, load_scenario
+
+__all__ = ["main", "risk_throughput"]
+
+
+def risk_throughput(horizon_steps: int = 40, repeats: int = 200) -> tuple[float, float]:
+    """(evaluations per second, microseconds per evaluation) of the batched collision probability.
+
+    The operating point of an LICP call: 3 mixture modes x ``horizon_steps`` steps, position sd
+    about 0.5 m, heading sd 0.03 rad, an obstacle 3-6 m from the ego poses (the near case, where the
+    far cut does not apply).
+    """
+    from .risk import collision_probability_batch
+
+    rng = np.random.default_rng(0)
+    h = horizon_steps
+    ego = np.column_stack([np.linspace(0, 8, h), np.zeros(h), np.zeros(h)])[None]
+    means = np.stack([np.column_stack([np.linspace(6, 3, h), np.full(h, 1.0 + j), np.full(h, np.pi / 2)])
+                      for j in range(3)])
+    cov = np.diag([0.25, 0.25, 0.03 ** 2])
+    covs = np.broadcast_to(cov, (3, h, 3, 3)).copy() * rng.uniform(0.8, 1.2, size=(3, h, 1, 1))
+    collision_probability_batch(ego, (4.6, 1.9), means, covs, (4.5, 1.8))
+    best = float("inf")
+    for _ in range(5):
+        t0 = time.perf_counter()
+        for _ in range(repeats):
+            collision_probability_batch(ego, (4.6, 1.9), means, covs, (4.5, 1.8))
+        best = min(best, (time.perf_counter() - t0) / repeats)
+    n = 3 * h
+    return n / best, 1e6 * best / n
+
+
+def _cpu_name() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def _parser():
+    p = argparse.ArgumentParser(prog="python -m lavqa_sumo.bench", description=__doc__.splitlines()[0])
+    p.add_argument("--scenario", nargs="+", default=list(BUILTIN_SCENARIOS), metavar="NAME_OR_FILE")
+    p.add_argument("--trials", type=int, default=6, help="trials per scenario (default: 6)")
+    p.add_argument("--latency-ms", type=float, default=300.0, help="tau (default: 300)")
+    p.add_argument("--methods", nargs="+", default=list(METHODS), metavar="METHOD")
+    p.add_argument("--horizon-s", type=float, default=OperatorSpec().horizon_s)
+    p.add_argument("--seed", type=int, default=2026)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    prog = "python -m lavqa_sumo.bench"
+    try:
+        for m in args.methods:
+            if m not in METHODS:
+                raise InputError(f"--methods: unknown method {m!r} (known: {', '.join(METHODS)})")
+        if not 1 <= args.trials <= 10_000:
+            raise InputError(f"--trials: must be in [1, 10000], got {args.trials}")
+        if not 0 <= args.latency_ms <= 60_000:
+            raise InputError(f"--latency-ms: must be in [0, 60000] ms, got {args.latency_ms:g}")
+        try:
+            operator = OperatorSpec(horizon_s=args.horizon_s)
+        except ValueError as exc:
+            raise InputError(f"--horizon-s: {exc}") from None
+        scenarios = [load_scenario(s) for s in args.scenario]
+    except InputError as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return 2
+
+    from .sumo_backend import SumoSimulator
+    from .trial import reference_for, replay_commands, run_trial, trial_seed
+    from .scenario import draw_start_conditions
+
+    sim = SumoSimulator()
+    wall = {m: [] for m in args.methods}
+    bare = {m: [] for m in args.methods}
+    for sc in scenarios:
+        for i in range(args.trials):
+            seed = trial_seed(args.seed, sc.name, i)
+            start = draw_start_conditions(sc, np.random.default_rng(seed))
+            reference_for(sim, sc, start.ego_depart_pos_m, start.ego_depart_speed_mps)  # recorded once, cached
+            for m in args.methods:
+                t0 = time.perf_counter()
+                r = run_trial(sim, sc, method=m, latency_ms=args.latency_ms, trial=i, seed=seed, operator=operator)
+                wall[m].append(time.perf_counter() - t0)
+                t0 = time.perf_counter()
+                replay_commands(sim, sc, r, seed)  # the same trial's ego commands, bare SUMO
+                bare[m].append(time.perf_counter() - t0)
+    n = len(bare[args.methods[0]])
+    print(f"machine: {_cpu_name()}, {os.cpu_count()} cpus, python {platform.python_version()}; "
+          f"{n} trials per method ({', '.join(s.name for s in scenarios)}), tau {args.latency_ms:g} ms, "
+          f"horizon {operator.horizon_s:g} s")
+    print(f"{'method':<14}{'wall / trial':>14}{'bare SUMO / trial':>20}{'ratio':>8}")
+    for m in args.methods:
+        w, b = float(np.mean(wall[m])), float(np.mean(bare[m]))
+        print(f"{m:<14}{w * 1000:>11.1f} ms{b * 1000:>17.1f} ms{w / b:>7.1f}x")
+    eps, us = risk_throughput(int(round(operator.horizon_s / 0.01)))
+    print(f"collision probability (batched, 3 modes x {int(round(operator.horizon_s / 0.01))} steps): "
+          f"{eps:,.0f} evaluations/s ({us:.1f} us each)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,137 @@
+"""Tables and plots of a sweep, at the edge (pandas and matplotlib live here, not in the core).
+
+* :data:`PAPER_COLLISION_RATES`: the paper's Tables II-IV (collision rate by scenario, latency and
+  method), for side-by-side comparison;
+* :func:`add_reduction_ratio`: the paper's "Reduction Ratio" column, baseline rate / method rate;
+* :func:`summary_markdown`: ``summary.md``, one table per scenario laid out like Tables II-IV;
+* :func:`plot_collision_rates`: ``collision_rate_vs_latency.png``, one panel per scenario, a line per
+  method with its Wilson 95% band.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+__all__ = ["PAPER_COLLISION_RATES", "PAPER_TABLES", "add_reduction_ratio", "summary_markdown",
+           "plot_collision_rates", "format_ratio"]
+
+PAPER_COLLISION_RATES = {
+    # (scenario, latency_ms, method) -> collision rate; the paper, Tables II (merge), III (right turn)
+    # and IV (left turn), CARLA Town03, 100 trials each
+    ("merge", 200, "baseline"): 1.00, ("merge", 200, "lavqa"): 0.160,
+    ("merge", 300, "baseline"): 1.00, ("merge", 300, "lavqa"): 0.370,
+    ("merge", 400, "baseline"): 1.00, ("merge", 400, "lavqa"): 0.660,
+    ("right_turn", 200, "baseline"): 0.808, ("right_turn", 200, "lavqa"): 0.090,
+    ("right_turn", 300, "baseline"): 0.828, ("right_turn", 300, "lavqa"): 0.340,
+    ("right_turn", 400, "baseline"): 0.973, ("right_turn", 400, "lavqa"): 0.728,
+    ("left_turn", 200, "baseline"): 0.460, ("left_turn", 200, "lavqa"): 0.120,
+    ("left_turn", 300, "baseline"): 0.490, ("left_turn", 300, "lavqa"): 0.163,
+    ("left_turn", 400, "baseline"): 0.538, ("left_turn", 400, "lavqa"): 0.371,
+}
+PAPER_TABLES = {"merge": "Table II (opposite-direction merge)", "right_turn": "Table III (right turn)",
+                "left_turn": "Table IV (left turn)"}
+METHOD_LABELS = {"proceed": "Proceed (no operator)", "baseline": "Baseline VQA", "lavqa": "LAVQA",
+                 "zero_latency": "Zero latency (oracle)"}
+
+
+def format_ratio(r: float) -> str:
+    """``"2.70x"``; ``"-"`` when undefined (both rates 0), ``"inf"`` when only the method's rate is 0."""
+    if r is None or (isinstance(r, float) and math.isnan(r)):
+        return "-"
+    if math.isinf(r):
+        return "inf"
+    return f"{r:.2f}x"
+
+
+def add_reduction_ratio(summary):
+    """Adds ``reduction_ratio`` = baseline's collision rate / the method's, per scenario and latency.
+
+    1 for the baseline itself (the paper's "1x"); NaN where the scenario and latency have no baseline
+    row, or where both rates are 0; inf where only the method's rate is 0.
+    """
+    summary = summary.copy()
+    ratios = []
+    for _, row in summary.iterrows():
+        base = summary[(summary["scenario"] == row["scenario"]) & (summary["latency_ms"] == row["latency_ms"])
+                       & (summary["method"] == "baseline")]
+        if base.empty:
+            ratios.append(math.nan)
+            continue
+        b, m = float(base["collision_rate"].iloc[0]), float(row["collision_rate"])
+        if math.isnan(b) or math.isnan(m) or (b == 0 and m == 0):
+            ratios.append(math.nan)
+        elif m == 0:
+            ratios.append(math.inf)
+        else:
+            ratios.append(b / m)
+    summary["reduction_ratio"] = ratios
+    return summary
+
+
+def _pct(v: float) -> str:
+    return "-" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{100 * v:.1f}%"
+
+
+def summary_markdown(summary, title: str = "Collision rates by latency and method") -> str:
+    """``summary.md``: per scenario a table like the paper's Tables II-IV, with the paper's numbers beside."""
+    if "reduction_ratio" not in summary:
+        summary = add_reduction_ratio(summary)
+    lines = [f"# {title}", "",
+             "Collision rate over the trials of each row with its Wilson 95% interval; reduction ratio = "
+             "baseline rate / method rate (the paper's column); completed = reached the end of the reference "
+             "without a collision. `zero_latency` ignores the latency of its row (tau = 0). Paper: the "
+             "paper's Tables II-IV (CARLA).", ""]
+    order = {m: i for i, m in enumerate(dict.fromkeys(summary["method"]))}
+    for sc, g in summary.groupby("scenario", sort=False):
+        g = g.assign(_m=g["method"].map(order)).sort_values(["latency_ms", "_m"], kind="stable")
+        lines += [f"## {sc}" + (f" (paper: {PAPER_TABLES[sc]})" if sc in PAPER_TABLES else ""), "",
+                  "| Latency (ms) | Method | Collision rate | 95% CI | Reduction ratio | Completed | "
+                  "Mean time to complete | Paper |",
+                  "|---:|---|---:|---:|---:|---:|---:|---:|"]
+        for _, r in g.iterrows():
+            paper = PAPER_COLLISION_RATES.get((sc, int(r["latency_ms"]), r["method"]))
+            t = r["mean_time_to_complete_s"]
+            lines.append(
+                f"| {r['latency_ms']:g} | {METHOD_LABELS.get(r['method'], r['method'])} | "
+                f"{_pct(r['collision_rate'])} ({int(r['collisions'])}/{int(r['trials'])}) | "
+                f"{_pct(r['ci_low'])}-{_pct(r['ci_high'])} | {format_ratio(r['reduction_ratio'])} | "
+                f"{_pct(r['completion_rate'])} | {'-' if math.isnan(t) else f'{t:.2f} s'} | "
+                f"{_pct(paper) if paper is not None else ''} |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def plot_collision_rates(summary, path: Path) -> None:
+    """``collision_rate_vs_latency.png``: one panel per scenario, a line per method with its 95% band."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    scenarios = list(dict.fromkeys(summary["scenario"]))
+    fig, axes = plt.subplots(1, len(scenarios), figsize=(4.2 * len(scenarios), 3.6), sharey=True, squeeze=False)
+    colours = {"proceed": "#7f7f7f", "baseline": "#d62728", "lavqa": "#1f77b4", "zero_latency": "#2ca02c"}
+    for ax, sc in zip(axes[0], scenarios):
+        g = summary[summary["scenario"] == sc]
+        for m, gm in g.groupby("method", sort=False):
+            gm = gm.sort_values("latency_ms")
+            c = colours.get(m)
+            ax.plot(gm["latency_ms"], 100 * gm["collision_rate"], marker="o", color=c,
+                    label=METHOD_LABELS.get(m, m))
+            ax.fill_between(gm["latency_ms"], 100 * gm["ci_low"], 100 * gm["ci_high"], color=c, alpha=0.15, lw=0)
+        paper = [(lat, m, v) for (s, lat, m), v in PAPER_COLLISION_RATES.items() if s == sc]
+        for m in ("baseline", "lavqa"):
+            pts = sorted((lat, v) for lat, mm, v in paper if mm == m)
+            if pts:
+                ax.plot([p[0] for p in pts], [100 * p[1] for p in pts], ls=":", marker="x", color=colours[m],
+                        alpha=0.8, label=f"paper: {METHOD_LABELS[m]}")
+        ax.set_title(sc)
+        ax.set_xlabel("decision latency tau [ms]")
+        ax.set_ylim(-2, 102)
+        ax.grid(alpha=0.3)
+    axes[0][0].set_ylabel("collision rate [%]")
+    axes[0][-1].legend(fontsize=7, loc="best")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)

@@ -1,0 +1,259 @@
+"""The question loop and the simulated operator (pure: a synthetic reference and scene, no simulator)."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from lavqa_sumo.control import EgoPlan, EgoState, Limits, longitudinal_step
+from lavqa_sumo.methods import OperatorSpec, RemoteOperator, Scene, make_method
+from lavqa_sumo.reference import ReferenceTrajectory
+
+DT = 0.01
+LIMITS = Limits(3.0, 4.5, 9.0)
+
+
+def straight_reference(speed=10.0, steps=1200, start=500, end=700):
+    s = np.arange(steps) * speed * DT
+    pose = np.column_stack([s, np.zeros(steps), np.zeros(steps)])
+    return ReferenceTrajectory(DT, pose, np.full(steps, speed), s, start, end)
+
+
+class RiskScript:
+    """A scene whose risk is a function of the step; remembers which latencies were asked for."""
+
+    def __init__(self, fn, obstacle="obstacle", sd=0.3):
+        self.fn, self.obstacle, self.sd = fn, obstacle, sd
+        self.asked = []
+        self.step = 0
+
+    def scene(self, step):
+        self.step = step
+
+        def risk(tau_s, plan):
+            self.asked.append((step, round(tau_s, 6), plan))
+            return self.fn(step, tau_s)
+
+        return Scene((self.obstacle,), (self.sd,), risk)
+
+
+def drive(op, ref, script, steps, start_step=0):
+    """Run ``op`` over ``steps`` steps of the longitudinal loop; returns the plans and states."""
+    state = EgoState(float(ref.s_m[start_step]), float(ref.speed_mps[start_step]))
+    plans, states = [], []
+    for k in range(start_step, start_step + steps):
+        plan = op.plan(k, state, script.scene(k))
+        plans.append(plan)
+        states.append(state)
+        state = longitudinal_step(state, plan, ref, LIMITS, DT)
+    return plans, states
+
+
+def operator(name="lavqa", latency_s=0.3, spec=OperatorSpec(), ref=None, respond=None):
+    ref = ref or straight_reference()
+    return make_method(name, latency_s=latency_s, reference=ref, operator=spec, situation="right_turn",
+                       vehicle="red car", emergency_decel_mps2=LIMITS.emergency_decel_mps2, step_s=DT,
+                       respond=respond), ref
+
+
+def test_the_answer_takes_effect_exactly_tau_after_the_question():
+    for latency_s in (0.2, 0.3, 0.4):
+        op, ref = operator("lavqa", latency_s)
+        # risk appears at step 250 (inside the window, which opens 300 steps before the maneuver)
+        script = RiskScript(lambda k, tau: 0.9 if k >= 250 else 0.0)
+        plans, _ = drive(op, ref, script, 400)
+        q = op.log[0]
+        assert q["asked_s"] == pytest.approx(2.5) and q["answer"] == "Yield"
+        asked = int(round(q["asked_s"] / DT))
+        effect = asked + int(round(latency_s / DT))
+        assert q["effect_s"] == pytest.approx(effect * DT)
+        assert all(not p.is_stop for p in plans[:effect]), "braked before the answer arrived"
+        assert plans[effect].is_stop and plans[effect].stop_s_m == pytest.approx(ref.conflict_s_m)
+        assert op.record(DT)["brake_time_s"] == pytest.approx(effect * DT)
+
+
+def test_zero_latency_answers_take_effect_the_step_they_are_asked():
+    op, ref = operator("zero_latency", 0.4)
+    script = RiskScript(lambda k, tau: 0.9 if k >= 250 else 0.0)
+    plans, _ = drive(op, ref, script, 300)
+    assert op.log[0]["asked_s"] == op.log[0]["effect_s"] == pytest.approx(2.5)
+    assert not plans[249].is_stop and plans[250].is_stop
+
+
+@pytest.mark.parametrize("name, perceived", [("baseline", 0.0), ("lavqa", 0.3), ("zero_latency", 0.0)])
+def test_methods_differ_only_in_the_latency_the_operator_perceives(name, perceived):
+    op, ref = operator(name, 0.3)
+    script = RiskScript(lambda k, tau: 0.02 * (k - 240) if k >= 240 else 0.0)
+    drive(op, ref, script, 300)
+    asked_steps = {int(round(e["asked_s"] / DT)) for e in op.log}
+    # at question steps the operator looks at LICP(t, perceived tau); the trigger always at LICP(t, 0)
+    taus_at_questions = {tau for step, tau, _ in script.asked if step in asked_steps and tau != 0.0}
+    assert taus_at_questions == ({perceived} if perceived else set())
+    assert all(tau == 0.0 for step, tau, _ in script.asked if step not in asked_steps)
+
+
+def test_the_best_effort_operator_thresholds_the_perceived_risk_at_lambda():
+    for lam in (0.1, 0.3, 0.5):
+        op, ref = operator("baseline", 0.2, OperatorSpec(risk_threshold=lam))
+        script = RiskScript(lambda k, tau: 0.01 * (k - 200) if k >= 200 else 0.0)  # rises 1 per second
+        drive(op, ref, script, 320)
+        for e in op.log:
+            assert e["answer"] == ("Yield" if e["perceived_risk"] > lam else "Turn"), e
+        assert {e["answer"] for e in op.log} == {"Yield", "Turn"}
+
+
+def test_a_stop_that_cannot_be_made_before_the_conflict_is_rejected_and_the_ego_carries_on():
+    op, ref = operator("lavqa", 0.2)
+    # risk appears at 4.6 s: the answer arrives 0.2 s before the conflict at 10 m/s (2 m: 25 m/s^2 needed)
+    script = RiskScript(lambda k, tau: 0.9 if k >= 460 else 0.0)
+    plans, _ = drive(op, ref, script, 520)
+    first = op.log[0]
+    assert first["status"].startswith("rejected: infeasible: stopping before the conflict needs")
+    assert not any(p.is_stop for p in plans)
+    rec = op.record(DT)
+    assert rec["rejected"] >= 1 and "infeasible" in rec["rejections"] and not rec["braked"]
+
+
+def test_an_answer_to_a_superseded_question_is_rejected_as_outdated():
+    op, ref = operator("lavqa", 0.3)
+    script = RiskScript(lambda k, tau: 0.9 if k >= 250 else 0.0)
+    drive(op, ref, script, 260)  # question 1 about "obstacle" is pending
+    script.obstacle = "other"  # another obstacle is now the closest: a new question supersedes it
+    drive(op, ref, script, 60, start_step=260)
+    assert op.log[0]["status"].startswith("rejected: outdated: answers question 1, superseded by question 2")
+    assert op.log[1]["trigger"] == "superseded" and op.log[1]["status"] == "executed"
+
+
+def test_a_waypoint_behind_the_ego_is_outdated_and_one_ahead_is_a_stop_there():
+    ref = straight_reference()
+    behind = lambda q, p: "waypoint (5, 0)"  # noqa: E731  (x = 5 m is passed long before)
+    op, _ = operator("lavqa", 0.3, ref=ref, respond=behind)
+    drive(op, ref, RiskScript(lambda k, tau: 0.9 if k >= 250 else 0.0), 300)
+    assert op.log[0]["status"].startswith("rejected: outdated: waypoint")
+    ahead = lambda q, p: "go to 45, 0.5"  # noqa: E731
+    op, _ = operator("lavqa", 0.3, ref=ref, respond=ahead)
+    plans, states = drive(op, ref, RiskScript(lambda k, tau: 0.9 if k >= 250 else 0.0), 700)
+    assert op.log[0]["status"] == "executed" and plans[-1].stop_s_m == pytest.approx(45.0, abs=0.1)
+    assert states[-1].v_mps == 0.0 and states[-1].s_m <= 45.0 + 1e-9
+
+
+@pytest.mark.parametrize("text", ["maybe later", "", "turn, no, yield", "42"])
+def test_an_unparsable_answer_is_recorded_and_the_ego_keeps_its_plan(text):
+    op, ref = operator("lavqa", 0.2, respond=lambda q, p: text)
+    plans, _ = drive(op, ref, RiskScript(lambda k, tau: 0.9 if k >= 250 else 0.0), 300)
+    assert op.log[0]["status"].startswith("parse error:")
+    assert not any(p.is_stop for p in plans)
+
+
+def test_an_operator_that_raises_is_recorded_not_raised():
+    def broken(q, p):
+        raise RuntimeError("network down")
+
+    op, ref = operator("lavqa", 0.2, respond=broken)
+    drive(op, ref, RiskScript(lambda k, tau: 0.9 if k >= 250 else 0.0), 300)
+    assert "network down" in op.log[0]["answer"] and op.log[0]["status"].startswith("parse error")
+
+
+@pytest.mark.parametrize("answer, kind", [("PROCEED", "go"), ("  Turn  ", "go"), ("Yes, go ahead", "go"),
+                                          ("Wait", "stop"), ("hold", "stop"), ("Yield!", "stop")])
+def test_the_words_of_table_i_and_synonyms_are_executed(answer, kind):
+    op, ref = operator("lavqa", 0.2, respond=lambda q, p: answer)
+    plans, _ = drive(op, ref, RiskScript(lambda k, tau: 0.9 if k >= 250 else 0.0), 300)
+    assert op.log[0]["status"] == "executed"
+    assert plans[-1].is_stop == (kind == "stop")
+
+
+def test_a_yielding_ego_asks_again_and_goes_once_the_obstacle_has_passed():
+    op, ref = operator("lavqa", 0.3)
+    # dangerous from 2.5 s to 9 s (the ego stops at about 7 s), then clear
+    script = RiskScript(lambda k, tau: 0.9 if 250 <= k < 900 else 0.0)
+    plans, states = drive(op, ref, script, 1600)
+    stop_at = next(i for i, p in enumerate(plans) if p.is_stop)
+    go_at = next(i for i, p in enumerate(plans) if i > stop_at and not p.is_stop)
+    assert [e["trigger"] for e in op.log[1:3]] == ["yielding", "yielding"]
+    assert go_at >= 900 + 30 - 1  # the go was asked once the risk had gone, and took 0.3 s
+    assert min(s.v_mps for s in states[stop_at:go_at]) == 0.0  # it did stop
+    assert states[-1].s_m > ref.conflict_s_m  # and then completed its maneuver
+    assert max(s.s_m for s in states[:go_at]) <= ref.conflict_s_m + 1e-9
+
+
+def test_no_question_outside_the_approach_window_or_without_an_obstacle():
+    spec = OperatorSpec(approach_s=1.0)
+    op, ref = operator("lavqa", 0.2, spec)
+    drive(op, ref, RiskScript(lambda k, tau: 0.9), 399)  # window opens at step 500 - 100
+    assert op.log == []
+    op, ref = operator("lavqa", 0.2, spec)
+    empty = Scene()
+    state = EgoState(float(ref.s_m[450]), 10.0)
+    for k in range(450, 470):
+        op.plan(k, state, empty)
+    assert op.log == []
+
+
+def test_triggers_rising_risk_and_uncertainty():
+    op, ref = operator("baseline", 0.2)
+    flat = RiskScript(lambda k, tau: 0.05)  # constant risk: rises once, at the first check
+    drive(op, ref, flat, 400)
+    assert [e["trigger"] for e in op.log] == ["rising risk"]
+    op, ref = operator("baseline", 0.2)
+    unsure = RiskScript(lambda k, tau: 0.0, sd=2.0)
+    drive(op, ref, unsure, 300)
+    assert op.log and all(e["trigger"] == "uncertainty" for e in op.log)
+    # one question at a time, a new one when the answer has taken effect
+    steps = [round(e["asked_s"] / DT) for e in op.log]
+    assert all(b - a == 20 for a, b in zip(steps, steps[1:]))
+
+
+def test_the_record_is_json_and_counts_what_happened():
+    op, ref = operator("lavqa", 0.3)
+    drive(op, ref, RiskScript(lambda k, tau: 0.9 if 250 <= k < 550 else 0.0), 900)
+    rec = op.record(DT)
+    log = json.loads(rec["question_log"])
+    assert rec["questions"] == len(log) > 2 and rec["executed"] + rec["rejected"] <= len(log)
+    assert rec["first_question"] == "Can I turn right before the cross-traffic red car?"
+    assert rec["peak_perceived_risk"] == pytest.approx(0.9) and rec["braked"]
+    assert rec["answers"].split(";")[0] == "Yield"
+    assert all(set(e) >= {"id", "text", "options", "asked_s", "effect_s", "answer", "status"} for e in log)
+
+
+def test_proceed_has_the_same_columns_and_no_questions():
+    p = make_method("proceed", latency_s=0.3, reference=straight_reference())
+    rec = p.record(DT)
+    op, _ = operator()
+    assert set(rec) == set(op.record(DT)) and rec["questions"] == 0 and math.isnan(rec["first_question_s"])
+
+
+@pytest.mark.parametrize("key, value", [("risk_threshold", 0.0), ("risk_threshold", 1.0), ("horizon_s", 0.0),
+                                        ("horizon_s", 11.0), ("approach_s", -1.0), ("question_interval_s", 0.0)])
+def test_operator_settings_out_of_range_are_refused(key, value):
+    from lavqa_sumo.config import FieldError
+
+    with pytest.raises(FieldError) as exc:
+        OperatorSpec(**{key: value})
+    assert exc.value.key == key
+
+
+def test_unknown_method():
+    with pytest.raises(ValueError, match="unknown method 'oracle'"):
+        make_method("oracle", latency_s=0.2, reference=straight_reference())
+
+
+def test_remote_operator_type():
+    op, _ = operator()
+    assert isinstance(op, RemoteOperator) and op.needs_scene
+    assert op.plan(0, EgoState(0.0, 10.0), Scene()) is EgoPlan.CONTINUE
+
+
+def test_the_latest_feasible_stop_is_where_the_planner_starts_rejecting_stops():
+    from lavqa_sumo.lookahead import latest_feasible_stop_s
+    from lavqa_sumo.vqa import Answer, check_answer
+
+    ref = straight_reference()  # 10 m/s, conflict at 50 m: a 9 m/s^2 stop needs 5.56 m, so the last is 44.4 m
+    t_last = latest_feasible_stop_s(ref, 9.0)
+    assert t_last == pytest.approx(4.44)
+    k = int(round(t_last / DT))
+    for kk, ok in ((k, True), (k + 1, False)):
+        reason = check_answer(Answer(1, "stop"), current_question_id=1, ego_s_m=float(ref.s_m[kk]), ego_v_mps=10.0,
+                              conflict_s_m=ref.conflict_s_m, emergency_decel_mps2=9.0)
+        assert (reason is None) == ok
