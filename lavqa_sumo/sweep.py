@@ -30,7 +30,7 @@ from . import __version__
 from .config import FieldError, InputError, check, from_mapping, load_toml
 from .methods import METHODS, OPERATOR_METHODS, OperatorSpec
 from .progress import Progress
-from .scenario import BUILTIN_SCENARIOS, Scenario, load_scenario, scenario_summary
+from .scenario import BUILTIN_SCENARIOS, Scenario, display_path, load_scenario, scenario_summary
 from .stats import wilson_interval
 from .sumo_backend import sumo_options
 
@@ -74,6 +74,10 @@ class SweepConfig:
         check(bool(self.out), "out", "must not be empty")
         check(self.step_s == 0.01, "step_s", "only 0.01 s (100 Hz, as in the paper) is supported")
 
+
+PAPER_STUDY = Path(__file__).resolve().parent.parent / "experiments" / "paper.toml"
+"""The sweep file read when no ``--config`` is given: the paper's study. Its values equal the
+:class:`SweepConfig` defaults (a test checks it), so the defaults hold where it is absent."""
 
 LATENCY_FREE_METHODS = ("proceed", "zero_latency")
 """Methods whose trials do not depend on the latency (no operator; an operator with tau = 0): run once
@@ -195,7 +199,9 @@ def _parser() -> argparse.ArgumentParser:
                 description="Run scenarios x latencies x methods x trials on SUMO and write trials.csv, "
                             "summary.csv and config.json.")
     g = p.add_argument_group("what to run")
-    g.add_argument("--config", metavar="TOML", help="sweep settings file (table [sweep], keys as below)")
+    g.add_argument("--config", metavar="TOML",
+                   help="sweep settings file (table [sweep], keys as below; default: experiments/paper.toml, "
+                        "the paper's study)")
     g.add_argument("--scenario", nargs="+", metavar="NAME_OR_FILE",
                    help=f"built-in scenario ({', '.join(BUILTIN_SCENARIOS)}) or scenario .toml file "
                         f"(default: the three built-ins)")
@@ -221,6 +227,8 @@ def _parser() -> argparse.ArgumentParser:
 def _config_from_args(args) -> SweepConfig:
     base = {}
     source = "command line"
+    if args.config is None and PAPER_STUDY.is_file():
+        args.config = str(PAPER_STUDY)  # no --config: the paper's study (equal to the code defaults)
     if args.config:
         raw = load_toml(Path(args.config))
         unknown = sorted(set(raw) - {"sweep"})
@@ -297,6 +305,7 @@ def main(argv: list[str] | None = None) -> int:
         "package": "lavqa_sumo", "version": __version__, "versions": _versions(),
         "started_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         "argv": list(sys.argv[1:] if argv is None else argv),
+        "config_file": display_path(Path(args.config)) if args.config else None,
         "sweep": {**dataclasses.asdict(config), "workers_used": workers, "tasks": len(tasks)},
         "scenarios": [scenario_summary(s) for s in scenarios],
         "sumo_options": {s.name: sumo_options(config.step_s, 0, s.spec.maneuver.duration_s) for s in scenarios},

@@ -220,3 +220,12 @@ def test_lookahead_reads_a_sweep_and_prints_its_table(tmp_path, capsys):
     cells = [c.strip() for c in row.strip("|").split("|")]
     assert cells[1] == str(hits) and cells[4] == "0 (0%)" and cells[5] == f"{hits} (100%)"
     assert lookahead(["--trials", str(tmp_path / "none.csv")]) == 2
+
+
+def test_without_config_the_sweep_reads_the_paper_study_file(tmp_path):
+    out = tmp_path / "d"
+    assert main(["--scenario", "left_turn", "--latency-ms", "200", "--trials", "1", "--methods", "proceed",
+                 "--workers", "1", "--out", str(out), "--quiet"]) == 0
+    config = json.loads((out / "config.json").read_text())
+    assert config["config_file"].endswith("experiments/paper.toml")
+    assert config["sweep"]["operator"] == {**config["sweep"]["operator"], "risk_threshold": 0.3, "horizon_s": 0.4}
