@@ -206,7 +206,7 @@ class RemoteOperator:
             reason = "superseded"
         elif self.current.is_stop:
             reason = "yielding"
-        elif max(scene.position_sd_m[:1], default=0.0) > self.spec.uncertainty_m:
+        elif scene.position_sd_m and scene.position_sd_m[0] > self.spec.uncertainty_m:
             reason = "uncertainty"
         if not reason and (self.last_monitor_step is None or step - self.last_monitor_step >= self.monitor_steps):
             own = float(scene.risk(0.0, self.current))
@@ -279,13 +279,12 @@ class RemoteOperator:
                 e["status"] = "pending at end of trial"
         rec = _empty_record()
         if self.log:
+            refused = [e for e in self.log if e["status"] != "executed" and not e["status"].startswith("pending")]
             rec.update(
                 questions=len(self.log), first_question_s=self.log[0]["asked_s"], first_question=self.log[0]["text"],
                 answers=";".join(e["answer"] for e in self.log),
                 executed=sum(e["status"] == "executed" for e in self.log),
-                rejected=sum(e["status"] != "executed" and not e["status"].startswith("pending") for e in self.log),
-                rejections=";".join(f"q{e['id']} {e['status']}" for e in self.log
-                                    if e["status"] != "executed" and not e["status"].startswith("pending")),
+                rejected=len(refused), rejections=";".join(f"q{e['id']} {e['status']}" for e in refused),
                 peak_perceived_risk=self.peak_risk, question_log=json.dumps(self.log, separators=(",", ":")))
         rec["braked"] = self.brake_step is not None
         rec["brake_time_s"] = self.brake_step * step_s if self.brake_step is not None else math.nan

@@ -127,6 +127,11 @@ class ManeuverSpec:
     post_maneuver_s: float = 2.0
     """How long the reference goes on after the maneuver ends [s]."""
 
+    @property
+    def question_situation(self) -> str:
+        """The template the ego asks with: ``situation``, or its default for the maneuver's kind."""
+        return self.situation or ("merge" if self.kind == "lane_change" else "generic")
+
     def __post_init__(self):
         check(self.kind in MANEUVER_KINDS, "kind", f"must be one of {', '.join(MANEUVER_KINDS)}, got {self.kind!r}")
         if self.kind == "lane_change":

@@ -113,13 +113,10 @@ def build_tasks(config: SweepConfig, scenarios: list[Scenario]) -> list[Task]:
         for i in range(config.trials):
             seed = trial_seed(config.seed, sc.name, i)
             lats = tuple(float(v) for v in config.latency_ms)
-            for lat in lats:
-                for m in config.methods:
-                    if m in LATENCY_FREE_METHODS:
-                        if lat == lats[0]:
-                            tasks.append(Task(sc, m, lat, i, seed, config.obstacle, config.step_s, config.operator, lats))
-                    else:
-                        tasks.append(Task(sc, m, lat, i, seed, config.obstacle, config.step_s, config.operator, (lat,)))
+            for m in config.methods:
+                rows = [lats] if m in LATENCY_FREE_METHODS else [(lat,) for lat in lats]
+                tasks.extend(Task(sc, m, r[0], i, seed, config.obstacle, config.step_s, config.operator, r)
+                             for r in rows)
     return tasks
 
 

@@ -157,10 +157,9 @@ def run_trial(simulator: Simulator, scenario: Scenario, *, method: str, latency_
     ref = reference_for(simulator, scenario, start.ego_depart_pos_m, start.ego_depart_speed_mps, step_s)
     et = scenario.ego_type
     operator = operator or OperatorSpec()
-    situation = scenario.spec.maneuver.situation or ("merge" if scenario.spec.maneuver.kind == "lane_change" else "generic")
     ot = scenario.obstacle_type
     policy = make_method(method, latency_s=latency_ms / 1000.0, reference=ref, rng=rng, operator=operator,
-                         situation=situation, vehicle=describe_vehicle(ot.vclass, ot.color),
+                         situation=scenario.spec.maneuver.question_situation, vehicle=describe_vehicle(ot.vclass, ot.color),
                          emergency_decel_mps2=et.emergency_decel_mps2, step_s=step_s, respond=respond)
     limits = Limits(et.accel_mps2, et.decel_mps2, et.emergency_decel_mps2)
     setup = trial_setup(scenario, start, seed, with_obstacle, step_s)
