@@ -74,7 +74,53 @@ def _parser():
     p.add_argument("--methods", nargs="+", default=list(METHODS), metavar="METHOD")
     p.add_argument("--horizon-s", type=float, default=OperatorSpec().horizon_s)
     p.add_argument("--seed", type=int, default=2026)
+    p.add_argument("--licom", action="store_true",
+                   help="only the LICOM benchmark: a 200 x 200 grid at 0.5 m per scenario and latency 0.5-2.5 s")
     return p
+
+
+def licom_benchmark(sim, scenarios, base_seed: int, repeats: int = 7) -> list[dict]:
+    """Print and return the LICOM time for a 200 x 200 grid at 0.5 m: for each scenario, the scene 3 s
+    before the first trial whose proceeding ego collides, at tau = 0.5 .. 2.5 s; the fastest of
+    ``repeats`` runs of the fast path, one run of the exact reference, and their largest difference."""
+    from .figures import LICOM_LATENCIES_S, moment_step, tracked_at, tracked_trial
+    from .licom import GridSpec, lane_poses, latency_induced_collision_map
+    from .network import lane_shapes
+    from .trial import run_trial, trial_seed
+
+    print(f"machine: {_cpu_name()}, {os.cpu_count()} cpus, python {platform.python_version()}; "
+          f"LICOM 200 x 200 cells of 0.5 m, fastest of {repeats}")
+    print(f"{'scenario':<12}{'tau':>6}{'poses':>7}{'fast':>10}{'exact':>11}{'ratio':>8}{'max |diff|':>12}")
+    rows = []
+    for sc in scenarios:
+        trial = next((i for i in range(50) if run_trial(sim, sc, method="proceed", latency_ms=0, trial=i,
+                                                       seed=trial_seed(base_seed, sc.name, i)).row["collided"]), 0)
+        st = tracked_trial(sim, sc, trial, trial_seed(base_seed, sc.name, trial))
+        k = moment_step(st)
+        ego, obs = st.result.ego_pose[k], st.result.obstacle_pose[k]
+        grid = GridSpec.centred(0.5 * (ego[0] + obs[0]), 0.5 * (ego[1] + obs[1]), 0.5, 200, 200)
+        poses = lane_poses(lane_shapes(sc.network, sc.ego_type.vclass), grid)
+        obstacles = tracked_at(st, k)
+        size = (sc.ego_type.length_m, sc.ego_type.width_m)
+        for tau in LICOM_LATENCIES_S:
+            times = []
+            for _ in range(repeats):
+                t0 = time.perf_counter()
+                fast = latency_induced_collision_map(obstacles, tau, poses, size, prediction=sc.spec.prediction)
+                times.append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            exact = latency_induced_collision_map(obstacles, tau, poses, size, prediction=sc.spec.prediction,
+                                                  exact=True)
+            te = time.perf_counter() - t0
+            diff = float(np.nanmax(np.abs(fast.values - exact.values)))
+            tf = min(times)
+            rows.append({"scenario": sc.name, "tau_s": tau, "fast_ms": tf * 1000, "exact_ms": te * 1000, "diff": diff})
+            print(f"{sc.name:<12}{tau:>5.1f}s{poses.cell.size:>7}{tf * 1000:>7.1f} ms{te * 1000:>8.0f} ms"
+                  f"{te / tf:>7.0f}x{diff:>12.4f}")
+    worst = max(rows, key=lambda r: r["fast_ms"])
+    print(f"slowest: {worst['fast_ms']:.1f} ms ({worst['scenario']}, tau {worst['tau_s']:g} s); "
+          f"largest difference from exact: {max(r['diff'] for r in rows):.4f}")
+    return rows
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -102,6 +148,9 @@ def main(argv: list[str] | None = None) -> int:
     from .scenario import draw_start_conditions
 
     sim = SumoSimulator()
+    if args.licom:
+        licom_benchmark(sim, scenarios, args.seed)
+        return 0
     wall = {m: [] for m in args.methods}
     bare = {m: [] for m in args.methods}
     for sc in scenarios:

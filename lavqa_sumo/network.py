@@ -16,7 +16,7 @@ from pathlib import Path as FsPath
 
 import numpy as np
 
-__all__ = ["Path", "RoadGraph", "load_road_graph", "MIN_PATH_LENGTH_M"]
+__all__ = ["Path", "RoadGraph", "load_road_graph", "lane_shapes", "MIN_PATH_LENGTH_M"]
 
 MIN_PATH_LENGTH_M = 200.0
 """Paths are extended along the network to at least this length [m] (then straight on)."""
@@ -172,3 +172,21 @@ def load_road_graph(net_path) -> RoadGraph:
     """The :class:`RoadGraph` of a ``.net.xml`` (cached per file and modification time)."""
     p = FsPath(net_path).resolve()
     return _load(str(p), p.stat().st_mtime_ns)
+
+
+@lru_cache(maxsize=16)
+def _lane_shapes(path: str, mtime_ns: int, vclass: str) -> tuple:
+    import sumolib  # at the edge: reading the file
+
+    net = sumolib.net.readNet(path, withInternal=True)
+    return tuple((np.asarray(lane.getShape(), dtype=float), float(lane.getWidth()))
+                 for edge in net.getEdges(withInternal=True) for lane in edge.getLanes()
+                 if lane.allows(vclass) and len(lane.getShape()) >= 2)
+
+
+def lane_shapes(net_path, vclass: str = "passenger") -> tuple:
+    """``(shape (N, 2), width_m)`` of every lane (internal ones included) that ``vclass`` may use, in
+    driving direction (cached per file and modification time); what :func:`lavqa_sumo.licom.lane_poses`
+    and the figures draw the road from."""
+    p = FsPath(net_path).resolve()
+    return _lane_shapes(str(p), p.stat().st_mtime_ns, vclass)

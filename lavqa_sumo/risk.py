@@ -111,7 +111,7 @@ def _octagon(phi, le, we, lo, wo):
     return ex @ _VERTEX_COEF, ey @ _VERTEX_COEF
 
 
-def _edge_mass(wx, wy, prune=True):
+def _edge_mass(wx, wy, prune=True, h_range=_OWENS_T_RANGE):
     """Standard bivariate normal mass of the convex polygon with whitened vertices (N, V), summed by edge.
 
     Fanning the polygon into triangles from the mean (the origin), each edge contributes
@@ -120,7 +120,8 @@ def _edge_mass(wx, wy, prune=True):
     from the foot of the perpendicular. The angle terms sum to the winding number (1 if the mean is
     inside, else 0), so ``mass = [inside] - sum_e sign(h) (T(|h|, t2/|h|) - T(|h|, t1/|h|))``; and
     ``T(h, a) < exp(-h^2 / 2) / 4`` is below 1e-17 beyond ``h = 8.7``, so only edges near the mean
-    need Owen's T. ``prune`` skips the far ones (worth its indexing cost on large batches).
+    need Owen's T. ``prune`` skips the far ones (worth its indexing cost on large batches); ``h_range``
+    is where "far" begins (a smaller one trades accuracy, ``T < exp(-h_range^2 / 2) / 4``, for speed).
     """
     nxt = _NEXT if wx.shape[1] == 8 else np.roll(np.arange(wx.shape[1]), -1)
     dx = wx[:, nxt] - wx
@@ -131,7 +132,7 @@ def _edge_mass(wx, wy, prune=True):
     t1 = (dx * wx + dy * wy) * inv
     inside = h.min(axis=1) >= 0
     if prune:
-        rows, cols = np.nonzero(np.abs(h) < _OWENS_T_RANGE)
+        rows, cols = np.nonzero(np.abs(h) < h_range)
         hs = h[rows, cols]
         ah = np.maximum(np.abs(hs), 1e-12)
         a1 = t1[rows, cols] / ah
@@ -143,7 +144,7 @@ def _edge_mass(wx, wy, prune=True):
     return inside - corr.sum(axis=1)
 
 
-def _whitened_mass(vx, vy, mx, my, cxx, cxy, cyy, prune=True):
+def _whitened_mass(vx, vy, mx, my, cxx, cxy, cyy, prune=True, h_range=_OWENS_T_RANGE):
     """Mass of N((mx, my), [[cxx, cxy], [cxy, cyy]]) on polygons with vertices (N, V).
 
     The means are (N,) arrays; the covariance entries (N,) arrays or floats shared by all N.
@@ -155,7 +156,7 @@ def _whitened_mass(vx, vy, mx, my, cxx, cxy, cyy, prune=True):
         l11, l21, l22 = l11[:, None], l21[:, None], l22[:, None]
     wx = (vx - mx[:, None]) / l11
     wy = (vy - my[:, None] - l21 * wx) / l22
-    return _edge_mass(wx, wy, prune)
+    return _edge_mass(wx, wy, prune, h_range)
 
 
 def gaussian_polygon_mass(vertices, mean, cov):

@@ -218,6 +218,13 @@ def _parser() -> argparse.ArgumentParser:
     g.add_argument("--workers", type=int, help="worker processes, one libsumo each (default: one per CPU)")
     g.add_argument("--out", metavar="DIR", help=f"output folder (default: {d.out})")
     g.add_argument("--quiet", action="store_true", help="no progress bar and no summary on stdout")
+    g = p.add_argument_group("figures (written after the tables)")
+    g.add_argument("--no-figures", action="store_true",
+                   help="skip the LICOM and perceived-risk figures, detection_delays.csv and the sumo-gui export")
+    g.add_argument("--save-questions", action="store_true",
+                   help="also an image of every question of each scenario's representative trial, per operator "
+                        "method and latency (questions/)")
+    g.add_argument("--gif", action="store_true", help="also an animation of each representative trial's LICOM")
     return p
 
 
@@ -344,10 +351,18 @@ def main(argv: list[str] | None = None) -> int:
     tmp_png = out / f".{png.name}.tmp{os.getpid()}.png"
     plot_collision_rates(summary, tmp_png)
     os.replace(tmp_png, png)
+    figures = []
+    if config.obstacle and not args.no_figures:
+        from .figures import save_question_images, write_study_figures
+
+        figures = write_study_figures(out, scenarios, trials, config.seed, config.operator, gif=args.gif)
+        if args.save_questions:
+            figures += save_question_images(out, scenarios, trials, config.seed, config.operator, config.methods,
+                                            config.latency_ms)
     if not args.quiet:
         _print_summary(summary, sys.stdout)
         print(f"wrote {out / 'trials.csv'}, {out / 'summary.csv'}, {out / 'summary.md'}, {png.name}, "
-              f"{out / 'config.json'}")
+              f"{out / 'config.json'}" + (f" and {len(figures)} figure files" if figures else ""))
     failed = int((trials["error"] != "").sum())
     if failed:
         first = trials.loc[trials["error"] != "", "error"].iloc[0]

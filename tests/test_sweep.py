@@ -17,7 +17,7 @@ SUMMARY_COLUMNS = ["scenario", "latency_ms", "method", "trials", "collisions", "
 def sweep(tmp_path, *extra, name="out"):
     out = tmp_path / name
     rc = main(["--scenario", "right_turn", "left_turn", "--latency-ms", "200", "400", "--trials", "3",
-               "--seed", "11", "--methods", "proceed", "--out", str(out), "--quiet", *extra])
+               "--seed", "11", "--methods", "proceed", "--out", str(out), "--quiet", "--no-figures", *extra])
     return rc, out
 
 
@@ -65,7 +65,7 @@ def test_a_scenario_file_of_ones_own(tmp_path, root):
     path.write_text(text)
     out = tmp_path / "out"
     assert main(["--scenario", str(path), "--latency-ms", "300", "--trials", "2", "--workers", "1",
-                 "--methods", "proceed", "lavqa", "--out", str(out), "--quiet"]) == 0
+                 "--methods", "proceed", "lavqa", "--out", str(out), "--quiet", "--no-figures"]) == 0
     assert set(pd.read_csv(out / "trials.csv").scenario) == {"my_road"}
 
 
@@ -74,7 +74,7 @@ def test_config_file_sets_the_sweep_and_flags_override(tmp_path, root):
     cfg.write_text('[sweep]\nscenarios = ["left_turn"]\nlatency_ms = [250]\ntrials = 5\nseed = 3\n'
                    'methods = ["baseline"]\n')
     out = tmp_path / "out"
-    assert main(["--config", str(cfg), "--trials", "2", "--workers", "1", "--out", str(out), "--quiet"]) == 0
+    assert main(["--config", str(cfg), "--trials", "2", "--workers", "1", "--out", str(out), "--quiet", "--no-figures"]) == 0
     trials = pd.read_csv(out / "trials.csv")
     assert len(trials) == 2 and set(trials.latency_ms) == {250.0} and set(trials.scenario) == {"left_turn"}
 
@@ -211,7 +211,7 @@ def test_lookahead_reads_a_sweep_and_prints_its_table(tmp_path, capsys):
 
     out = tmp_path / "p"
     assert main(["--scenario", "left_turn", "--latency-ms", "200", "--trials", "4", "--methods", "proceed",
-                 "--workers", "1", "--out", str(out), "--quiet"]) == 0
+                 "--workers", "1", "--out", str(out), "--quiet", "--no-figures"]) == 0
     hits = int(pd.read_csv(out / "trials.csv").collided.sum())
     assert hits > 0
     capsys.readouterr()
@@ -225,7 +225,7 @@ def test_lookahead_reads_a_sweep_and_prints_its_table(tmp_path, capsys):
 def test_without_config_the_sweep_reads_the_paper_study_file(tmp_path):
     out = tmp_path / "d"
     assert main(["--scenario", "left_turn", "--latency-ms", "200", "--trials", "1", "--methods", "proceed",
-                 "--workers", "1", "--out", str(out), "--quiet"]) == 0
+                 "--workers", "1", "--out", str(out), "--quiet", "--no-figures"]) == 0
     config = json.loads((out / "config.json").read_text())
     assert config["config_file"].endswith("experiments/paper.toml")
     assert config["sweep"]["operator"] == {**config["sweep"]["operator"], "risk_threshold": 0.3, "horizon_s": 0.4}

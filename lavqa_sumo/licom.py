@@ -1,0 +1,374 @@
+"""Latency-induced collision map, LICOM (pure numpy).
+
+The paper's Definition "LICOM": the bird's-eye view is cut into a grid of cells ``g``, and for a latency
+``tau`` each cell holds ``LICOM(g; tau) = max over ego poses x_0(t_d) in g of LICP(t_d, x_0(t_d))``,
+``t_d = t + tau``: the probability of a collision if the ego were at that pose when the delayed answer
+takes effect. Here:
+
+* **Ego poses of a cell** (:func:`lane_poses`). Position: the cell's centre. Headings: those of the
+  lanes that the ego's vehicle class may use and that pass through the cell (a lane covers its
+  centreline +- half its width; the cell gets the heading of every lane segment covering a point of a
+  quarter-cell sample lattice inside it). Headings are rounded to multiples of ``heading_step_deg``
+  (5 degrees moves a 4.5 m car's corner by 0.1 m, less than the cell's own half-size) and taken modulo
+  180 degrees (a rectangle turned half a turn is itself). A cell that no lane passes through is **off
+  the road and empty** (NaN), not safe.
+* **The obstacle at t_d** comes from the tracker's state at ``t`` through the mixture prediction
+  (:func:`~lavqa_sumo.prediction.predict_mixture`, the paper's Eq. "predict"); several obstacles combine
+  as the probability that any collides, ``1 - prod(1 - p_i)`` (as in :mod:`lavqa_sumo.licp`).
+* **The value** is the collision probability of the paper's Definition "Collision Probability" for
+  each pose, maximised over the cell's headings.
+
+Two evaluations of the same definition (:func:`latency_induced_collision_map`):
+
+``exact=True``
+    :func:`lavqa_sumo.risk.collision_probability_batch` for every pose and mode: exact up to its
+    adaptive heading quadrature (checked against Monte Carlo in the risk tests). About 0.1-1.5 s for a
+    200 x 200 grid: the reference.
+``exact=False`` (default, for live display)
+    The same octagon-and-Owen's-T mass (:mod:`lavqa_sumo.risk`), batched over all poses of a mode, with
+    three savings whose errors are bounded:
+
+    1. *Pruning by an upper bound.* A pose can only collide if the obstacle's centre is inside the
+       Minkowski octagon, which lies inside a box in the mode's principal axes (half-sizes: the two
+       rectangles' half-extents along each axis). That box's Gaussian mass is a product of two
+       ``Phi`` differences and bounds the probability from above; poses whose weighted bound is below
+       ``tolerance`` (1e-4) are set to 0 without evaluating them.
+    2. *A fixed heading quadrature.* The obstacle's heading integral over mean +- 3 sd is split at the
+       kink (the nearest multiple of 90 degrees of relative heading, where the octagon's shape has a
+       corner); in probability space the larger piece gets two Gauss-Legendre nodes and the smaller its
+       midpoint: three nodes, against the exact evaluation's adaptive pieces.
+    3. *Near-steps evaluated exactly.* When the heading's spread moves the obstacle's corners by more
+       than the smallest position sd per heading sd (an almost exact position: the tau = 0 map, or
+       a synthetic scene), the integrand is close to a step in heading and the mode's poses go to the
+       exact evaluation; small supports make this cheap.
+    4. *Far edges skipped* at 5 whitened sd instead of 8.7 (each skipped Owen's T term is below 1e-6),
+       and large batches split over the CPUs' threads.
+
+    No rasterised convolution: it fails where the position sd is below the cell size, which is the
+    common case at short latencies (0.1 m at 0.5 s).
+
+    Its error against ``exact=True`` is below 0.03 (``tests/test_licom.py`` measures it on SUMO scenes
+    and on synthetic ones); ``python -m lavqa_sumo.bench --licom`` prints its speed.
+
+The paper's **lambda-thresholding** (``density_threshold=lambda``): only ego poses where the obstacle's
+predicted density exceeds lambda are considered. Densities have units (1/m^2), so here the density is
+taken relative to each mode's peak, ``exp(-d^2 / 2)`` with ``d`` the Mahalanobis distance of the cell
+centre from the mode's mean position; cells below ``lambda`` in every mode read 0. Effect on the map:
+the risky region is cut down to an ellipse of ``sqrt(-2 ln lambda)`` sd around the predicted centre
+(1.55 sd for lambda = 0.3): the parts of the obstacle's footprint reaching beyond it (up to half its
+length plus the ego's) read safe, so the map **understates** the risk near the obstacle's ends,
+the more so the smaller the position sd. It is off by default.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.special import ndtr, ndtri
+
+from .config import check
+from .prediction import PredictionSpec, predict_mixture
+from .risk import _octagon, _whitened_mass, collision_probability_batch
+
+__all__ = ["GridSpec", "EgoPoses", "LICOM", "lane_poses", "latency_induced_collision_map",
+           "HEADING_STEP_DEG", "TOLERANCE"]
+
+HEADING_STEP_DEG = 5.0
+"""Ego headings of a cell are rounded to multiples of this [deg]."""
+TOLERANCE = 1e-4
+"""Poses whose upper bound on the collision probability is below this are set to 0 (fast path)."""
+_SPAN_SD = 3.0
+"""Heading integral of the fast path: mean +- this many sd (the rest of the mass is renormalised)."""
+_H_RANGE = 5.0
+"""Fast path: an edge whose line is this many (whitened) sd from the mean is skipped (each of its
+two Owen's T terms is below exp(-12.5) / 4 = 1e-6)."""
+_MIN_HEADING_SCALE = 1.0
+"""Fast path: a mode whose heading spread moves the obstacle's corners by more than its smallest
+position sd (per heading sd) is evaluated exactly (the three-node rule cannot follow a near-step)."""
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(2)
+
+
+@dataclass(frozen=True)
+class GridSpec:
+    """A bird's-eye grid: ``nx`` x ``ny`` square cells of ``cell_m``, lower-left corner at (x_min_m, y_min_m)."""
+
+    x_min_m: float
+    y_min_m: float
+    cell_m: float = 0.5
+    nx: int = 200
+    ny: int = 200
+
+    def __post_init__(self):
+        check(0 < self.cell_m <= 100, "cell_m", "must be in (0, 100]")
+        check(1 <= self.nx <= 10_000, "nx", "must be in [1, 10000]")
+        check(1 <= self.ny <= 10_000, "ny", "must be in [1, 10000]")
+
+    @classmethod
+    def centred(cls, x_m: float, y_m: float, cell_m: float = 0.5, nx: int = 200, ny: int = 200) -> "GridSpec":
+        """The grid of ``nx`` x ``ny`` cells centred on (x_m, y_m)."""
+        return cls(x_m - 0.5 * nx * cell_m, y_m - 0.5 * ny * cell_m, cell_m, nx, ny)
+
+    @property
+    def x_m(self) -> np.ndarray:
+        """Cell-centre x coordinates (nx,)."""
+        return self.x_min_m + (np.arange(self.nx) + 0.5) * self.cell_m
+
+    @property
+    def y_m(self) -> np.ndarray:
+        """Cell-centre y coordinates (ny,)."""
+        return self.y_min_m + (np.arange(self.ny) + 0.5) * self.cell_m
+
+    @property
+    def extent(self) -> tuple[float, float, float, float]:
+        """(left, right, bottom, top) [m], as matplotlib's ``imshow`` wants it."""
+        return (self.x_min_m, self.x_min_m + self.nx * self.cell_m, self.y_min_m, self.y_min_m + self.ny * self.cell_m)
+
+
+@dataclass(frozen=True, eq=False)
+class EgoPoses:
+    """The ego poses of a grid's cells: pose ``k`` is at the centre of flat cell ``cell[k]`` (``iy * nx + ix``)
+    with heading ``heading_rad[k]`` (in [0, pi))."""
+
+    grid: GridSpec
+    cell: np.ndarray
+    heading_rad: np.ndarray
+
+    @property
+    def x_m(self) -> np.ndarray:
+        return self.grid.x_min_m + (self.cell % self.grid.nx + 0.5) * self.grid.cell_m
+
+    @property
+    def y_m(self) -> np.ndarray:
+        return self.grid.y_min_m + (self.cell // self.grid.nx + 0.5) * self.grid.cell_m
+
+    @property
+    def road(self) -> np.ndarray:
+        """(ny, nx) bool: cells with at least one pose (on the road)."""
+        mask = np.zeros(self.grid.nx * self.grid.ny, dtype=bool)
+        mask[self.cell] = True
+        return mask.reshape(self.grid.ny, self.grid.nx)
+
+
+@dataclass(frozen=True, eq=False)
+class LICOM:
+    """A latency-induced collision map: ``values`` (ny, nx) in [0, 1], NaN off the road; row ``i`` is at
+    ``y_m[i]``, column ``j`` at ``x_m[j]`` (cell centres)."""
+
+    values: np.ndarray
+    x_m: np.ndarray
+    y_m: np.ndarray
+    tau_s: float
+    grid: GridSpec
+
+
+def lane_poses(lanes, grid: GridSpec, heading_step_deg: float = HEADING_STEP_DEG) -> EgoPoses:
+    """The ego poses of each cell from the lanes through it (see the module docstring for the rule).
+
+    ``lanes``: iterable of ``(shape, width_m)``, ``shape`` an (N, 2) polyline in driving direction (as
+    :func:`lavqa_sumo.network.lane_shapes` reads them from a ``.net.xml``).
+    """
+    check(0 < heading_step_deg <= 90, "heading_step_deg", "must be in (0, 90]")
+    step = grid.cell_m / 4.0
+    n_bins = max(1, int(round(180.0 / heading_step_deg)))
+    keys = []
+    for shape, width_m in lanes:
+        pts = np.asarray(shape, dtype=float)
+        if pts.shape[0] < 2:
+            continue
+        d = np.diff(pts, axis=0)
+        length = np.hypot(d[:, 0], d[:, 1])
+        ok = length > 1e-9
+        a, d, length = pts[:-1][ok], d[ok], length[ok]
+        if a.shape[0] == 0:
+            continue
+        u = d / length[:, None]
+        bins = np.mod(np.round(np.degrees(np.arctan2(u[:, 1], u[:, 0])) / heading_step_deg), n_bins).astype(np.int64)
+        across = (np.arange(max(1, int(math.ceil(width_m / step)))) + 0.5) * (width_m / max(1, int(math.ceil(width_m / step)))) - 0.5 * width_m
+        b = a + d
+        pad = 0.5 * width_m + grid.cell_m
+        x_hi, y_hi = grid.x_min_m + grid.nx * grid.cell_m, grid.y_min_m + grid.ny * grid.cell_m
+        near = ((np.maximum(a[:, 0], b[:, 0]) >= grid.x_min_m - pad) & (np.minimum(a[:, 0], b[:, 0]) <= x_hi + pad)
+                & (np.maximum(a[:, 1], b[:, 1]) >= grid.y_min_m - pad) & (np.minimum(a[:, 1], b[:, 1]) <= y_hi + pad))
+        for i in np.flatnonzero(near):  # segments away from the grid cannot cover its cells
+            along = np.arange(0.0, length[i] + 1e-9, step)
+            px = a[i, 0] + along[:, None] * u[i, 0] - across[None, :] * u[i, 1]
+            py = a[i, 1] + along[:, None] * u[i, 1] + across[None, :] * u[i, 0]
+            ix = np.floor((px.ravel() - grid.x_min_m) / grid.cell_m).astype(np.int64)
+            iy = np.floor((py.ravel() - grid.y_min_m) / grid.cell_m).astype(np.int64)
+            inside = (ix >= 0) & (ix < grid.nx) & (iy >= 0) & (iy < grid.ny)
+            keys.append((iy[inside] * grid.nx + ix[inside]) * n_bins + bins[i])
+    keys = np.unique(np.concatenate(keys)) if keys else np.zeros(0, dtype=np.int64)
+    return EgoPoses(grid, keys // n_bins, np.radians((keys % n_bins) * (180.0 / n_bins)))
+
+
+_POOL = None
+_PARALLEL_MIN_ROWS = 2000
+"""Batches of at least this many octagons are split over the CPUs (numpy and scipy release the GIL)."""
+
+
+def _parallel_mass(vx, vy, mx, my, rxx, rxy, ryy):
+    """:func:`lavqa_sumo.risk._whitened_mass` over row chunks on a thread pool (same values, elementwise)."""
+    global _POOL
+    n = vx.shape[0]
+    workers = min(4, os.cpu_count() or 1)
+    if n < _PARALLEL_MIN_ROWS or workers < 2:
+        return _whitened_mass(vx, vy, mx, my, rxx, rxy, ryy, True, _H_RANGE)
+    if _POOL is None:
+        _POOL = ThreadPoolExecutor(workers, thread_name_prefix="licom")
+    bounds = np.linspace(0, n, workers + 1).astype(int)
+    parts = [slice(a, b) for a, b in zip(bounds[:-1], bounds[1:])]
+    out = _POOL.map(lambda s: _whitened_mass(vx[s], vy[s], mx[s], my[s], rxx[s], rxy[s], ryy[s], True, _H_RANGE),
+                    parts)
+    return np.concatenate(list(out))
+
+
+def _mode_probability_fast(px, py, ph, mean, cov, weight, ego_size, obstacle_size, tolerance):
+    """One mode's collision probability at poses (px, py, ph) (K,), the fast path (module docstring)."""
+    le, we = float(ego_size[0]), float(ego_size[1])
+    lo, wo = float(obstacle_size[0]), float(obstacle_size[1])
+    evals, evecs = np.linalg.eigh(cov[:2, :2])
+    sds = np.sqrt(np.maximum(evals, 1e-18))
+    sdh = math.sqrt(max(float(cov[2, 2]), 0.0))
+    p = np.zeros(px.shape[0])
+    if weight <= tolerance:
+        return p  # the bound below starts at the weight
+    # a box around the support first (cheap): beyond the rectangles' reach plus 9 sd nothing collides
+    reach = 0.5 * (math.hypot(le, we) + math.hypot(lo, wo)) + 9.0 * float(sds[-1])
+    near = np.flatnonzero((np.abs(px - mean[0]) <= reach) & (np.abs(py - mean[1]) <= reach))
+    if near.size == 0:
+        return p
+    px, py, ph = px[near], py[near], ph[near]
+    dx, dy = px - mean[0], py - mean[1]
+    # upper bound: Gaussian mass of the octagon's bounding box in the principal axes
+    bound = np.full(px.shape[0], float(weight))
+    spread = min(_SPAN_SD * sdh, 0.5 * np.pi)
+    for k in range(2):
+        ux, uy = evecs[0, k], evecs[1, k]
+        alpha = math.atan2(uy, ux)
+        a = dx * ux + dy * uy
+        de = ph - alpha
+        e_half = 0.5 * (le * np.abs(np.cos(de)) + we * np.abs(np.sin(de)))
+        do = float(mean[2]) - alpha
+        # the obstacle's half-extent along the axis over its heading range: sampled, plus the most a
+        # corner can move between samples (half-diagonal x step)
+        samples = np.linspace(-spread, spread, 9)
+        o_half = max(0.5 * (lo * abs(math.cos(do + s)) + wo * abs(math.sin(do + s))) for s in samples)
+        o_half += 0.5 * math.hypot(lo, wo) * (samples[1] - samples[0] if spread > 0 else 0.0)
+        e = e_half + o_half
+        bound *= ndtr((a + e) / sds[k]) - ndtr((a - e) / sds[k])
+    act = np.flatnonzero(bound > tolerance)
+    if act.size == 0:
+        return p
+    # a near-step in heading (an almost exact position, a corner that the heading's spread moves by
+    # more than the position sd) needs the exact evaluation's adaptive heading pieces
+    scale = float(sds[0]) / max(sdh * 0.5 * math.hypot(lo, wo), 1e-300)
+    if scale < _MIN_HEADING_SCALE:
+        ep = np.stack([px[act], py[act], ph[act]], axis=-1)
+        p[near[act]] = collision_probability_batch(ep, ego_size, mean, cov, obstacle_size)
+        return p
+    # heading nodes: [-span, kink] and [kink, span] in sd, two Gauss-Legendre nodes each in u = Phi(z)
+    mu_phi = float(mean[2]) - ph[act]
+    if sdh > 1e-7:
+        kink = np.round(mu_phi / (0.5 * np.pi)) * (0.5 * np.pi)
+        zk = np.clip((kink - mu_phi) / sdh, -_SPAN_SD, _SPAN_SD)
+        ua, ub = ndtr(-_SPAN_SD), ndtr(_SPAN_SD)
+        um = ndtr(zk)
+        # the larger piece gets two Gauss-Legendre nodes, the smaller one its midpoint
+        first_big = (um - ua) >= (ub - um)
+        big_lo, big_hi = np.where(first_big, ua, um), np.where(first_big, um, ub)
+        small_lo, small_hi = np.where(first_big, um, ua), np.where(first_big, ub, um)
+        u, w = [], []
+        for x, wx in zip(_GL_X, _GL_W):
+            u.append(big_lo + (big_hi - big_lo) * 0.5 * (x + 1.0))
+            w.append((big_hi - big_lo) * 0.5 * wx / (ub - ua))
+        u.append(0.5 * (small_lo + small_hi))
+        w.append((small_hi - small_lo) / (ub - ua))
+        u, w = np.stack(u, 1), np.stack(w, 1)
+        rows, cols = np.nonzero(w > 0)
+        off = sdh * ndtri(u[rows, cols])
+        w = w[rows, cols]
+    else:
+        rows, off, w = np.arange(act.size), np.zeros(act.size), np.ones(act.size)
+    phi = mu_phi[rows] + off
+    ones = np.ones(phi.shape[0])
+    vx, vy = _octagon(phi, le * ones, we * ones, lo * ones, wo * ones)
+    eh = ph[act][rows]
+    ch, sh = np.cos(eh), np.sin(eh)
+    ddx, ddy = dx[act][rows], dy[act][rows]
+    mx, my = -(ch * ddx + sh * ddy), -(-sh * ddx + ch * ddy)  # obstacle mean in the ego's frame
+    sxx, sxy, syy = float(cov[0, 0]), float(cov[0, 1]), float(cov[1, 1])
+    rxx = ch * ch * sxx + 2 * ch * sh * sxy + sh * sh * syy
+    ryy = sh * sh * sxx - 2 * ch * sh * sxy + ch * ch * syy
+    rxy = (ch * ch - sh * sh) * sxy + ch * sh * (syy - sxx)
+    mass = _parallel_mass(vx, vy, mx, my, rxx, rxy, ryy)
+    p[near[act]] = np.clip(np.bincount(rows, weights=w * mass, minlength=act.size), 0.0, 1.0)
+    return p
+
+
+def _pose_probabilities(poses: EgoPoses, ego_size, obstacles, tau_s: float, prediction: PredictionSpec,
+                        exact: bool, tolerance: float, density_threshold):
+    px, py, ph = poses.x_m, poses.y_m, poses.heading_rad
+    none = np.ones(px.shape[0])
+    for o in obstacles:
+        mix = predict_mixture(o.mean5, o.cov5, o.paths, [tau_s], prediction)
+        means, covs = mix.means[:, 0], mix.covs[:, 0]
+        if exact:
+            ep = np.stack([px, py, ph], axis=-1)
+            p = mix.weights @ collision_probability_batch(ep[None], ego_size, means[:, None], covs[:, None], o.size)
+        else:
+            j_tol = tolerance / max(1, len(mix.weights))
+            p = sum(_mode_probability_fast(px, py, ph, means[j], covs[j], mix.weights[j], ego_size, o.size, j_tol)
+                    * mix.weights[j] for j in range(len(mix.weights)))
+        if density_threshold is not None:
+            considered = np.zeros(px.shape[0], dtype=bool)
+            for j in range(len(mix.weights)):
+                inv = np.linalg.inv(covs[j][:2, :2] + 1e-12 * np.eye(2))
+                dx, dy = px - means[j, 0], py - means[j, 1]
+                d2 = inv[0, 0] * dx * dx + 2 * inv[0, 1] * dx * dy + inv[1, 1] * dy * dy
+                considered |= np.exp(-0.5 * d2) >= density_threshold
+            p = np.where(considered, p, 0.0)
+        none *= 1.0 - np.clip(p, 0.0, 1.0)
+    return 1.0 - none
+
+
+def latency_induced_collision_map(obstacles, tau_s: float, poses: EgoPoses, ego_size, *,
+                                  prediction: PredictionSpec = PredictionSpec(), exact: bool = False,
+                                  tolerance: float = TOLERANCE, density_threshold: float | None = None) -> LICOM:
+    """``LICOM(g; tau)`` for every cell of ``poses.grid`` (paper, Definition "LICOM").
+
+    Parameters
+    ----------
+    obstacles : sequence of :class:`~lavqa_sumo.licp.TrackedObstacle`
+        The scene state at time t: each obstacle's tracker mean and covariance, size, and the paths its
+        mixture prediction follows.
+    tau_s : float
+        The latency: the map is of the moment ``t + tau``.
+    poses : EgoPoses
+        The grid and the ego poses of its cells (:func:`lane_poses`).
+    ego_size : (length_m, width_m)
+    exact : bool
+        The reference evaluation instead of the fast one (module docstring).
+    density_threshold : float, optional
+        The paper's lambda-thresholding (module docstring); off by default.
+
+    Returns
+    -------
+    LICOM
+        ``values`` (ny, nx): per cell the maximum over its poses, NaN for cells off the road.
+    """
+    check(tau_s >= 0, "tau_s", "must be >= 0")
+    check(0 < tolerance < 0.03, "tolerance", "must be in (0, 0.03)")
+    if density_threshold is not None:
+        check(0 < density_threshold < 1, "density_threshold", "must be in (0, 1)")
+    grid = poses.grid
+    flat = np.full(grid.nx * grid.ny, np.nan)
+    if poses.cell.size:
+        p = _pose_probabilities(poses, ego_size, obstacles, float(tau_s), prediction, exact, tolerance,
+                                density_threshold)
+        flat[np.unique(poses.cell)] = 0.0
+        np.maximum.at(flat, poses.cell, p)
+    return LICOM(flat.reshape(grid.ny, grid.nx), grid.x_m, grid.y_m, float(tau_s), grid)

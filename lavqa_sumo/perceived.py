@@ -1,0 +1,86 @@
+"""Perceived collision probability over time and the detection delays of a delayed operator (pure numpy).
+
+The paper's Section "Perceived Collision Probability Over Different Latencies" and its Figure
+"Perceived Collision Probability Across Scenarios and Latencies": for one trial, the risk with perfect
+knowledge of the future (ground truth) against the risk an operator perceives at latency tau; and the
+delay to the first rise and to crossing lambda. The definitions used here, every curve indexed by the
+moment ``t`` it is about (the moment an answer given on it takes effect):
+
+* **Ground truth** (:func:`ground_truth_risk`): the obstacle's *true* future poses (recorded from
+  SUMO), blurred only by the sensor's noise (``PerceptionSpec``: position and heading sd), and the
+  ego's true poses: ``GT(t) = max over h in [0, H) of P(overlap at t + h)``. No prediction, no
+  tracking lag: what a perfect predictor with the sensor's accuracy would report.
+* **Perceived at latency tau, latency-agnostic** (the paper's baseline; :func:`perceived_baseline`):
+  the operator's answer about moment ``t`` was given on the scene of ``t - tau`` and judged as if it
+  took effect at once: ``LICP(t - tau, 0)`` from the EKF, over the same horizon ``H``. The curve is the
+  tracker's own risk shifted right by tau.
+* **Perceived with LAVQA** (:func:`perceived_lavqa`): the same scene of ``t - tau`` judged at the moment
+  the answer takes effect, ``LICP(t - tau, tau)``.
+
+:func:`detection_times` gives the first time a curve reaches the rise level (the operator's
+``rise_threshold``, 0.01) and lambda, before the collision; a curve that does not reach a level before
+the collision has missed it (NaN).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .risk import collision_probability_batch
+
+__all__ = ["ground_truth_risk", "perceived_baseline", "perceived_lavqa", "detection_times", "shift_steps"]
+
+
+def ground_truth_risk(ego_pose, ego_size, obstacle_pose, obstacle_size, position_sd_m: float,
+                      heading_sd_rad: float, horizon_steps: int) -> np.ndarray:
+    """``GT(t)`` per step (K,) from the true poses (K, 3) of a trial (obstacle NaN while absent)."""
+    ego_pose = np.asarray(ego_pose, dtype=float)
+    obstacle_pose = np.asarray(obstacle_pose, dtype=float)
+    k = ego_pose.shape[0]
+    present = ~np.isnan(obstacle_pose[:, 0])
+    cov = np.diag([position_sd_m ** 2, position_sd_m ** 2, heading_sd_rad ** 2])
+    per_step = np.zeros(k)
+    if present.any():
+        per_step[present] = collision_probability_batch(ego_pose[present], ego_size, obstacle_pose[present], cov,
+                                                        obstacle_size)
+    # max over the horizon after each step (the window is cut at the end of the trial)
+    gt = per_step.copy()
+    for h in range(1, horizon_steps):
+        gt[:-h] = np.maximum(gt[:-h], per_step[h:])
+    return gt
+
+
+def shift_steps(curve, steps: int) -> np.ndarray:
+    """``curve(t - steps)``: the value at each step of the curve ``steps`` earlier (NaN before its start)."""
+    curve = np.asarray(curve, dtype=float)
+    out = np.full(curve.shape, np.nan)
+    if steps == 0:
+        return curve.copy()
+    out[steps:] = curve[:-steps]
+    return out
+
+
+def perceived_baseline(licp_now, tau_steps: int) -> np.ndarray:
+    """The latency-agnostic operator's perceived risk about each moment: ``LICP(t - tau, 0)``.
+
+    ``licp_now``: LICP(t, 0) per step of the trial (from the tracker)."""
+    return shift_steps(licp_now, tau_steps)
+
+
+def perceived_lavqa(licp_tau, tau_steps: int) -> np.ndarray:
+    """The LAVQA operator's perceived risk about each moment: ``LICP(t - tau, tau)``.
+
+    ``licp_tau``: LICP(t, tau) per step of the trial."""
+    return shift_steps(licp_tau, tau_steps)
+
+
+def detection_times(curve, step_s: float, levels, before_step: int | None = None) -> list[float]:
+    """First time [s] the curve reaches each level (NaN where it does not before ``before_step``)."""
+    curve = np.nan_to_num(np.asarray(curve, dtype=float), nan=0.0)
+    if before_step is not None:
+        curve = curve[:before_step]
+    out = []
+    for level in levels:
+        hit = np.flatnonzero(curve >= level)
+        out.append(float(hit[0] * step_s) if hit.size else float("nan"))
+    return out
