@@ -8,7 +8,11 @@ mean bare-SUMO time, and their ratio (the figure to compare across machines); an
 collision-probability throughput of :func:`lavqa_sumo.risk.collision_probability_batch` at the
 operating point of an LICP call (3 modes x the horizon's steps, EKF covariance).
 
-Single process; run it on an idle machine. Exit 2 on bad input.
+``--licom`` instead times the LICOM (:func:`licom_benchmark`): a 200 x 200 grid of 0.5 m cells for one
+latency, the fast path (fastest of 7) against the exact evaluation, with their largest difference.
+
+Single process (the LICOM's fast path uses a thread per CPU); run it on an idle machine. Exit 2 on bad
+input.
 """
 
 from __future__ import annotations
@@ -26,7 +30,7 @@ from .config import InputError
 from .methods import METHODS, OperatorSpec
 from .scenario import BUILTIN_SCENARIOS, load_scenario
 
-__all__ = ["main", "risk_throughput"]
+__all__ = ["main", "risk_throughput", "licom_benchmark"]
 
 
 def risk_throughput(horizon_steps: int = 40, repeats: int = 200) -> tuple[float, float]:

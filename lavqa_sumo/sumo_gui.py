@@ -1,7 +1,7 @@
 """A LICOM on the network in sumo-gui: an additional file of coloured polygons and a ``.sumocfg`` loading it.
 
     python -m lavqa_sumo.sumo_gui --scenario right_turn --trial 0 --time-s 4.0 --latency-s 1.0 --out gui/
-    sumo-gui -c gui/right_turn_t4.00s_tau1.0s.sumocfg
+    sumo-gui -c gui/right_turn_proceed_t4.00s_tau1s.sumocfg
 
 The map's on-road cells become SUMO ``<poly>`` elements (type ``licom``, filled, above the road),
 coloured like the figures (green 0 to red 1, :data:`lavqa_sumo.figures.CMAP`) in ``levels`` steps;
@@ -121,6 +121,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--scenario", default="right_turn", help="built-in scenario name or scenario file")
     p.add_argument("--trial", type=int, default=0, help="trial index (default 0)")
     p.add_argument("--seed", type=int, default=2026, help="the sweep's base seed (default 2026)")
+    p.add_argument("--method", default="proceed", help="the method whose trial it is (default proceed); an "
+                   "operator method runs at --latency-s")
     p.add_argument("--time-s", type=float, required=True, help="the moment of the trial [s]")
     p.add_argument("--latency-s", type=float, default=1.0, help="tau of the map [s] (default 1.0)")
     p.add_argument("--out", default="sumo_gui", help="output folder (default sumo_gui)")
@@ -134,6 +136,10 @@ def main(argv: list[str] | None = None) -> int:
             raise InputError(f"--trial: must be >= 0, got {args.trial}")
         if not 0 <= args.latency_s <= 60:
             raise InputError(f"--latency-s: must be in [0, 60], got {args.latency_s:g}")
+        from .methods import METHODS
+
+        if args.method not in METHODS:
+            raise InputError(f"--method: unknown method {args.method!r} (known: {', '.join(METHODS)})")
     except InputError as exc:
         print(f"{p.prog}: error: {exc}", file=sys.stderr)
         return 2
@@ -141,17 +147,19 @@ def main(argv: list[str] | None = None) -> int:
     from .sumo_backend import SumoSimulator
     from .trial import trial_seed
 
-    st = tracked_trial(SumoSimulator(), scenario, args.trial, trial_seed(args.seed, scenario.name, args.trial))
+    st = tracked_trial(SumoSimulator(), scenario, args.trial, trial_seed(args.seed, scenario.name, args.trial),
+                       args.method, args.latency_s * 1000.0)
     k = int(round(args.time_s / 0.01))
     if not 0 <= k < len(st.result.ego_pose):
         print(f"{p.prog}: error: --time-s: the trial lasts {(len(st.result.ego_pose) - 1) * 0.01:.2f} s, "
               f"got {args.time_s:g}", file=sys.stderr)
         return 2
     m = map_at(st, k, args.latency_s)
-    name = f"{scenario.name}_t{k * 0.01:.2f}s_tau{args.latency_s:g}s"
+    name = f"{scenario.name}_{args.method}_t{k * 0.01:.2f}s_tau{args.latency_s:g}s"
     from . import __version__
 
     note = (f"lavqa_sumo {__version__}, python -m lavqa_sumo.sumo_gui: scenario {args.scenario}, trial {args.trial}, "
+            f"method {args.method}, "
             f"seed {args.seed}, time_s {args.time_s:g}, latency_s {args.latency_s:g}")
     add, cfg = write_sumo_gui(m, scenario.network, Path(args.out), name, note)
     print(f"wrote {add} and {cfg}: sumo-gui -c {cfg}")

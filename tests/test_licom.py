@@ -144,13 +144,20 @@ def test_sumo_accepts_the_exported_licom(scenes, tmp_path):
     assert bad.returncode != 0 and "thickness" in bad.stderr  # the check would catch a malformed file
 
 
-def test_sumo_gui_command_rejects_a_moment_outside_the_trial(tmp_path, capsys):
+def test_sumo_gui_command(tmp_path, capsys):
     from lavqa_sumo.sumo_gui import main
 
     assert main(["--scenario", "merge", "--time-s", "999", "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--time-s" in err[0]
     assert main(["--scenario", "nowhere", "--time-s", "1", "--out", str(tmp_path)]) == 2
+    assert main(["--scenario", "merge", "--method", "fast", "--time-s", "1", "--out", str(tmp_path)]) == 2
+    assert not list(tmp_path.iterdir())  # nothing written on bad input
+    capsys.readouterr()
+    assert main(["--scenario", "left_turn", "--method", "lavqa", "--time-s", "3.0", "--latency-s", "0.3",
+                 "--out", str(tmp_path)]) == 0
+    cfg = tmp_path / "left_turn_lavqa_t3.00s_tau0.3s.sumocfg"
+    assert cfg.is_file() and "method lavqa" in cfg.read_text()
 
 
 def test_the_sweep_writes_the_figures_and_detection_delays(tmp_path):
