@@ -214,7 +214,7 @@ def _parallel_mass(vx, vy, mx, my, rxx, rxy, ryy):
     """:func:`lavqa_sumo.risk._whitened_mass` over row chunks on a thread pool (same values, elementwise)."""
     global _POOL
     n = vx.shape[0]
-    workers = min(4, os.cpu_count() or 1)
+    workers = int(os.environ.get("LAVQA_SUMO_THREADS", "0") or 0) or min(4, os.cpu_count() or 1)
     if n < _PARALLEL_MIN_ROWS or workers < 2:
         return _whitened_mass(vx, vy, mx, my, rxx, rxy, ryy, True, _H_RANGE)
     if _POOL is None:

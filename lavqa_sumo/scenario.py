@@ -20,6 +20,8 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 
+import numpy as np
+
 from .config import InputError, Range, check, from_mapping, load_toml
 from .prediction import PredictionSpec
 from .tracking import PerceptionSpec, TrackingSpec
@@ -290,7 +292,51 @@ def _network_topology(path: Path, mtime_ns: int):
     if not lengths:
         raise InputError(f"{path}: network has no edges")
     connections = {(c.get("from"), c.get("to")) for c in root.iter("connection")}
-    return lengths, speeds, connections
+    shapes: dict[str, np.ndarray] = {}
+    for edge in root.iter("edge"):
+        if edge.get("function") == "internal":
+            continue
+        pts = []
+        for lane in edge.findall("lane"):
+            try:
+                pts.extend(tuple(float(v) for v in xy.split(",")[:2]) for xy in (lane.get("shape") or "").split())
+            except ValueError:
+                raise InputError(f"{path}: edge {edge.get('id')!r}: lane shape is not a list of x,y points") from None
+        if pts:
+            shapes[edge.get("id")] = np.asarray(pts, dtype=float)
+    return lengths, speeds, connections, shapes
+
+
+MAX_ROUTE_GAP_M = 30.0
+"""The ego's and the obstacle's routes must pass within this distance of each other (closest points of
+their edges' lane shapes; a junction between them is at most this wide), or the scenario has no
+conflict and is refused."""
+
+
+def _dense_points(shapes, edges, step_m: float = 2.0):
+    """The lane-shape points of ``edges``, densified to ``step_m`` (long straight lanes have two points)."""
+    out = []
+    for e in edges:
+        pts = shapes.get(e)
+        if pts is None:
+            continue
+        out.append(pts[:1])
+        for p, q in zip(pts[:-1], pts[1:]):
+            n = max(1, int(np.ceil(np.hypot(*(q - p)) / step_m)))
+            out.append(p + (q - p) * (np.arange(1, n + 1)[:, None] / n))
+    return np.concatenate(out) if out else None
+
+
+def _route_gap_m(shapes, edges_a, edges_b) -> float | None:
+    """Smallest distance [m] between the lanes of two routes (None where the network has no shapes)."""
+    pa, pb = _dense_points(shapes, edges_a), _dense_points(shapes, edges_b)
+    if pa is None or pb is None:
+        return None
+    best = np.inf
+    for i in range(0, len(pa), 512):
+        d = np.hypot(pa[i:i + 512, None, 0] - pb[None, :, 0], pa[i:i + 512, None, 1] - pb[None, :, 1])
+        best = min(best, float(d.min()))
+    return best
 
 
 def _vehicle_type(elem: ET.Element, path: Path) -> VehicleType:
@@ -332,9 +378,15 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         raise InputError(f"{path}: network: file not found: {network}")
     if not routes.is_file():
         raise InputError(f"{path}: routes: file not found: {routes}")
-    lengths, speeds, connections = _network_topology(network, network.stat().st_mtime_ns)
+    lengths, speeds, connections, shapes = _network_topology(network, network.stat().st_mtime_ns)
 
     root = _parse_xml(routes, "route file")
+    # SUMO loads the whole route file: every route in it must exist in the network
+    for r in root.iter("route"):
+        for edge in r.get("edges", "").split():
+            if edge not in lengths:
+                raise InputError(f"{routes}: route {r.get('id') or '(unnamed)'!r}: edge {edge!r} is not in network "
+                                 f"{network.name}")
     vtypes = {e.get("id"): e for e in root.iter("vType")}
     route_edges = {r.get("id"): tuple(r.get("edges", "").split()) for r in root.iter("route") if r.get("id")}
 
@@ -370,6 +422,10 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
 
     ego_type, ego_edges = resolve_vehicle("ego", spec.ego)
     obstacle_type, obstacle_edges = resolve_vehicle("obstacle", spec.obstacle)
+    gap = _route_gap_m(shapes, ego_edges, obstacle_edges)
+    if gap is not None and gap > MAX_ROUTE_GAP_M:
+        raise InputError(f"{path}: obstacle: its route never comes within {MAX_ROUTE_GAP_M:g} m of the ego's "
+                         f"(closest lanes {gap:.0f} m apart): no conflict can arise")
     m = spec.maneuver
     if m.kind == "lane_change":
         if m.edge not in ego_edges:

@@ -8,8 +8,14 @@ Writes into ``--out`` (default ``results/``):
   package versions.
 
 Trial ``i`` of a scenario has the same seed, hence the same start conditions, for every method and
-latency (paired comparison); results do not depend on ``--workers``.
-Exit codes: 0 done, 1 some trials failed (counted on stderr), 2 bad input (one line on stderr).
+latency (paired comparison); results do not depend on ``--workers`` or the executor.
+
+Trials run in worker processes (:mod:`lavqa_sumo.executor`: a dying worker costs only its trial, recorded
+as failed) or on Dask; each finished trial is appended to ``trials.jsonl`` at once
+(:mod:`lavqa_sumo.records`), so rerunning the same command after a kill or Ctrl-C runs only the missing
+trials, and a different configuration into the same ``--out`` is refused unless ``--fresh``.
+Exit codes: 0 done, 1 some trials (or the figures) failed (counted on stderr), 2 bad input (one line on
+stderr), 130 interrupted (the finished trials kept, tables written for them).
 """
 
 from __future__ import annotations
@@ -18,9 +24,9 @@ import argparse
 import dataclasses
 import datetime as _dt
 import json
-import multiprocessing
 import os
 import platform
+import signal
 import sys
 from dataclasses import dataclass
 from importlib import metadata
@@ -121,6 +127,9 @@ def build_tasks(config: SweepConfig, scenarios: list[Scenario]) -> list[Task]:
 
 
 _SIMULATOR = None
+FAULT_ENV = "LAVQA_SUMO_FAULT"
+"""Fault injection: ``LAVQA_SUMO_FAULT=scenario:method:trial`` makes the worker running that trial die
+of SIGSEGV (to check a sweep's, or a cluster's, crash recovery)."""
 
 
 def run_task(task: Task) -> list[dict]:
@@ -129,6 +138,8 @@ def run_task(task: Task) -> list[dict]:
     global _SIMULATOR
     from .trial import run_trial
 
+    if os.environ.get(FAULT_ENV) == f"{task.scenario.name}:{task.method}:{task.trial}":
+        os.kill(os.getpid(), signal.SIGSEGV)  # fault injection: this worker dies as a segfaulting SUMO would
     try:
         if _SIMULATOR is None:
             from .sumo_backend import SumoSimulator
@@ -137,10 +148,34 @@ def run_task(task: Task) -> list[dict]:
         row = run_trial(_SIMULATOR, task.scenario, method=task.method, latency_ms=task.latency_ms,
                         trial=task.trial, seed=task.seed, with_obstacle=task.obstacle, step_s=task.step_s,
                         operator=task.operator).row
-    except Exception as exc:  # the row records it; the sweep goes on
-        row = {"scenario": task.scenario.name, "method": task.method, "latency_ms": task.latency_ms,
-               "trial": task.trial, "seed": task.seed, "error": f"{type(exc).__name__}: {exc}"}
+    except Exception as exc:  # the row records it (SUMO's message as text: libsumo's exceptions do not pickle)
+        return failure_rows(task, f"{type(exc).__name__}: {exc}")
     return [{**row, "latency_ms": float(lat)} for lat in (task.latencies_ms or (task.latency_ms,))]
+
+
+def failure_rows(task: Task, reason: str) -> list[dict]:
+    """The rows of a trial that failed (an exception, or its worker process died), ``error`` = the reason."""
+    row = {"scenario": task.scenario.name, "method": task.method, "latency_ms": task.latency_ms,
+           "trial": task.trial, "seed": task.seed, "error": reason.replace("\n", " ")}
+    return [{**row, "latency_ms": float(lat)} for lat in (task.latencies_ms or (task.latency_ms,))]
+
+
+def task_key_of(task: Task) -> str:
+    from .records import task_key
+
+    return task_key(task.scenario.name, task.method, task.trial, task.latencies_ms or (task.latency_ms,))
+
+
+def _figures_job(job: dict) -> list[str]:
+    """The figures, in a worker process (they rerun trials with libsumo)."""
+    from .figures import save_question_images, write_study_figures
+
+    paths = write_study_figures(job["out"], job["scenarios"], job["trials"], job["seed"], job["operator"],
+                                gif=job["gif"])
+    if job["save_questions"]:
+        paths += save_question_images(job["out"], job["scenarios"], job["trials"], job["seed"], job["operator"],
+                                      job["methods"], job["latency_ms"])
+    return [str(p) for p in paths]
 
 
 def summarise(trials):
@@ -218,6 +253,14 @@ def _parser() -> argparse.ArgumentParser:
     g.add_argument("--workers", type=int, help="worker processes, one libsumo each (default: one per CPU)")
     g.add_argument("--out", metavar="DIR", help=f"output folder (default: {d.out})")
     g.add_argument("--quiet", action="store_true", help="no progress bar and no summary on stdout")
+    g.add_argument("--fresh", action="store_true",
+                   help="discard the finished trials already in --out (default: resume them; a different "
+                        "configuration is refused)")
+    g.add_argument("--executor", choices=("processes", "dask"), default=None,
+                   help="where trials run: worker processes on this machine (default), or Dask (a LocalCluster "
+                        "of --workers processes unless --dask-scheduler is given)")
+    g.add_argument("--dask-scheduler", metavar="ADDRESS",
+                   help="run the trials on this Dask scheduler (tcp://HOST:PORT); implies --executor dask")
     g = p.add_argument_group("figures (written after the tables)")
     g.add_argument("--no-figures", action="store_true",
                    help="skip the LICOM and perceived-risk figures, detection_delays.csv and the sumo-gui export")
@@ -286,15 +329,31 @@ def _print_summary(summary, stream) -> None:
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     prog = "python -m lavqa_sumo.sweep"
+    from .records import RECORDS_FILE, TrialRecords, differences, fingerprint, read_run, write_run
+
     try:
         config = _config_from_args(args)
-        scenarios = [load_scenario(s) for s in config.scenarios]
+        scenarios = [load_scenario(s) for s in config.scenarios]  # every input checked before any simulation
         names = [s.name for s in scenarios]
         if len(set(names)) != len(names):
             raise InputError(f"--scenario: two scenarios share the name {sorted(n for n in names if names.count(n) > 1)[0]!r}")
         out = Path(config.out)
         if out.exists() and not out.is_dir():
             raise InputError(f"{out}: --out exists and is not a folder")
+        executor = "dask" if args.dask_scheduler else (args.executor or "processes")
+        if args.dask_scheduler and args.executor == "processes":
+            raise InputError("--dask-scheduler: runs on Dask; it cannot be combined with --executor processes")
+        if executor == "dask":
+            try:
+                import distributed  # noqa: F401
+            except ImportError:
+                raise InputError("--executor dask: Dask is not installed (pip install \"lavqa_sumo[dask]\")") from None
+        fp = fingerprint(json.loads(json.dumps(dataclasses.asdict(config), default=str)), scenarios, __version__)
+        old = read_run(out)
+        if old is not None and old != fp and not args.fresh:
+            what = "; ".join(differences(old, fp))
+            raise InputError(f"{out}: holds a sweep with another configuration ({what}); rerun with --fresh to "
+                             f"discard its trials, or choose another --out")
     except InputError as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2
@@ -302,40 +361,78 @@ def main(argv: list[str] | None = None) -> int:
     import pandas as pd  # at the edge: only for the tables
 
     out.mkdir(parents=True, exist_ok=True)
+    records = TrialRecords(out)
+    if args.fresh:
+        records.remove()
+    write_run(out, fp)
     tasks = build_tasks(config, scenarios)
+    done = records.load()
+    keys = [task_key_of(t) for t in tasks]
+    todo = [i for i, k in enumerate(keys) if k not in done]
     workers = config.workers or os.cpu_count() or 1
-    workers = max(1, min(workers, len(tasks)))
+    workers = max(1, min(workers, max(1, len(todo))))
     effective = {
         "package": "lavqa_sumo", "version": __version__, "versions": _versions(),
         "started_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         "argv": list(sys.argv[1:] if argv is None else argv),
         "config_file": display_path(Path(args.config)) if args.config else None,
-        "sweep": {**dataclasses.asdict(config), "workers_used": workers, "tasks": len(tasks)},
+        "sweep": {**dataclasses.asdict(config), "workers_used": workers, "tasks": len(tasks),
+                  "executor": executor, "dask_scheduler": args.dask_scheduler,
+                  "resumed_tasks": len(tasks) - len(todo)},
         "scenarios": [scenario_summary(s) for s in scenarios],
         "sumo_options": {s.name: sumo_options(config.step_s, 0, s.spec.maneuver.duration_s) for s in scenarios},
         "sumo_options_note": "--seed is each trial's seed (column seed of trials.csv), not the 0 shown",
     }
     _atomic_write(out / "config.json", json.dumps(effective, indent=2, default=str) + "\n")
+    if done:  # even with --quiet: a run that does less than asked says so
+        print(f"resuming: {len(tasks) - len(todo)} of {len(tasks)} trial runs already in {out / RECORDS_FILE}",
+              file=sys.stderr)
 
-    progress = Progress(len(tasks), enabled=not args.quiet)
-    rows = []
-    per_trial = max(1, len(tasks) // max(1, len(scenarios) * config.trials))
-    if workers == 1:
-        for t in tasks:
-            rows.extend(run_task(t))
-            progress.update()
-    else:
-        ctx = multiprocessing.get_context("spawn")
-        with ctx.Pool(workers) as pool:
-            for got in pool.imap(run_task, tasks, chunksize=per_trial):
-                rows.extend(got)
-                progress.update()
-    progress.close()
+    progress = Progress(len(todo), enabled=not args.quiet)
 
+    def on_done(j: int, rows, error) -> None:
+        task = tasks[todo[j]]
+        if error is not None:
+            rows = failure_rows(task, error)
+        records.append(keys[todo[j]], rows)
+        done[keys[todo[j]]] = rows
+        progress.update()
+
+    interrupted = False
+    try:
+        items = [tasks[i] for i in todo]
+        if executor == "dask":
+            from .executor import run_dask
+
+            try:
+                run_dask(items, run_task, on_done, scheduler=args.dask_scheduler, workers=workers,
+                         keys=[f"lavqa-trial-{keys[i]}" for i in todo])
+            except (InputError, OSError) as exc:  # a threaded cluster, or no scheduler at that address
+                print(f"{prog}: error: {exc}".replace("\n", " "), file=sys.stderr)
+                return 2
+        else:
+            from .executor import run_isolated
+
+            run_isolated(items, run_task, on_done, workers=workers)
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        records.close()
+        progress.close()
+
+    rows = [r for k in keys if k in done for r in done[k]]
+    if not rows:
+        print(f"{prog}: interrupted before any trial finished; run the same command again to start", file=sys.stderr)
+        return 130
     trials = pd.DataFrame(rows)
     if "error" not in trials:
         trials["error"] = ""
     trials["error"] = trials["error"].fillna("")
+    # integer columns stay integers where failed rows leave them empty
+    typical = next((r for r in rows if not r.get("error")), {})
+    for c, v in typical.items():
+        if isinstance(v, int) and not isinstance(v, bool) and trials[c].isna().any():
+            trials[c] = trials[c].astype("Int64")
     order = {n: i for i, n in enumerate(names)}
     morder = {m: i for i, m in enumerate(config.methods)}
     trials = trials.sort_values(["scenario", "method", "latency_ms", "trial"],
@@ -351,24 +448,44 @@ def main(argv: list[str] | None = None) -> int:
     tmp_png = out / f".{png.name}.tmp{os.getpid()}.png"
     plot_collision_rates(summary, tmp_png)
     os.replace(tmp_png, png)
-    figures = []
+    if interrupted:
+        n_done = sum(k in done for k in keys)
+        print(f"{prog}: interrupted: {n_done} of {len(tasks)} trial runs done and kept in {out / RECORDS_FILE}; "
+              f"tables written for them; run the same command again to resume", file=sys.stderr)
+        return 130
+    figures: list = []
+    figures_failed = None
     if config.obstacle and not args.no_figures:
-        from .figures import save_question_images, write_study_figures
+        from .executor import run_isolated
 
-        figures = write_study_figures(out, scenarios, trials, config.seed, config.operator, gif=args.gif)
-        if args.save_questions:
-            figures += save_question_images(out, scenarios, trials, config.seed, config.operator, config.methods,
-                                            config.latency_ms)
+        job = {"out": out, "scenarios": scenarios, "trials": trials, "seed": config.seed,
+               "operator": config.operator, "gif": args.gif, "save_questions": args.save_questions,
+               "methods": config.methods, "latency_ms": config.latency_ms}
+
+        def got_figures(_, paths, error):
+            nonlocal figures, figures_failed
+            figures, figures_failed = paths or [], error
+
+        try:
+            run_isolated([job], _figures_job, got_figures, workers=1)
+        except KeyboardInterrupt:
+            print(f"{prog}: interrupted while drawing the figures; all {len(tasks)} trial runs are done and the "
+                  f"tables written; run the same command again for the figures", file=sys.stderr)
+            return 130
     if not args.quiet:
         _print_summary(summary, sys.stdout)
         print(f"wrote {out / 'trials.csv'}, {out / 'summary.csv'}, {out / 'summary.md'}, {png.name}, "
               f"{out / 'config.json'}" + (f" and {len(figures)} figure files" if figures else ""))
+    rc = 0
+    if figures_failed:
+        print(f"{prog}: the figures failed: {figures_failed}", file=sys.stderr)
+        rc = 1
     failed = int((trials["error"] != "").sum())
     if failed:
         first = trials.loc[trials["error"] != "", "error"].iloc[0]
         print(f"{prog}: {failed} of {len(trials)} trials failed; first: {first}", file=sys.stderr)
-        return 1
-    return 0
+        rc = 1
+    return rc
 
 
 if __name__ == "__main__":

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import shutil
+
 import pytest
 
 from lavqa_sumo.scenario import BUILTIN_SCENARIOS, load_scenario, repo_root
@@ -22,3 +24,29 @@ def simulator():
 @pytest.fixture(scope="session")
 def scenarios():
     return {name: load_scenario(name) for name in BUILTIN_SCENARIOS}
+
+
+MERGE_SCENARIO = """
+name = "my_merge"
+network = "merge.net.xml"
+routes = "merge.rou.xml"
+[ego]
+depart_pos_m = [8.0, 12.0]
+depart_speed_mps = [16.0, 16.67]
+[obstacle]
+depart_pos_m = [95.0, 155.0]
+speed_mps = [11.0, 15.0]
+[maneuver]
+kind = "lane_change"
+edge = "WE"
+pos_m = 100.0
+"""
+"""A user's own scenario file: the merge scenario's network and routes, next to it in a folder."""
+
+
+@pytest.fixture
+def scenario_dir(tmp_path, root):
+    """A folder with copies of the merge network and routes (for scenario files of one's own)."""
+    shutil.copy(root / "networks" / "merge.net.xml", tmp_path)
+    shutil.copy(root / "routes" / "merge.rou.xml", tmp_path)
+    return tmp_path

@@ -99,3 +99,20 @@ def fake_scenario(obstacle_edge="S", obstacle_pos=(150.0, 150.0), obstacle_speed
     )
     return Scenario(spec, Path("fake.toml"), Path("fake.net.xml"), Path("fake.rou.xml"), ("A", "B"),
                     (obstacle_edge,), vt, ot, {"A": 100.0, "B": 100.0})
+
+
+def work_or_die(item):
+    """For the executor's tests: ``"segv"`` kills the worker with SIGSEGV, ``"exit"`` exits it, ``"raise"``
+    raises, anything else comes back doubled (with the worker's pid)."""
+    import os
+    import signal
+
+    if item == "segv":
+        os.kill(os.getpid(), signal.SIGSEGV)
+    if item == "exit":
+        os._exit(3)
+    if item == "raise":
+        raise ValueError("boom\nsecond line")
+    if item == "threads":
+        return os.environ.get("OMP_NUM_THREADS"), os.getpid()
+    return item * 2, os.getpid()

@@ -1,34 +1,12 @@
 """Scenario files: the built-ins load, and every kind of bad input is one clear InputError."""
 
-import shutil
-
 import pytest
 
 from lavqa_sumo.config import InputError
+from conftest import MERGE_SCENARIO
 from lavqa_sumo.scenario import BUILTIN_SCENARIOS, load_scenario
 
-MERGE = """
-name = "my_merge"
-network = "merge.net.xml"
-routes = "merge.rou.xml"
-[ego]
-depart_pos_m = [8.0, 12.0]
-depart_speed_mps = [16.0, 16.67]
-[obstacle]
-depart_pos_m = [95.0, 155.0]
-speed_mps = [11.0, 15.0]
-[maneuver]
-kind = "lane_change"
-edge = "WE"
-pos_m = 100.0
-"""
-
-
-@pytest.fixture
-def scenario_dir(tmp_path, root):
-    shutil.copy(root / "networks" / "merge.net.xml", tmp_path)
-    shutil.copy(root / "routes" / "merge.rou.xml", tmp_path)
-    return tmp_path
+MERGE = MERGE_SCENARIO
 
 
 def write(d, text, name="s.toml"):

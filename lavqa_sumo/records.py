@@ -1,0 +1,150 @@
+"""A sweep's finished trials on disk, append-only, and the configuration they belong to (at the edge).
+
+``trials.jsonl`` in the sweep's ``--out``: one line per finished trial, ``{"key": ..., "rows": [...]}``,
+written and flushed the moment the trial finishes. A line is only ever appended, never rewritten, so a
+kill at any moment (``kill -9``, a crash, a power cut) can at worst leave the last line torn; a torn or
+unreadable last line is dropped (and cut off the file) when the records are read again, and that trial
+simply runs again. Keys are deterministic (:func:`task_key`), so a rerun of the same command finds what
+is done and runs only the rest; a key met twice keeps its first record.
+
+``run.json`` holds the configuration's *fingerprint* (:func:`fingerprint`): everything that decides
+the numbers (the sweep's settings except how it is run, the scenario, network and route files'
+contents, the package version). A rerun into the same ``--out`` with a different fingerprint is
+refused with what differs (:func:`differences`), unless the user asks for a fresh run.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+from pathlib import Path
+
+__all__ = ["TrialRecords", "task_key", "fingerprint", "differences", "RECORDS_FILE", "RUN_FILE"]
+
+RECORDS_FILE = "trials.jsonl"
+RUN_FILE = "run.json"
+
+
+def task_key(scenario: str, method: str, trial: int, latencies_ms) -> str:
+    """The deterministic key of a trial run: ``scenario|method|trial|latency,latency,...``."""
+    return f"{scenario}|{method}|{int(trial)}|{','.join(f'{float(v):g}' for v in latencies_ms)}"
+
+
+def _jsonable(v):
+    if isinstance(v, float) and not math.isfinite(v):
+        return None if math.isnan(v) else v
+    if hasattr(v, "item"):  # numpy scalars
+        return v.item()
+    return v
+
+
+class TrialRecords:
+    """The append-only ``trials.jsonl`` of a sweep's output folder."""
+
+    def __init__(self, folder: Path):
+        self.path = Path(folder) / RECORDS_FILE
+        self._file = None
+
+    def load(self) -> dict[str, list[dict]]:
+        """Finished trials by key; a torn last line is dropped and cut off the file."""
+        done: dict[str, list[dict]] = {}
+        if not self.path.is_file():
+            return done
+        data = self.path.read_bytes()
+        good_end = 0
+        pos = 0
+        while pos < len(data):
+            nl = data.find(b"\n", pos)
+            if nl < 0:
+                break  # a torn last line (no newline): the write was cut
+            try:
+                rec = json.loads(data[pos:nl])
+                key, rows = rec["key"], rec["rows"]
+            except (ValueError, KeyError, TypeError):
+                break  # unreadable: everything from here on is dropped
+            done.setdefault(key, [{k: (math.nan if v is None else v) for k, v in r.items()} for r in rows])
+            pos = nl + 1
+            good_end = pos
+        if good_end < len(data):
+            with open(self.path, "r+b") as f:
+                f.truncate(good_end)
+        return done
+
+    def append(self, key: str, rows: list[dict]) -> None:
+        """Write one finished trial (a single line, flushed to the OS at once)."""
+        if self._file is None:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._file = open(self.path, "ab")
+        line = json.dumps({"key": key, "rows": [{k: _jsonable(v) for k, v in r.items()} for r in rows]},
+                          separators=(",", ":"), allow_nan=True)
+        self._file.write(line.encode("utf-8") + b"\n")
+        self._file.flush()
+
+    def close(self) -> None:
+        if self._file is not None:
+            self._file.close()
+            self._file = None
+
+    def remove(self) -> None:
+        self.close()
+        if self.path.exists():
+            self.path.unlink()
+
+
+def _file_digest(path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
+
+
+def fingerprint(config_dict: dict, scenarios, version: str) -> dict:
+    """What decides a sweep's numbers, as a flat ``{dotted key: value}`` dict (JSON types)."""
+    flat: dict = {"package_version": version}
+
+    def walk(prefix, value):
+        if isinstance(value, dict):
+            for k, v in value.items():
+                walk(f"{prefix}.{k}" if prefix else k, v)
+        elif isinstance(value, (list, tuple)):
+            flat[prefix] = [_jsonable(v) for v in value]
+        else:
+            flat[prefix] = _jsonable(value)
+
+    walk("sweep", {k: v for k, v in config_dict.items() if k not in ("workers", "out")})
+    for sc in scenarios:
+        flat[f"scenario.{sc.name}.file"] = _file_digest(sc.source)
+        flat[f"scenario.{sc.name}.network"] = _file_digest(sc.network)
+        flat[f"scenario.{sc.name}.routes"] = _file_digest(sc.routes)
+    return flat
+
+
+def differences(old: dict, new: dict, most: int = 4) -> list[str]:
+    """``key: old -> new`` for the keys whose values differ (at most ``most``, then a count)."""
+    out = []
+    for k in sorted(set(old) | set(new)):
+        a, b = old.get(k, "(absent)"), new.get(k, "(absent)")
+        if a != b:
+            if isinstance(a, str) and len(a) == 16 and isinstance(b, str) and len(b) == 16:
+                out.append(f"{k} changed (file contents)")
+            else:
+                out.append(f"{k}: {a} -> {b}")
+    if len(out) > most:
+        out = out[:most] + [f"and {len(out) - most} more"]
+    return out
+
+
+def read_run(folder: Path) -> dict | None:
+    path = Path(folder) / RUN_FILE
+    if not path.is_file():
+        return None
+    try:
+        return json.loads(path.read_text())["fingerprint"]
+    except (ValueError, KeyError, TypeError):
+        return None
+
+
+def write_run(folder: Path, fp: dict) -> None:
+    path = Path(folder) / RUN_FILE
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    tmp.write_text(json.dumps({"fingerprint": fp}, indent=1) + "\n")
+    os.replace(tmp, path)
