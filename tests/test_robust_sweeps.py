@@ -229,3 +229,18 @@ def test_an_existing_dask_scheduler_one_thread_per_worker(uninterrupted, tmp_pat
                      "--out", str(tmp_path / "threaded")]) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and "--nthreads 1" in err[0]
+
+
+def test_a_sumo_exception_comes_back_as_an_error_record_with_sumos_message(scenario_dir):
+    from lavqa_sumo.scenario import load_scenario
+    from lavqa_sumo.sweep import Task, run_task
+
+    (scenario_dir / "s.toml").write_text(MERGE_SCENARIO)
+    sc = load_scenario(scenario_dir / "s.toml")
+    rou = scenario_dir / "merge.rou.xml"  # broken after the checks, as if edited during a sweep
+    rou.write_text(rou.read_text().replace('edges="EW"', 'edges="EW QQ"'))
+    got = []
+    run_isolated([Task(sc, "proceed", 300.0, 0, 7, True, 0.01)], run_task, lambda i, r, e: got.append((r, e)))
+    (rows, error), = got
+    assert error is None and len(rows) == 1  # a plain record crossed the process boundary, not libsumo's exception
+    assert rows[0]["error"].startswith("SimulationError: SUMO: The edge 'QQ' within the route 'obstacle' is not known")
