@@ -77,9 +77,9 @@ def main(argv: list[str] | None = None) -> int:
         for lam in args.lambdas:
             cell = out / _cell(h, lam)
             rc = sweep.main(["--methods", *args.methods, "--horizon-s", f"{h:g}", "--lambda", f"{lam:g}",
-                             "--out", str(cell), *extra])
-            if rc == 2:
-                return 2
+                             "--out", str(cell), "--no-figures", *extra])
+            if rc in (2, 130):  # bad input, or interrupted: rerunning the command resumes where it stopped
+                return rc
             worst = max(worst, rc)
             s = pd.read_csv(cell / "summary.csv")
             s.insert(0, "risk_threshold", lam)
