@@ -54,7 +54,10 @@ def _worker_main(conn, work) -> None:
             result = work(item)
         except BaseException as exc:  # anything an item raises becomes its error record
             result = _Failure(f"{type(exc).__name__}: {exc}".replace("\n", " "))
-        conn.send((index, result))
+        try:
+            conn.send((index, result))
+        except Exception as exc:  # a result that does not pickle (an exception object in it, say)
+            conn.send((index, _Failure(f"the result could not be sent back: {type(exc).__name__}: {exc}")))
 
 
 def _death_reason(exitcode) -> str:

@@ -1,8 +1,9 @@
 """A sweep's finished trials on disk, append-only, and the configuration they belong to (at the edge).
 
 ``trials.jsonl`` in the sweep's ``--out``: one line per finished trial, ``{"key": ..., "rows": [...]}``,
-written and flushed the moment the trial finishes. A line is only ever appended, never rewritten, so a
-kill at any moment (``kill -9``, a crash, a power cut) can at worst leave the last line torn; a torn or
+written and flushed to the operating system the moment the trial finishes (no fsync: a killed process
+loses nothing the OS has; a power cut may lose the last records). A line is only ever appended, never
+rewritten, so a kill at any moment (``kill -9``, a crash) can at worst leave the last line torn; a torn or
 unreadable last line is dropped (and cut off the file) when the records are read again, and that trial
 simply runs again. Keys are deterministic (:func:`task_key`), so a rerun of the same command finds what
 is done and runs only the rest; a key met twice keeps its first record.

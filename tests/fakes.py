@@ -113,6 +113,8 @@ def work_or_die(item):
         os._exit(3)
     if item == "raise":
         raise ValueError("boom\nsecond line")
+    if item == "unpicklable":
+        return lambda: None
     if item == "threads":
         return os.environ.get("OMP_NUM_THREADS"), os.getpid()
     return item * 2, os.getpid()

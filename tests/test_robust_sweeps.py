@@ -22,13 +22,14 @@ SMALL = ["--scenario", "right_turn", "--latency-ms", "300", "--methods", "procee
 
 
 def test_a_dying_worker_costs_only_its_item_and_is_replaced():
-    items = [1, "segv", 2, "raise", 3, "exit", 4, 5]
+    items = [1, "segv", 2, "raise", 3, "exit", 4, 5, "unpicklable"]
     got = {}
     run_isolated(items, work_or_die, lambda i, r, e: got.__setitem__(i, (r, e)), workers=2)
     assert sorted(got) == list(range(len(items)))
     assert got[1] == (None, "worker died: SIGSEGV")
     assert got[5] == (None, "worker died: exit code 3")
     assert got[3] == (None, "ValueError: boom second line")  # one line, as text
+    assert got[8][0] is None and got[8][1].startswith("the result could not be sent back")
     values = {i: r[0] for i, (r, e) in got.items() if e is None}
     assert values == {0: 2, 2: 4, 4: 6, 6: 8, 7: 10}
     assert all(r[1] != os.getpid() for r, e in got.values() if e is None)  # never in this process
