@@ -132,6 +132,15 @@ def run_isolated(items, work, on_done, workers: int = 1) -> None:
                 next_item += 1
                 running += 1
 
+        def replace(w: _Worker) -> None:
+            """Retire a dead worker; a fresh one takes the next item, if any is left."""
+            w.stop(kill=True)
+            pool.remove(w)
+            if next_item < len(items):
+                fresh = _Worker(ctx, work)
+                pool.append(fresh)
+                assign(fresh)
+
         for w in pool:
             assign(w)
         while running:
@@ -153,13 +162,8 @@ def run_isolated(items, work, on_done, workers: int = 1) -> None:
                         running -= 1
                         w.process.join()
                         reason = _death_reason(w.process.exitcode)
-                        w.stop(kill=True)
-                        pool.remove(w)
+                        replace(w)
                         on_done(index, None, reason)
-                        if next_item < len(items):
-                            fresh = _Worker(ctx, work)
-                            pool.append(fresh)
-                            assign(fresh)
                         continue
                 if got is not None:
                     index, result = got
@@ -172,12 +176,7 @@ def run_isolated(items, work, on_done, workers: int = 1) -> None:
                     if w.process.is_alive():
                         assign(w)
                     else:  # it died after answering: replace it before handing out more
-                        w.stop(kill=True)
-                        pool.remove(w)
-                        if next_item < len(items):
-                            fresh = _Worker(ctx, work)
-                            pool.append(fresh)
-                            assign(fresh)
+                        replace(w)
     except BaseException:
         for w in pool:
             w.stop(kill=True)

@@ -72,7 +72,7 @@ from scipy.special import ndtr, ndtri
 
 from .config import check
 from .prediction import PredictionSpec, predict_mixture
-from .risk import _octagon, _whitened_mass, collision_probability_batch
+from .risk import _condition, _ego_frame, _octagon, _whitened_mass, collision_probability_batch
 
 __all__ = ["GridSpec", "EgoPoses", "LICOM", "lane_poses", "latency_induced_collision_map",
            "HEADING_STEP_DEG", "TOLERANCE"]
@@ -296,15 +296,13 @@ def _mode_probability_fast(px, py, ph, mean, cov, weight, ego_size, obstacle_siz
     phi = mu_phi[rows] + off
     ones = np.ones(phi.shape[0])
     vx, vy = _octagon(phi, le * ones, we * ones, lo * ones, wo * ones)
-    eh = ph[act][rows]
-    ch, sh = np.cos(eh), np.sin(eh)
-    ddx, ddy = dx[act][rows], dy[act][rows]
-    mx, my = -(ch * ddx + sh * ddy), -(-sh * ddx + ch * ddy)  # obstacle mean in the ego's frame
-    sxx, sxy, syy = float(cov[0, 0]), float(cov[0, 1]), float(cov[1, 1])
-    rxx = ch * ch * sxx + 2 * ch * sh * sxy + sh * sh * syy
-    ryy = sh * sh * sxx - 2 * ch * sh * sxy + ch * ch * syy
-    rxy = (ch * ch - sh * sh) * sxy + ch * sh * (syy - sxx)
-    mass = _parallel_mass(vx, vy, mx, my, rxx, rxy, ryy)
+    # the obstacle's Gaussian in each pose's ego frame, its position conditioned on the node's heading
+    # (risk.py's own steps, so a position-heading covariance is treated as in the exact evaluation)
+    mx, my, rxx, rxy, ryy, gx, gy, _ = _ego_frame(px[act][rows], py[act][rows], ph[act][rows], mean[0], mean[1],
+                                                  mean[2], cov[0, 0], cov[0, 1], cov[1, 1], cov[0, 2], cov[1, 2], xp=np)
+    _, _, kx, ky, cxx, cxy, cyy = _condition(rxx, rxy, ryy, gx, gy, float(cov[2, 2]), lo, wo, np.sqrt, np.where,
+                                             np.maximum, np.hypot)
+    mass = _parallel_mass(vx, vy, mx + kx * off, my + ky * off, cxx, cxy, cyy)
     p[near[act]] = np.clip(np.bincount(rows, weights=w * mass, minlength=act.size), 0.0, 1.0)
     return p
 

@@ -125,7 +125,7 @@ def differences(old: dict, new: dict, most: int = 4) -> list[str]:
     for k in sorted(set(old) | set(new)):
         a, b = old.get(k, "(absent)"), new.get(k, "(absent)")
         if a != b:
-            if isinstance(a, str) and len(a) == 16 and isinstance(b, str) and len(b) == 16:
+            if k.startswith("scenario.") and "(absent)" not in (a, b):  # digests: say which file, not the hashes
                 out.append(f"{k} changed (file contents)")
             else:
                 out.append(f"{k}: {a} -> {b}")

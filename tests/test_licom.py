@@ -74,6 +74,20 @@ def test_fast_map_is_within_0_03_of_exact_for_synthetic_obstacles(heading_sd, ob
         assert np.nanmax(np.abs(fast.values - exact.values)) <= ACCURACY, pos_sd
 
 
+@pytest.mark.parametrize("rho", [-0.7, 0.7])
+def test_fast_map_conditions_the_position_on_the_heading_like_the_exact_one(rho):
+    grid = GridSpec.centred(0.0, 0.0, 0.5, 120, 120)
+    poses = lane_poses(_crossing_lanes(), grid)
+    cov5 = np.diag([0.6 ** 2, 0.3 ** 2, 0.15 ** 2, 0.1, 0.01])
+    cov5[0, 2] = cov5[2, 0] = rho * 0.6 * 0.15  # position and heading coupled, as a tracker's estimate is
+    cov5[1, 2] = cov5[2, 1] = -0.5 * rho * 0.3 * 0.15
+    ob = TrackedObstacle(np.array([1.0, -1.5, np.radians(20.0), 0.0, 0.0]), cov5, (4.6, 1.9))
+    fast = latency_induced_collision_map([ob], 0.0, poses, (4.5, 1.8))
+    exact = latency_induced_collision_map([ob], 0.0, poses, (4.5, 1.8), exact=True)
+    assert np.nanmax(np.abs(fast.values - exact.values)) <= ACCURACY
+    assert np.nanmax(exact.values) > 0.5
+
+
 def test_cells_take_the_headings_of_the_lanes_through_them_and_off_road_is_empty():
     grid = GridSpec(-10.0, -10.0, 0.5, 40, 40)
     poses = lane_poses([(np.array([[-20.0, 0.0], [20.0, 0.0]]), 3.0)], grid)

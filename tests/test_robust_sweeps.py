@@ -245,3 +245,14 @@ def test_a_sumo_exception_comes_back_as_an_error_record_with_sumos_message(scena
     (rows, error), = got
     assert error is None and len(rows) == 1  # a plain record crossed the process boundary, not libsumo's exception
     assert rows[0]["error"].startswith("SimulationError: SUMO: The edge 'QQ' within the route 'obstacle' is not known")
+
+
+def test_an_edited_input_file_counts_as_another_configuration(own, capsys):
+    args = ["--scenario", str(own / "s.toml"), "--latency-ms", "300", "--trials", "1", "--methods", "proceed",
+            "--workers", "1", "--out", str(own / "out"), "--quiet", "--no-figures"]
+    assert main(args) == 0
+    with open(own / "merge.rou.xml", "a") as f:
+        f.write("<!-- edited -->\n")
+    capsys.readouterr()
+    assert main(args) == 2
+    assert "scenario.my_merge.routes changed (file contents)" in capsys.readouterr().err
