@@ -13,11 +13,11 @@ import time
 
 import numpy as np
 
-from lavqa_sumo.geometry import rectangles_overlap
-from lavqa_sumo.network import Path
-from lavqa_sumo.prediction import predict_mixture
-from lavqa_sumo.risk import collision_probability, collision_probability_batch
-from lavqa_sumo.tracking import CTRVTracker, PerceptionSpec, TrackingSpec, observe
+from lavqa_sumo.risk.geometry import rectangles_overlap
+from lavqa_sumo.sim.network import Path
+from lavqa_sumo.risk.prediction import predict_mixture
+from lavqa_sumo.risk.collision import collision_probability, collision_probability_batch
+from lavqa_sumo.risk.tracking import CTRVTracker, PerceptionSpec, TrackingSpec, observe
 
 EGO_SIZE = (4.6, 1.9)
 OBSTACLE_SIZE = (4.5, 1.8)

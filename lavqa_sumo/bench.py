@@ -26,9 +26,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .config import InputError
-from .methods import METHODS, OperatorSpec
-from .scenario import BUILTIN_SCENARIOS, load_scenario
+from lavqa_sumo.core.config import InputError
+from lavqa_sumo.decision.methods import OperatorSpec, method_names
+from lavqa_sumo.scenario.load import BUILTIN_SCENARIOS, load_scenario
 
 __all__ = ["main", "risk_throughput", "licom_benchmark"]
 
@@ -40,7 +40,7 @@ def risk_throughput(horizon_steps: int = 40, repeats: int = 200) -> tuple[float,
     about 0.5 m, heading sd 0.03 rad, an obstacle 3-6 m from the ego poses (the near case, where the
     far cut does not apply).
     """
-    from .risk import collision_probability_batch
+    from lavqa_sumo.risk.collision import collision_probability_batch
 
     rng = np.random.default_rng(0)
     h = horizon_steps
@@ -75,7 +75,7 @@ def _parser():
     p.add_argument("--scenario", nargs="+", default=list(BUILTIN_SCENARIOS), metavar="NAME_OR_FILE")
     p.add_argument("--trials", type=int, default=6, help="trials per scenario (default: 6)")
     p.add_argument("--latency-ms", type=float, default=300.0, help="tau (default: 300)")
-    p.add_argument("--methods", nargs="+", default=list(METHODS), metavar="METHOD")
+    p.add_argument("--methods", nargs="+", default=list(method_names()), metavar="METHOD")
     p.add_argument("--horizon-s", type=float, default=OperatorSpec().horizon_s)
     p.add_argument("--seed", type=int, default=2026)
     p.add_argument("--licom", action="store_true",
@@ -87,18 +87,18 @@ def licom_benchmark(sim, scenarios, base_seed: int, repeats: int = 7) -> list[di
     """Print and return the LICOM time for a 200 x 200 grid at 0.5 m: for each scenario, the scene 3 s
     before the first trial whose proceeding ego collides, at tau = 0.5 .. 2.5 s; the fastest of
     ``repeats`` runs of the fast path, one run of the exact reference, and their largest difference."""
-    from .figures import LICOM_LATENCIES_S, moment_step, tracked_at, tracked_trial
-    from .licom import GridSpec, lane_poses, latency_induced_collision_map
-    from .network import lane_shapes
-    from .trial import run_trial, trial_seed
+    from lavqa_sumo.study.analysis import LICOM_LATENCIES_S, moment_step, tracked_at, tracked_trial
+    from lavqa_sumo.risk.licom import GridSpec, lane_poses, latency_induced_collision_map
+    from lavqa_sumo.sim.network import lane_shapes
+    from lavqa_sumo.study.trial import TrialConfig, run_trial, trial_seed
 
     print(f"machine: {_cpu_name()}, {os.cpu_count()} cpus, python {platform.python_version()}; "
           f"LICOM 200 x 200 cells of 0.5 m, fastest of {repeats}")
     print(f"{'scenario':<12}{'tau':>6}{'poses':>7}{'fast':>10}{'exact':>11}{'ratio':>8}{'max |diff|':>12}")
     rows = []
     for sc in scenarios:
-        trial = next((i for i in range(50) if run_trial(sim, sc, method="proceed", latency_ms=0, trial=i,
-                                                       seed=trial_seed(base_seed, sc.name, i)).row["collided"]), 0)
+        trial = next((i for i in range(50) if run_trial(sim, sc, TrialConfig(method="proceed", latency_ms=0, trial=i,
+                                                       seed=trial_seed(base_seed, sc.name, i))).row["collided"]), 0)
         st = tracked_trial(sim, sc, trial, trial_seed(base_seed, sc.name, trial))
         k = moment_step(st)
         ego, obs = st.result.ego_pose[k], st.result.obstacle_pose[k]
@@ -132,8 +132,8 @@ def main(argv: list[str] | None = None) -> int:
     prog = "python -m lavqa_sumo.bench"
     try:
         for m in args.methods:
-            if m not in METHODS:
-                raise InputError(f"--methods: unknown method {m!r} (known: {', '.join(METHODS)})")
+            if m not in method_names():
+                raise InputError(f"--methods: unknown method {m!r} (known: {', '.join(method_names())})")
         if not 1 <= args.trials <= 10_000:
             raise InputError(f"--trials: must be in [1, 10000], got {args.trials}")
         if not 0 <= args.latency_ms <= 60_000:
@@ -147,11 +147,12 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2
 
-    from .sumo_backend import SumoSimulator
-    from .trial import reference_for, replay_commands, run_trial, trial_seed
-    from .scenario import draw_start_conditions
+    from lavqa_sumo.sim.sumo import process_simulator
+    from lavqa_sumo.study.reference import reference_for
+    from lavqa_sumo.study.trial import replay_commands, TrialConfig, run_trial, trial_seed
+    from lavqa_sumo.scenario.load import draw_start_conditions
 
-    sim = SumoSimulator()
+    sim = process_simulator()
     if args.licom:
         licom_benchmark(sim, scenarios, args.seed)
         return 0
@@ -164,7 +165,7 @@ def main(argv: list[str] | None = None) -> int:
             reference_for(sim, sc, start.ego_depart_pos_m, start.ego_depart_speed_mps)  # recorded once, cached
             for m in args.methods:
                 t0 = time.perf_counter()
-                r = run_trial(sim, sc, method=m, latency_ms=args.latency_ms, trial=i, seed=seed, operator=operator)
+                r = run_trial(sim, sc, TrialConfig(method=m, latency_ms=args.latency_ms, trial=i, seed=seed, operator=operator))
                 wall[m].append(time.perf_counter() - t0)
                 t0 = time.perf_counter()
                 replay_commands(sim, sc, r, seed)  # the same trial's ego commands, bare SUMO

@@ -11,18 +11,18 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .config import InputError
-from .scenario import BUILTIN_SCENARIOS, load_scenario
-from .simulator import SimulationError
+from lavqa_sumo.core.config import InputError
+from lavqa_sumo.scenario.load import BUILTIN_SCENARIOS, load_scenario
+from lavqa_sumo.sim.boundary import SimulationError
 
 __all__ = ["describe_rows", "main"]
 
 
 def describe_rows(names: list[str]) -> list[dict]:
-    from .sumo_backend import SumoSimulator
-    from .trial import reference_for
+    from lavqa_sumo.sim.sumo import process_simulator
+    from lavqa_sumo.study.reference import reference_for
 
-    sim = SumoSimulator()
+    sim = process_simulator()
     rows = []
     for name in names:
         sc = load_scenario(name)

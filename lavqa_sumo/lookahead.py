@@ -21,14 +21,14 @@ from pathlib import Path
 
 import numpy as np
 
-from .config import InputError
+from lavqa_sumo.core.config import InputError
 
 __all__ = ["main", "latest_feasible_stop_s"]
 
 
 def latest_feasible_stop_s(reference, emergency_decel_mps2: float) -> float:
     """The last time on ``reference`` at which a stop before its conflict area is still feasible [s]."""
-    from .control import required_deceleration
+    from lavqa_sumo.ego.control import required_deceleration
 
     conflict = reference.conflict_s_m
     last = 0
@@ -48,7 +48,7 @@ def main(argv: list[str] | None = None) -> int:
     prog = "python -m lavqa_sumo.lookahead"
     import pandas as pd
 
-    from .scenario import StartConditions, load_scenario
+    from lavqa_sumo.scenario.load import StartConditions, load_scenario
 
     try:
         path = Path(args.trials)
@@ -68,10 +68,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2
 
-    from .sumo_backend import SumoSimulator
-    from .trial import reference_for
+    from lavqa_sumo.sim.sumo import process_simulator
+    from lavqa_sumo.study.reference import reference_for
 
-    sim = SumoSimulator()
+    sim = process_simulator()
     rows = []
     for _, t in hit.iterrows():
         sc = scenarios[t["scenario"]]

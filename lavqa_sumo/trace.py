@@ -15,9 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .config import InputError
-from .scenario import load_scenario
-from .simulator import SimulationError
+from lavqa_sumo.core.config import InputError
+from lavqa_sumo.scenario.load import load_scenario
+from lavqa_sumo.sim.boundary import SimulationError
 
 __all__ = ["main"]
 
@@ -45,14 +45,14 @@ def main(argv: list[str] | None = None) -> int:
     except InputError as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2
-    from .sumo_backend import SumoSimulator
-    from .trial import run_trial, trial_seed
+    from lavqa_sumo.sim.sumo import process_simulator
+    from lavqa_sumo.study.trial import TrialConfig, run_trial, trial_seed
 
     taus = tuple(v / 1000.0 for v in args.latency_ms)
     try:
-        r = run_trial(SumoSimulator(), scenario, method="proceed", latency_ms=0.0, trial=args.trial,
+        r = run_trial(process_simulator(), scenario, TrialConfig(method="proceed", latency_ms=0.0, trial=args.trial,
                       seed=trial_seed(args.seed, scenario.name, args.trial), risk_taus_s=taus,
-                      risk_every_steps=args.every)
+                      risk_every_steps=args.every))
     except SimulationError as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2

@@ -6,19 +6,20 @@ import shutil
 
 import pytest
 
-from lavqa_sumo.scenario import BUILTIN_SCENARIOS, load_scenario, repo_root
+from lavqa_sumo.core.resources import data_root
+from lavqa_sumo.scenario.load import BUILTIN_SCENARIOS, load_scenario
 
 
 @pytest.fixture(scope="session")
 def root():
-    return repo_root()
+    return data_root()
 
 
 @pytest.fixture(scope="session")
 def simulator():
-    from lavqa_sumo.sumo_backend import SumoSimulator
+    from lavqa_sumo.sim.sumo import process_simulator
 
-    return SumoSimulator()
+    return process_simulator()
 
 
 @pytest.fixture(scope="session")

@@ -1,89 +1,17 @@
-"""A kinematic stand-in behind the simulator boundary, for unit tests of the loop (not of SUMO).
-
-A straight road along +x: edge ``A`` up to x = 100 m (front bumper), a "junction" ``:J`` from 100 to
-110 m, then edge ``B``. The autopilot ego drives at its start speed; obstacles drive at their start
-speed along their route: edge ``A`` means +x from ``depart_pos_m``, ``R`` means -x from
-``depart_pos_m`` (head-on), ``S`` means standing still at x = ``depart_pos_m``.
-"""
+"""Test helpers: a scenario for the kinematic stand-in (:mod:`lavqa_sumo.sim.kinematic`) and work items
+for the executor's tests."""
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
-from lavqa_sumo.config import Range
-from lavqa_sumo.scenario import EgoSpec, ManeuverSpec, ObstacleSpec, Scenario, ScenarioSpec, TrialTiming, VehicleType
-from lavqa_sumo.simulator import EGO_ID, PlaceEgo, SumoCollision, TrialSetup, VehicleState, World
+from lavqa_sumo.core.config import Range
+from lavqa_sumo.scenario.load import EgoSpec, ManeuverSpec, ObstacleSpec, Scenario, ScenarioSpec, TrialTiming, VehicleType
+from lavqa_sumo.sim.kinematic import LENGTH, WIDTH, KinematicSimulator
 
-LENGTH = {"ego": 4.0, "obstacle": 4.0}
-WIDTH = 2.0
+FakeSimulator = KinematicSimulator
 
-
-def _edge(x_front: float) -> str:
-    return "A" if x_front < 100.0 else (":J" if x_front < 110.0 else "B")
-
-
-class FakeSimulation:
-    def __init__(self, setup: TrialSetup):
-        self.setup = setup
-        self.dt = setup.step_s
-        self.k = 0
-        self.ego_front = setup.ego.depart_pos_m
-        self.ego_speed = setup.ego.depart_speed_mps
-        self.ego_pose_cmd = None
-        self.commands = []
-        self._world = self._make_world()
-
-    def _obstacle_states(self):
-        out = []
-        for o in self.setup.obstacles:
-            t = self.k * self.dt - o.depart_time_s
-            if t < 0:
-                continue
-            direction = {"A": 1.0, "R": -1.0, "S": 0.0}[o.edges[0]]
-            heading = math.pi if direction < 0 else 0.0
-            x_front = o.depart_pos_m + direction * o.depart_speed_mps * t
-            cx = x_front - 0.5 * LENGTH["obstacle"] * math.cos(heading)
-            out.append(VehicleState(o.vehicle_id, cx, 0.0, heading, abs(direction) * o.depart_speed_mps,
-                                    LENGTH["obstacle"], WIDTH, o.edges[0], 0.0, 0.0))
-        return tuple(out)
-
-    def _make_world(self):
-        if self.ego_pose_cmd is not None:
-            x, y, h = self.ego_pose_cmd
-        else:
-            x, y, h = self.ego_front - 0.5 * LENGTH["ego"], 0.0, 0.0
-        front = x + 0.5 * LENGTH["ego"] * math.cos(h)
-        ego = VehicleState(EGO_ID, x, y, h, self.ego_speed, LENGTH["ego"], WIDTH, _edge(front), front, front)
-        return World(self.k, ego, self._obstacle_states(), ())
-
-    def world(self):
-        return self._world
-
-    def command_ego(self, command):
-        self.commands.append(command)
-        if isinstance(command, PlaceEgo):
-            self.ego_pose_cmd = (command.x_m, command.y_m, command.heading_rad)
-            self.ego_speed = command.speed_mps
-
-    def step(self):
-        self.k += 1
-        if self.setup.ego_autopilot:
-            self.ego_front += self.ego_speed * self.dt
-        self._world = self._make_world()
-        return self._world
-
-    def close(self):
-        pass
-
-
-class FakeSimulator:
-    def __init__(self):
-        self.started = []
-
-    def start(self, setup):
-        self.started.append(setup)
-        return FakeSimulation(setup)
+__all__ = ["LENGTH", "FakeSimulator", "fake_scenario", "work_or_die"]
 
 
 def fake_scenario(obstacle_edge="S", obstacle_pos=(150.0, 150.0), obstacle_speed=(1.0, 1.0),

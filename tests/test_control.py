@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from lavqa_sumo.control import EgoPlan, EgoState, Limits, longitudinal_step, required_deceleration
-from lavqa_sumo.reference import ReferenceTrajectory
+from lavqa_sumo.ego.control import EgoPlan, EgoState, Limits, longitudinal_step, required_deceleration
+from lavqa_sumo.ego.reference import ReferenceTrajectory
 
 DT = 0.01
 LIMITS = Limits(accel_mps2=3.0, decel_mps2=4.5, emergency_decel_mps2=9.0)

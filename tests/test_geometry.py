@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import shapely
 
-from lavqa_sumo.geometry import (
+from lavqa_sumo.risk.geometry import (
     centre_to_front,
     compass_to_heading,
     front_to_centre,

@@ -8,12 +8,12 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from lavqa_sumo.figures import moment_step, tracked_at, tracked_trial
-from lavqa_sumo.licom import GridSpec, lane_poses, latency_induced_collision_map
-from lavqa_sumo.licp import TrackedObstacle
-from lavqa_sumo.network import lane_shapes
-from lavqa_sumo.perceived import detection_times, ground_truth_risk, shift_steps
-from lavqa_sumo.trial import run_trial, trial_seed
+from lavqa_sumo.study.analysis import moment_step, tracked_at, tracked_trial
+from lavqa_sumo.risk.licom import GridSpec, lane_poses, latency_induced_collision_map
+from lavqa_sumo.risk.licp import TrackedObstacle
+from lavqa_sumo.sim.network import lane_shapes
+from lavqa_sumo.risk.perceived import detection_times, ground_truth_risk, shift_steps
+from lavqa_sumo.study.trial import TrialConfig, run_trial, trial_seed
 
 ACCURACY = 0.03  # the issue's bound on |fast - exact| per cell
 
@@ -23,8 +23,8 @@ def scenes(simulator, scenarios):
     """Per scenario: the tracker's state 3 s before the first collision of a proceeding ego, and its grid."""
     out = {}
     for name, sc in scenarios.items():
-        i = next(i for i in range(30) if run_trial(simulator, sc, method="proceed", latency_ms=0, trial=i,
-                                                  seed=trial_seed(2026, name, i)).row["collided"])
+        i = next(i for i in range(30) if run_trial(simulator, sc, TrialConfig(method="proceed", latency_ms=0, trial=i,
+                                                  seed=trial_seed(2026, name, i))).row["collided"])
         st = tracked_trial(simulator, sc, i, trial_seed(2026, name, i))
         k = moment_step(st)
         ego, obs = st.result.ego_pose[k], st.result.obstacle_pose[k]
@@ -135,7 +135,7 @@ def test_perceived_curves_and_detection_times():
 
 
 def test_sumo_accepts_the_exported_licom(scenes, tmp_path):
-    from lavqa_sumo.build import sumo_binary
+    from lavqa_sumo.sim.netbuild import sumo_binary
     from lavqa_sumo.sumo_gui import write_sumo_gui
 
     sc, st, k, grid, poses = scenes["right_turn"]

@@ -3,13 +3,13 @@
 import numpy as np
 import pytest
 
-from lavqa_sumo.control import EgoPlan, EgoState, Limits
-from lavqa_sumo.geometry import rectangles_overlap
-from lavqa_sumo.licp import LICPSpec, TrackedObstacle, latency_induced_collision_probability, licp_from_poses
-from lavqa_sumo.network import Path
-from lavqa_sumo.prediction import PredictionSpec, predict_mixture
-from lavqa_sumo.reference import ReferenceTrajectory
-from lavqa_sumo.risk import collision_probability
+from lavqa_sumo.ego.control import EgoPlan, EgoState, Limits
+from lavqa_sumo.risk.geometry import rectangles_overlap
+from lavqa_sumo.risk.licp import LICPSpec, TrackedObstacle, latency_induced_collision_probability, licp_from_poses
+from lavqa_sumo.sim.network import Path
+from lavqa_sumo.risk.prediction import PredictionSpec, predict_mixture
+from lavqa_sumo.ego.reference import ReferenceTrajectory
+from lavqa_sumo.risk.collision import collision_probability
 
 DT = 0.01
 EGO = (4.6, 1.9)
@@ -127,8 +127,8 @@ def test_the_plan_during_the_latency_moves_the_ego():
 
 def test_reading_the_reference_gives_the_poses_stepping_gives():
     """ego_poses_after's shortcut (read arc lengths off the reference) equals the step-by-step loop."""
-    from lavqa_sumo.control import longitudinal_step
-    from lavqa_sumo.licp import ego_poses_after
+    from lavqa_sumo.ego.control import longitudinal_step
+    from lavqa_sumo.risk.licp import ego_poses_after
 
     n = 900  # standstill (repeated arc lengths), accelerate, brake, cruise, accelerate: within the limits
     acc = np.zeros(n)

@@ -5,8 +5,9 @@ import xml.etree.ElementTree as ET
 
 import pytest
 
-from lavqa_sumo.build import build_network, demo_routes_text, is_current, normalise_net_xml, sumo_binary, sumocfg_text
-from lavqa_sumo.scenario import BUILTIN_SCENARIOS, load_scenario
+from lavqa_sumo.scenario.sumo_files import demo_routes_text, sumocfg_text
+from lavqa_sumo.sim.netbuild import build_network, is_current, normalise_net_xml, sumo_binary
+from lavqa_sumo.scenario.load import BUILTIN_SCENARIOS, load_scenario
 
 
 @pytest.mark.parametrize("name", BUILTIN_SCENARIOS)

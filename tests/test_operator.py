@@ -6,9 +6,10 @@ import math
 import numpy as np
 import pytest
 
-from lavqa_sumo.control import EgoPlan, EgoState, Limits, longitudinal_step
-from lavqa_sumo.methods import OperatorSpec, RemoteOperator, Scene, make_method
-from lavqa_sumo.reference import ReferenceTrajectory
+from lavqa_sumo.ego.control import EgoPlan, EgoState, Limits, longitudinal_step
+from lavqa_sumo.decision.methods import OperatorSpec, Scene, make_method
+from lavqa_sumo.decision.operator import RemoteOperator
+from lavqa_sumo.ego.reference import ReferenceTrajectory
 
 DT = 0.01
 LIMITS = Limits(3.0, 4.5, 9.0)
@@ -227,7 +228,7 @@ def test_proceed_has_the_same_columns_and_no_questions():
 @pytest.mark.parametrize("key, value", [("risk_threshold", 0.0), ("risk_threshold", 1.0), ("horizon_s", 0.0),
                                         ("horizon_s", 11.0), ("approach_s", -1.0), ("question_interval_s", 0.0)])
 def test_operator_settings_out_of_range_are_refused(key, value):
-    from lavqa_sumo.config import FieldError
+    from lavqa_sumo.core.config import FieldError
 
     with pytest.raises(FieldError) as exc:
         OperatorSpec(**{key: value})
@@ -247,7 +248,7 @@ def test_remote_operator_type():
 
 def test_the_latest_feasible_stop_is_where_the_planner_starts_rejecting_stops():
     from lavqa_sumo.lookahead import latest_feasible_stop_s
-    from lavqa_sumo.vqa import Answer, check_answer
+    from lavqa_sumo.decision.vqa import Answer, check_answer
 
     ref = straight_reference()  # 10 m/s, conflict at 50 m: a 9 m/s^2 stop needs 5.56 m, so the last is 44.4 m
     t_last = latest_feasible_stop_s(ref, 9.0)

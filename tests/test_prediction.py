@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from lavqa_sumo.network import Path, load_road_graph
-from lavqa_sumo.prediction import PredictionSpec, predict_mixture
+from lavqa_sumo.sim.network import Path, load_road_graph
+from lavqa_sumo.risk.prediction import PredictionSpec, predict_mixture
 
 
 def straight_path(y=0.0, length=300.0):

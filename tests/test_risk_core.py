@@ -5,9 +5,9 @@ import pytest
 import shapely
 from scipy.stats import multivariate_normal
 
-import lavqa_sumo.risk as risk
-from lavqa_sumo.geometry import rectangle_corners
-from lavqa_sumo.risk import (
+import lavqa_sumo.risk.collision as risk
+from lavqa_sumo.risk.geometry import rectangle_corners
+from lavqa_sumo.risk.collision import (
     collision_probability,
     collision_probability_batch,
     combine_obstacles,
@@ -66,4 +66,5 @@ def test_mixture_and_obstacles_combine_as_documented():
     mix = mixture_collision_probability(ego, (4.6, 1.9), [0.25, 0.75], means, covs, (4.5, 1.8))
     assert mix == pytest.approx(0.25 * p[0] + 0.75 * p[1])
     assert combine_obstacles([0.5, 0.2]) == pytest.approx(0.6)
-    assert combine_obstacles([0.5, 0.2], closest_only=True, distances=[9.0, 3.0]) == pytest.approx(0.2)
+    assert np.allclose(combine_obstacles([np.array([0.5, 1.0]), np.array([0.2, 0.3])]), [0.6, 1.0])
+    assert combine_obstacles([]) == 0.0 and combine_obstacles([1.2]) == 1.0  # clipped into [0, 1]

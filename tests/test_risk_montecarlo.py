@@ -39,7 +39,7 @@ NAMED_SIZES = {"car": CAR, "sedan": SEDAN, "van": VAN, "truck": TRUCK, "bus": BU
 
 def _risk():
     """The functions under test (the only import from lavqa_sumo)."""
-    from lavqa_sumo.risk import collision_probability, collision_probability_batch
+    from lavqa_sumo.risk.collision import collision_probability, collision_probability_batch
 
     return collision_probability, collision_probability_batch
 

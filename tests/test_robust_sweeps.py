@@ -13,8 +13,8 @@ import pytest
 
 from conftest import MERGE_SCENARIO
 from fakes import work_or_die
-from lavqa_sumo.executor import run_isolated
-from lavqa_sumo.records import TrialRecords
+from lavqa_sumo.study.executor import run_isolated
+from lavqa_sumo.study.records import TrialRecords
 from lavqa_sumo.sweep import main
 
 SMALL = ["--scenario", "right_turn", "--latency-ms", "300", "--methods", "proceed", "baseline", "--seed", "21",
@@ -171,7 +171,7 @@ def _bad_run(own, capsys, *extra):
 
 
 def test_a_truncated_network_that_sumo_refuses_is_caught_up_front(own, capsys):
-    from lavqa_sumo.build import sumo_binary
+    from lavqa_sumo.sim.netbuild import sumo_binary
 
     net = own / "merge.net.xml"
     text = net.read_text()
@@ -233,8 +233,8 @@ def test_an_existing_dask_scheduler_one_thread_per_worker(uninterrupted, tmp_pat
 
 
 def test_a_sumo_exception_comes_back_as_an_error_record_with_sumos_message(scenario_dir):
-    from lavqa_sumo.scenario import load_scenario
-    from lavqa_sumo.sweep import Task, run_task
+    from lavqa_sumo.scenario.load import load_scenario
+    from lavqa_sumo.study.tasks import Task, run_task
 
     (scenario_dir / "s.toml").write_text(MERGE_SCENARIO)
     sc = load_scenario(scenario_dir / "s.toml")

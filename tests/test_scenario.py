@@ -2,9 +2,9 @@
 
 import pytest
 
-from lavqa_sumo.config import InputError
+from lavqa_sumo.core.config import InputError
 from conftest import MERGE_SCENARIO
-from lavqa_sumo.scenario import BUILTIN_SCENARIOS, load_scenario
+from lavqa_sumo.scenario.load import BUILTIN_SCENARIOS, load_scenario
 
 MERGE = MERGE_SCENARIO
 

@@ -1,7 +1,7 @@
 import pytest
 from scipy.stats import binomtest
 
-from lavqa_sumo.stats import wilson_interval
+from lavqa_sumo.study.stats import wilson_interval
 
 
 @pytest.mark.parametrize("k, n", [(0, 10), (3, 10), (10, 10), (37, 50), (1, 1), (500, 1000)])

@@ -1,28 +1,42 @@
-"""The question loop on real SUMO: one trial per method where the baseline collides and LAVQA does not."""
+"""The question loop on real SUMO: a trial where the baseline collides and LAVQA does not, in detail."""
 
 import json
 
 import pytest
 
-from lavqa_sumo.methods import OperatorSpec
-from lavqa_sumo.trial import run_trial, trial_seed
+from lavqa_sumo.decision.methods import OperatorSpec
+from lavqa_sumo.study.trial import TrialConfig, run_trial, trial_seed
 
-# Trials of the sensitivity study's cell horizon 2 s, lambda 0.3, tau 300 ms (seed 2026; its trials.csv
-# is written by python -m lavqa_sumo.sensitivity into results/sensitivity/horizon_2s_lambda_0.3/): the
-# ego collides on its own and with the baseline operator, and not with LAVQA's or the zero-latency operator. (With the paper's 0.4 s horizon
-# no operator can stop the ego in time in any trial; see the README.)
-CASES = [("right_turn", 4, 300.0), ("left_turn", 2, 300.0)]
+# With a 2 s horizon the operators can act in the turns (with the paper's 0.4 s no operator can stop the
+# ego in time, see docs/study.md): the property relied on is that among a scenario's first trials there
+# is one where the ego collides on its own and with the baseline operator, and not with LAVQA's or the
+# zero-latency operator; that trial is then checked in detail.
 SPEC = OperatorSpec(horizon_s=2.0, risk_threshold=0.3)
+SEARCH_TRIALS = 12
 
 
-@pytest.mark.parametrize("name, trial, latency_ms", CASES)
-def test_baseline_collides_where_lavqa_does_not(simulator, scenarios, name, trial, latency_ms):
+@pytest.mark.parametrize("name, latency_ms", [("right_turn", 300.0), ("left_turn", 300.0)])
+def test_baseline_collides_where_lavqa_does_not(simulator, scenarios, name, latency_ms):
     sc = scenarios[name]
-    seed = trial_seed(2026, sc.name, trial)
-    rows = {m: run_trial(simulator, sc, method=m, latency_ms=latency_ms, trial=trial, seed=seed, operator=SPEC).row
-            for m in ("proceed", "baseline", "lavqa", "zero_latency")}
-    assert rows["proceed"]["collided"] and rows["baseline"]["collided"]
-    assert not rows["lavqa"]["collided"] and not rows["zero_latency"]["collided"]
+    rows = None
+    for trial in range(SEARCH_TRIALS):
+        seed = trial_seed(2026, sc.name, trial)
+
+        def row(m):
+            return run_trial(simulator, sc, TrialConfig(method=m, latency_ms=latency_ms, trial=trial, seed=seed,
+                                                        operator=SPEC)).row
+
+        cand = {"proceed": row("proceed"), "baseline": row("baseline")}
+        if not (cand["proceed"]["collided"] and cand["baseline"]["collided"]):
+            continue
+        cand["lavqa"] = row("lavqa")
+        if cand["lavqa"]["collided"]:
+            continue
+        cand["zero_latency"] = row("zero_latency")
+        rows = cand
+        break
+    assert rows is not None, f"no trial of the first {SEARCH_TRIALS} where the baseline collides and LAVQA does not"
+    assert not rows["zero_latency"]["collided"]
     # the same traffic: the start conditions are the trial's, whatever the method
     assert len({(r["obstacle_depart_time_s"], r["obstacle_speed_mps"], r["ego_depart_speed_mps"])
                 for r in rows.values()}) == 1

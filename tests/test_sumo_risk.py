@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from lavqa_sumo.trial import run_trial, trial_seed
+from lavqa_sumo.study.trial import TrialConfig, run_trial, trial_seed
 
 TAUS = (0.0, 0.2, 0.4)
 
@@ -13,10 +13,10 @@ def tracked(simulator, scenarios):
     out = {}
     for name in ("merge", "left_turn"):
         sc = scenarios[name]
-        i = next(i for i in range(20) if run_trial(simulator, sc, method="proceed", latency_ms=0, trial=i,
-                                                  seed=trial_seed(5, name, i)).row["collided"])
-        out[name] = (i, run_trial(simulator, sc, method="proceed", latency_ms=0, trial=i, seed=trial_seed(5, name, i),
-                                  risk_taus_s=TAUS, risk_every_steps=5))
+        i = next(i for i in range(20) if run_trial(simulator, sc, TrialConfig(method="proceed", latency_ms=0, trial=i,
+                                                  seed=trial_seed(5, name, i))).row["collided"])
+        out[name] = (i, run_trial(simulator, sc, TrialConfig(method="proceed", latency_ms=0, trial=i, seed=trial_seed(5, name, i),
+                                  risk_taus_s=TAUS, risk_every_steps=5)))
     return out
 
 
@@ -48,11 +48,11 @@ def test_a_longer_latency_sees_the_danger_earlier(tracked, name):
 
 def test_tracking_does_not_change_the_trial(simulator, scenarios, tracked):
     i, r = tracked["left_turn"]
-    plain = run_trial(simulator, scenarios["left_turn"], method="proceed", latency_ms=0, trial=i,
-                      seed=trial_seed(5, "left_turn", i))
+    plain = run_trial(simulator, scenarios["left_turn"], TrialConfig(method="proceed", latency_ms=0, trial=i,
+                      seed=trial_seed(5, "left_turn", i)))
     assert plain.row == r.row
-    again = run_trial(simulator, scenarios["left_turn"], method="proceed", latency_ms=0, trial=i,
-                      seed=trial_seed(5, "left_turn", i), risk_taus_s=TAUS, risk_every_steps=5)
+    again = run_trial(simulator, scenarios["left_turn"], TrialConfig(method="proceed", latency_ms=0, trial=i,
+                      seed=trial_seed(5, "left_turn", i), risk_taus_s=TAUS, risk_every_steps=5))
     assert np.array_equal(again.licp, r.licp, equal_nan=True)  # seeded perception: reproducible
 
 

@@ -109,8 +109,8 @@ def test_bad_input_is_one_line_exit_2_and_nothing_is_lost(tmp_path, args, expect
 
 
 def test_the_paper_study_file_is_the_default_sweep(root):
-    from lavqa_sumo.config import from_mapping, load_toml
-    from lavqa_sumo.sweep import SweepConfig
+    from lavqa_sumo.core.config import from_mapping, load_toml
+    from lavqa_sumo.study.sweep import SweepConfig
 
     raw = load_toml(root / "experiments" / "paper.toml")
     assert from_mapping(SweepConfig, raw["sweep"], source="paper.toml", prefix="sweep") == SweepConfig()
@@ -184,8 +184,10 @@ def test_bench_prints_its_figures(capsys):
 
 
 def test_latency_free_methods_run_once_and_equal_a_run_at_each_latency(tmp_path, simulator, scenarios):
-    from lavqa_sumo.sweep import LATENCY_FREE_METHODS
-    from lavqa_sumo.trial import run_trial
+    from lavqa_sumo.decision.methods import latency_free_methods
+
+    LATENCY_FREE_METHODS = latency_free_methods()
+    from lavqa_sumo.study.trial import TrialConfig, run_trial
 
     out = tmp_path / "free"
     assert main(["--scenario", "right_turn", "--latency-ms", "200", "400", "--trials", "2", "--seed", "7",
@@ -195,11 +197,11 @@ def test_latency_free_methods_run_once_and_equal_a_run_at_each_latency(tmp_path,
     assert config["sweep"]["tasks"] == 2 * len(LATENCY_FREE_METHODS)  # one run per trial, not per latency
     trials = pd.read_csv(out / "trials.csv", keep_default_na=False, na_values=[""])
     assert len(trials) == 2 * 2 * len(LATENCY_FREE_METHODS)
-    from lavqa_sumo.methods import OperatorSpec
+    from lavqa_sumo.decision.methods import OperatorSpec
 
     for _, t in trials[trials.latency_ms == 400].iterrows():
-        direct = run_trial(simulator, scenarios["right_turn"], method=t.method, latency_ms=400, trial=int(t.trial),
-                           seed=int(t.seed), operator=OperatorSpec(horizon_s=2.0)).row
+        direct = run_trial(simulator, scenarios["right_turn"], TrialConfig(method=t.method, latency_ms=400, trial=int(t.trial),
+                           seed=int(t.seed), operator=OperatorSpec(horizon_s=2.0))).row
         again = pd.read_csv(pd.io.common.StringIO(pd.DataFrame([direct]).to_csv(index=False)),
                             keep_default_na=False, na_values=[""]).iloc[0]
         assert again.equals(t[again.index]) or again.fillna(-1).equals(t[again.index].fillna(-1))

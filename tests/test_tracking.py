@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.stats import chi2
 
-from lavqa_sumo.tracking import (
+from lavqa_sumo.risk.tracking import (
     CTRVTracker,
     PerceptionSpec,
     TrackingSpec,

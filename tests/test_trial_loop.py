@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from lavqa_sumo import methods
-from lavqa_sumo.control import EgoPlan
-from lavqa_sumo.trial import run_trial
+from lavqa_sumo.decision import methods
+from lavqa_sumo.ego.control import EgoPlan
+from lavqa_sumo.study.trial import TrialConfig, run_trial
 
 from fakes import LENGTH, FakeSimulator, fake_scenario
 
@@ -13,16 +13,16 @@ from fakes import LENGTH, FakeSimulator, fake_scenario
 def test_reference_is_recorded_once_and_reused():
     sim = FakeSimulator()
     sc = fake_scenario(name="fake_cache")
-    a = run_trial(sim, sc, method="proceed", latency_ms=200, trial=0, seed=1, with_obstacle=False)
-    b = run_trial(sim, sc, method="proceed", latency_ms=300, trial=0, seed=1, with_obstacle=False)
+    a = run_trial(sim, sc, TrialConfig(method="proceed", latency_ms=200, trial=0, seed=1, with_obstacle=False))
+    b = run_trial(sim, sc, TrialConfig(method="proceed", latency_ms=300, trial=0, seed=1, with_obstacle=False))
     autopilot = [s for s in sim.started if s.ego_autopilot]
     assert len(autopilot) == 1 and a.reference is b.reference
 
 
 def test_no_obstacle_completes_in_the_reference_time():
     sim = FakeSimulator()
-    r = run_trial(sim, fake_scenario(name="fake_free"), method="proceed", latency_ms=0, trial=0, seed=1,
-                  with_obstacle=False)
+    r = run_trial(sim, fake_scenario(name="fake_free"), TrialConfig(method="proceed", latency_ms=0, trial=0, seed=1,
+                  with_obstacle=False))
     ref = r.reference
     # junction from front x = 100 to 110 at 10 m/s from 10 m: maneuver 9.0 s .. 10.0 s, then 2 s more
     assert ref.maneuver_start_s == pytest.approx(9.0, abs=0.011)
@@ -39,7 +39,7 @@ def test_collision_with_a_standing_obstacle_at_the_closed_form_time():
     sim = FakeSimulator()
     x_obstacle_front = 80.0  # standing car: occupies x in [76, 80]
     sc = fake_scenario(obstacle_edge="S", obstacle_pos=(x_obstacle_front, x_obstacle_front), name="fake_hit")
-    r = run_trial(sim, sc, method="proceed", latency_ms=0, trial=0, seed=1)
+    r = run_trial(sim, sc, TrialConfig(method="proceed", latency_ms=0, trial=0, seed=1))
     # ego front starts at 10 m, 10 m/s; contact when its front reaches the obstacle's rear
     t_contact = (x_obstacle_front - LENGTH["obstacle"] - 10.0) / 10.0
     assert r.row["collided"] and not r.row["completed"]
@@ -53,7 +53,7 @@ def test_collision_with_a_standing_obstacle_at_the_closed_form_time():
 def test_head_on_obstacle_passes_in_another_lane_never_collides_when_far():
     sim = FakeSimulator()
     sc = fake_scenario(obstacle_edge="R", obstacle_pos=(1000.0, 1000.0), obstacle_speed=(5.0, 5.0), name="fake_far")
-    r = run_trial(sim, sc, method="proceed", latency_ms=0, trial=0, seed=1)
+    r = run_trial(sim, sc, TrialConfig(method="proceed", latency_ms=0, trial=0, seed=1))
     assert not r.row["collided"] and r.row["completed"]
     # the fronts start 990 m apart and close at 15 m/s until the ego completes
     assert r.row["min_distance_m"] == pytest.approx(990.0 - 15.0 * r.reference.duration_s, abs=1e-6)
@@ -70,18 +70,15 @@ class _StopAtConflict(methods.Proceed):
 
 
 def test_a_stopping_method_avoids_the_collision_and_does_not_complete(monkeypatch):
-    monkeypatch.setitem(methods.METHODS, "stop_at_conflict", _StopAtConflict)
-    monkeypatch.setattr(methods, "make_method",
-                        lambda name, **kw: methods.METHODS[name](kw["reference"]) if name == "stop_at_conflict"
-                        else methods.Proceed())
-    import lavqa_sumo.trial as trial_mod
-
-    monkeypatch.setattr(trial_mod, "make_method", methods.make_method)
+    # a method of the test's own, added in one place: the registry
+    monkeypatch.setitem(methods.REGISTRY, "stop_at_conflict",
+                        methods.MethodInfo("stop_at_conflict", "stops 1 m before the conflict",
+                                           lambda ctx: _StopAtConflict(ctx.reference)))
     sim = FakeSimulator()
     sc = fake_scenario(obstacle_edge="S", obstacle_pos=(108.0, 108.0), name="fake_stop")  # inside the junction
-    hit = run_trial(sim, sc, method="proceed", latency_ms=0, trial=0, seed=1)
+    hit = run_trial(sim, sc, TrialConfig(method="proceed", latency_ms=0, trial=0, seed=1))
     assert hit.row["collided"]
-    safe = run_trial(sim, sc, method="stop_at_conflict", latency_ms=0, trial=0, seed=1)
+    safe = run_trial(sim, sc, TrialConfig(method="stop_at_conflict", latency_ms=0, trial=0, seed=1))
     assert not safe.row["collided"] and not safe.row["completed"]
     front = safe.ego_pose[-1, 0] + LENGTH["ego"] / 2
     assert 98.8 < front <= 99.0 + 1e-6  # stopped at the line, 1 m before the junction

@@ -2,7 +2,7 @@
 
 import pytest
 
-from lavqa_sumo.vqa import Answer, ParseError, check_answer, describe_vehicle, make_question, parse_answer
+from lavqa_sumo.decision.vqa import Answer, ParseError, check_answer, describe_vehicle, make_question, parse_answer
 
 
 @pytest.mark.parametrize("vclass, color, expected", [

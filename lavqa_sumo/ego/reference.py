@@ -1,10 +1,6 @@
-"""The ego's reference trajectory: recorded by running the scenario without the obstacle.
+"""The ego's reference trajectory: the path and speed profile it follows by arc length (plain numpy data).
 
-The paper (Section "Experimental Setup"): "The reference trajectory of the ego-vehicle is collected by
-running the full simulation without the obstacle vehicle." Here SUMO drives the ego on its route (its
-own car-following and turn speeds; a TraCI lane change for ``lane_change`` maneuvers), and every step's
-pose, speed and odometer are recorded. In a trial the ego follows this path by arc length, so braking
-changes *when* it is where, never *where* it drives.
+Recorded by :func:`lavqa_sumo.study.reference.record_reference` (the scenario run without its obstacle).
 """
 
 from __future__ import annotations
@@ -13,13 +9,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .simulator import EGO_ID, ChangeLane, SimulationError, Simulator, TrialSetup, VehicleSpawn
 
-__all__ = ["ReferenceTrajectory", "record_reference", "MAX_REFERENCE_S"]
-
-MAX_REFERENCE_S = 300.0
-"""Longest reference recorded before giving up on reaching the maneuver [s]."""
-
+__all__ = ["ReferenceTrajectory"]
 
 @dataclass(frozen=True, eq=False)
 class ReferenceTrajectory:
@@ -119,58 +110,3 @@ class ReferenceTrajectory:
         i = int(np.searchsorted(s, s_m, side="right")) - 1
         i = min(max(i, 0), len(s) - 2)
         return float(v[i + 1])
-
-
-def record_reference(simulator: Simulator, scenario, ego_depart_pos_m: float, ego_depart_speed_mps: float,
-                     step_s: float) -> ReferenceTrajectory:
-    """Run ``scenario`` without its obstacle and record the ego's trajectory.
-
-    The recording ends ``maneuver.post_maneuver_s`` after the maneuver ends (or when the ego leaves the
-    network, if that is earlier and the maneuver has ended).
-    """
-    m = scenario.spec.maneuver
-    setup = TrialSetup(
-        network=scenario.network, routes=scenario.routes, seed=0, step_s=step_s,
-        ego=VehicleSpawn(EGO_ID, scenario.ego_type.id, scenario.ego_edges, 0.0, ego_depart_pos_m,
-                         ego_depart_speed_mps),
-        obstacles=(), ego_autopilot=True, lane_change_duration_s=m.duration_s,
-    )
-    post_steps = int(round(m.post_maneuver_s / step_s))
-    lc_steps = int(round(m.duration_s / step_s))
-    max_steps = int(round(MAX_REFERENCE_S / step_s))
-    rows = []
-    start = end = None
-    sim = simulator.start(setup)
-    try:
-        world = sim.world()
-        for k in range(max_steps):
-            ego = world.ego
-            if ego is None:
-                break
-            rows.append((ego.x_m, ego.y_m, ego.heading_rad, ego.speed_mps))
-            if m.kind == "lane_change":
-                if start is None and ego.edge_id == m.edge and ego.lane_pos_m >= m.pos_m:
-                    start, end = k, k + lc_steps
-                    sim.command_ego(ChangeLane(m.lane_offset))
-            else:
-                internal = ego.edge_id.startswith(":")
-                if start is None and internal:
-                    start = k
-                elif start is not None and end is None and not internal:
-                    end = k
-            if end is not None and k >= end + post_steps:
-                break
-            world = sim.step()
-    finally:
-        sim.close()
-    if start is None or end is None or len(rows) <= end:
-        where = f"edge {m.edge!r} pos {m.pos_m}" if m.kind == "lane_change" else "a junction"
-        raise SimulationError(f"{scenario.source}: the ego never completed its maneuver at {where} "
-                              f"(recorded {len(rows) * step_s:.1f} s without the obstacle)")
-    a = np.asarray(rows, dtype=float)
-    pose = a[:, :3].copy()
-    pose[:, 2] = np.unwrap(pose[:, 2])
-    # arc length from the speeds, as SUMO integrates (Euler: s[k+1] = s[k] + v[k+1] * dt); SUMO's own
-    # odometer is not usable here, it jumps when the ego moves onto an opposite-direction lane
-    s = np.concatenate([[0.0], np.cumsum(a[1:, 3] * step_s)])
-    return ReferenceTrajectory(step_s, pose, a[:, 3].copy(), s, start, end)

@@ -10,8 +10,8 @@ from __future__ import annotations
 import os
 import tempfile
 
-from .geometry import centre_to_front, compass_to_heading, front_to_centre, heading_to_compass
-from .simulator import (
+from lavqa_sumo.risk.geometry import centre_to_front, compass_to_heading, front_to_centre, heading_to_compass
+from lavqa_sumo.sim.boundary import (
     EGO_ID,
     ChangeLane,
     EgoCommand,
@@ -23,7 +23,7 @@ from .simulator import (
     World,
 )
 
-__all__ = ["SumoSimulator", "SumoSimulation", "sumo_options"]
+__all__ = ["SumoSimulator", "SumoSimulation", "sumo_options", "process_simulator"]
 
 # speedMode 32: all of SUMO's safety checks off, so the vehicle holds the commanded speed regardless of
 # other vehicles, junction right of way or red lights (../shared/notes/sumo.md, "Forcing a real conflict").
@@ -185,3 +185,15 @@ class SumoSimulation:
 
     def __exit__(self, *exc):
         self.close()
+
+
+_PROCESS_SIMULATOR: SumoSimulator | None = None
+
+
+def process_simulator() -> SumoSimulator:
+    """This process's simulator: the one place a :class:`SumoSimulator` is made (libsumo links one SUMO
+    into the process, so every trial of a process goes through it)."""
+    global _PROCESS_SIMULATOR
+    if _PROCESS_SIMULATOR is None:
+        _PROCESS_SIMULATOR = SumoSimulator()
+    return _PROCESS_SIMULATOR

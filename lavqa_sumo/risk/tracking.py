@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 
-from .config import check
+from lavqa_sumo.core.config import check
 
 __all__ = ["PerceptionSpec", "TrackingSpec", "observe", "ctrv_transition", "ctrv_jacobian",
            "ctrv_process_noise", "CTRVTracker", "wrap_angle"]

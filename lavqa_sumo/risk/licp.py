@@ -6,7 +6,7 @@ decision time follows the plan it is executing, and the obstacle's distribution 
 the tracker's state at ``t`` through the transition model (Eq. "lico-integral": the outer integral
 over the current state distribution, the inner over the transition). Here the inner and outer
 integrals are done together: the mixture prediction (:mod:`lavqa_sumo.prediction`) maps the
-tracker's Gaussian at ``t`` to a Gaussian mixture at ``t_d``, and :mod:`lavqa_sumo.risk` integrates
+tracker's Gaussian at ``t`` to a Gaussian mixture at ``t_d``, and :mod:`lavqa_sumo.risk.collision` integrates
 the footprint overlap over it exactly.
 
 The risk of carrying on is evaluated over the planning horizon after ``t_d`` (default 40 steps of
@@ -29,10 +29,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .config import check
-from .control import EgoPlan, EgoState, longitudinal_step
-from .prediction import PredictionSpec, predict_mixture
-from .risk import collision_probability_batch
+from lavqa_sumo.core.config import check
+from lavqa_sumo.ego.control import EgoPlan, EgoState, longitudinal_step
+from lavqa_sumo.risk.prediction import PredictionSpec, predict_mixture
+from lavqa_sumo.risk.collision import collision_probability_batch, combine_obstacles
 
 __all__ = ["LICPSpec", "TrackedObstacle", "LICPResult", "ego_poses_after", "licp_from_poses",
            "latency_induced_collision_probability"]
@@ -114,12 +114,12 @@ def licp_from_poses(ego_poses, ego_size, obstacles, t0_s: float, spec: LICPSpec 
     if spec.closest_only and len(obstacles) > 1:
         d = [np.hypot(o.mean5[0] - ego_poses[0, 0], o.mean5[1] - ego_poses[0, 1]) for o in obstacles]
         obstacles = [obstacles[int(np.argmin(d))]]
-    none = np.ones(h)
-    for o in obstacles:
+    def per_obstacle(o):
         mix = predict_mixture(o.mean5, o.cov5, o.paths, t, prediction)
         p = collision_probability_batch(ego_poses[None], ego_size, mix.means, mix.covs, o.size)  # (J, H)
-        none *= 1.0 - mix.weights @ p
-    per_step = np.clip(1.0 - none, 0.0, 1.0)
+        return mix.weights @ p
+
+    per_step = np.broadcast_to(combine_obstacles(per_obstacle(o) for o in obstacles), (h,))
     return LICPResult(float(per_step.max()) if h else 0.0, per_step, ego_poses)
 
 

@@ -26,116 +26,21 @@ from pathlib import Path
 
 import numpy as np
 
-from .geometry import rectangle_corners
-from .licom import GridSpec, LICOM, lane_poses, latency_induced_collision_map
-from .licp import LICPSpec, TrackedObstacle
-from .network import lane_shapes, load_road_graph
-from .perceived import detection_times, ground_truth_risk, perceived_baseline, perceived_lavqa
+from lavqa_sumo.core.files import atomic_path, atomic_write_text
+from lavqa_sumo.risk.geometry import rectangle_corners
+from lavqa_sumo.risk.licom import LICOM, lane_poses
+from lavqa_sumo.decision.methods import operator_methods
+from lavqa_sumo.sim.gui_export import CMAP, write_sumo_gui
+from lavqa_sumo.sim.sumo import process_simulator
+from lavqa_sumo.sim.network import lane_shapes
+from lavqa_sumo.study.analysis import (LICOM_LATENCIES_S, StudyTrial, detection_table, ego_size, grid_for, map_at,
+                                       moment_step, perceived_curves, representative_trial, study_trial,
+                                       tracked_trial)
+from lavqa_sumo.study.trial import trial_seed
 
-__all__ = ["LICOM_LATENCIES_S", "PERCEIVED_LATENCIES_MS", "StudyTrial", "representative_trial", "study_trial", "tracked_trial",
-           "tracked_at", "map_at", "plot_licom_grid", "plot_perceived", "detection_table", "question_image",
-           "write_animation", "write_study_figures", "save_question_images", "CMAP"]
+__all__ = ["plot_licom_grid", "plot_perceived", "question_image", "write_animation", "write_study_figures",
+           "save_question_images"]
 
-LICOM_LATENCIES_S = (0.5, 1.0, 1.5, 2.0, 2.5)
-"""The columns of the LICOM figure (the paper's)."""
-PERCEIVED_LATENCIES_MS = (0, 100, 200, 300, 400)
-"""The perceived-risk curves (the paper's)."""
-MOMENT_BEFORE_COLLISION_S = 3.0
-"""The LICOM figure shows the scene this long before the representative trial's collision."""
-CMAP = "RdYlGn_r"
-"""Green (0, safe) to red (1, unsafe)."""
-
-
-@dataclass
-class StudyTrial:
-    scenario: object
-    trial: int
-    seed: int
-    result: object
-    """The :class:`~lavqa_sumo.trial.TrialResult`, with the estimate and LICP(t, tau) per step."""
-    taus_s: tuple
-    horizon_steps: int
-
-    @property
-    def collision_step(self) -> int | None:
-        hit = np.flatnonzero(self.result.overlap)
-        return int(hit[0]) if hit.size else None
-
-
-def representative_trial(trials, scenario_name: str) -> int:
-    """The first trial of ``scenario_name`` whose ``proceed`` row collided (else the first trial)."""
-    g = trials[(trials["scenario"] == scenario_name) & (trials["method"] == "proceed")]
-    hit = g[g["collided"].astype(bool)]
-    if len(hit):
-        return int(hit["trial"].min())
-    g = trials[trials["scenario"] == scenario_name]
-    return int(g["trial"].min()) if len(g) else 0
-
-
-def tracked_trial(simulator, scenario, trial: int, seed: int, method: str = "proceed", latency_ms: float = 0.0,
-                  operator=None) -> StudyTrial:
-    """Rerun a trial with the EKF's estimate recorded every step (no LICP): enough for maps."""
-    from .trial import run_trial
-
-    r = run_trial(simulator, scenario, method=method, latency_ms=latency_ms, trial=trial, seed=seed, track=True,
-                  operator=operator)
-    return StudyTrial(scenario, trial, seed, r, (), 0)
-
-
-def study_trial(simulator, scenario, trial: int, seed: int, operator) -> StudyTrial:
-    """Rerun a trial with ``proceed``, the EKF and LICP(t, tau) for tau = 0..0.4 s recorded every step
-    (over the operator's horizon)."""
-    from .trial import run_trial
-
-    h = max(1, int(round(operator.horizon_s / 0.01)))
-    taus = tuple(ms / 1000.0 for ms in PERCEIVED_LATENCIES_MS)
-    r = run_trial(simulator, scenario, method="proceed", latency_ms=0.0, trial=trial, seed=seed, track=True,
-                  risk_taus_s=taus, licp_spec=LICPSpec(horizon_steps=h, step_s=0.01))
-    return StudyTrial(scenario, trial, seed, r, taus, h)
-
-
-def tracked_at(st: StudyTrial, k: int) -> list[TrackedObstacle]:
-    """The scene state at step ``k``: the tracked obstacle (none before it is seen)."""
-    est = st.result.estimate
-    if est is None or np.isnan(est[k, 0]):
-        return []
-    graph = load_road_graph(st.scenario.network)
-    lane = graph.match(*est[k, :3])
-    ot = st.scenario.obstacle_type
-    return [TrackedObstacle(est[k].copy(), st.result.estimate_cov[k].copy(), (ot.length_m, ot.width_m),
-                            graph.paths(lane) if lane else ())]
-
-
-def _ego_size(scenario):
-    return (scenario.ego_type.length_m, scenario.ego_type.width_m)
-
-
-FIGURE_CELLS = 120
-"""Figures show at least 120 x 120 cells of 0.5 m (60 m), more in a direction where the ego and the
-obstacle are farther apart (up to 400 cells, 200 m), so both stay in view."""
-_FIGURE_MARGIN_M = 12.0
-
-
-def grid_for(st: StudyTrial, k, cell_m: float = 0.5) -> GridSpec:
-    """A grid that shows the ego and the obstacle at step ``k`` (or at each of the steps ``k``) with a
-    margin, at least :data:`FIGURE_CELLS` cells each way (cells rounded to the cell size)."""
-    ks = np.atleast_1d(np.asarray(k, dtype=int))
-    pts = np.concatenate([st.result.ego_pose[ks, :2], st.result.obstacle_pose[ks, :2]])
-    pts = pts[~np.isnan(pts[:, 0])]
-    lo, hi = pts.min(axis=0), pts.max(axis=0)
-    cx, cy = 0.5 * (lo + hi)
-    nx, ny = (int(min(max(FIGURE_CELLS, math.ceil((float(span) + 2 * _FIGURE_MARGIN_M) / cell_m)), 400))
-              for span in hi - lo)
-    return GridSpec.centred(round(cx / cell_m) * cell_m, round(cy / cell_m) * cell_m, cell_m, nx + nx % 2,
-                            ny + ny % 2)
-
-
-def map_at(st: StudyTrial, k: int, tau_s: float, grid: GridSpec | None = None, poses=None) -> LICOM:
-    """The LICOM of step ``k`` for latency ``tau_s``."""
-    grid = grid or grid_for(st, k)
-    poses = poses or lane_poses(lane_shapes(st.scenario.network, st.scenario.ego_type.vclass), grid)
-    return latency_induced_collision_map(tracked_at(st, k), tau_s, poses, _ego_size(st.scenario),
-                                         prediction=st.scenario.spec.prediction)
 
 
 def _plt():
@@ -166,7 +71,7 @@ def _draw_scene(ax, st: StudyTrial, k: int, m: LICOM, *, tau_s: float, lanes=Non
     i0 = int(np.argmin(d))  # the ego's place on its reference
     ahead = ref.pose[i0:]
     ax.plot(ahead[:, 0], ahead[:, 1], ls="--", color="#1f3a93", lw=1.0, zorder=3, label="ego's planned path")
-    ego_size = _ego_size(sc)
+    ego_size = ego_size(sc)
     ax.add_patch(Polygon(rectangle_corners(ego, ego_size), closed=True, fc="#1f3a93", ec="k", lw=0.6, zorder=4))
     # where the ego will be when an answer given now takes effect (if it carries on)
     k_tau = min(i0 + int(round(tau_s / ref.step_s)), ref.n_steps - 1)
@@ -184,15 +89,6 @@ def _draw_scene(ax, st: StudyTrial, k: int, m: LICOM, *, tau_s: float, lanes=Non
     ax.set_yticks([])
     if title:
         ax.set_title(title, fontsize=9)
-
-
-def moment_step(st: StudyTrial) -> int:
-    """The step the LICOM figure shows: 3 s before the collision (or mid-trial), after the obstacle is seen."""
-    k_hit = st.collision_step
-    k = (k_hit if k_hit is not None else len(st.result.ego_pose) // 2) - int(round(MOMENT_BEFORE_COLLISION_S / 0.01))
-    seen = np.flatnonzero(~np.isnan(st.result.estimate[:, 0]))
-    first = int(seen[0]) + 10 if seen.size else 0
-    return int(min(max(k, first), len(st.result.ego_pose) - 1))
 
 
 def plot_licom_grid(studies: list[StudyTrial], path: Path, latencies_s=LICOM_LATENCIES_S) -> dict:
@@ -215,7 +111,7 @@ def plot_licom_grid(studies: list[StudyTrial], path: Path, latencies_s=LICOM_LAT
             _draw_scene(axes[r, c], st, k, m, tau_s=tau, lanes=lanes,
                         title=f"tau = {tau:g} s" if r == 0 else None)
             image = axes[r, c].images[-1]
-        axes[r, 0].set_ylabel(f"{st.scenario.name}\ntrial {st.trial}, t = {k * 0.01:.2f} s", fontsize=9)
+        axes[r, 0].set_ylabel(f"{st.scenario.name}\ntrial {st.trial}, t = {k * st.step_s:.2f} s", fontsize=9)
     fig.suptitle("LICOM: collision probability if the ego is in a cell when the answer takes effect (t + tau)",
                  fontsize=10)
     if image is not None:
@@ -226,43 +122,6 @@ def plot_licom_grid(studies: list[StudyTrial], path: Path, latencies_s=LICOM_LAT
     return maps
 
 
-def _curves(st: StudyTrial):
-    """(t_s, GT, {tau_ms: baseline curve}, {tau_ms: lavqa curve}) of a study trial."""
-    r, sc = st.result, st.scenario
-    p = sc.spec.perception
-    ot = sc.obstacle_type
-    gt = ground_truth_risk(r.ego_pose, _ego_size(sc), r.obstacle_pose, (ot.length_m, ot.width_m),
-                           p.position_sd_m, p.heading_sd_rad, st.horizon_steps)
-    now = r.licp[:, 0]
-    base, lav = {}, {}
-    for j, ms in enumerate(PERCEIVED_LATENCIES_MS):
-        steps = int(round(ms / 10.0))
-        base[ms] = perceived_baseline(now, steps)
-        lav[ms] = perceived_lavqa(r.licp[:, j], steps)
-    return np.arange(len(gt)) * 0.01, gt, base, lav
-
-
-def detection_table(studies: list[StudyTrial], rise: float, lam: float):
-    """Rows of ``detection_delays.csv``: per scenario, method and latency, the times the perceived risk
-    first reaches ``rise`` and ``lam`` before the collision, and their delays behind the ground truth."""
-    rows = []
-    for st in studies:
-        t, gt, base, lav = _curves(st)
-        k_hit = st.collision_step
-        gt_rise, gt_cross = detection_times(gt, 0.01, (rise, lam), k_hit)
-        for method, curves in (("baseline", base), ("lavqa", lav)):
-            for ms, curve in curves.items():
-                t_rise, t_cross = detection_times(curve, 0.01, (rise, lam), k_hit)
-                rows.append({
-                    "scenario": st.scenario.name, "trial": st.trial, "method": method, "latency_ms": float(ms),
-                    "collision_time_s": k_hit * 0.01 if k_hit is not None else math.nan,
-                    "gt_rise_s": round(gt_rise, 2), "gt_cross_s": round(gt_cross, 2), "rise_s": round(t_rise, 2),
-                    "cross_s": round(t_cross, 2),
-                    "rise_delay_s": round(t_rise - gt_rise, 2), "cross_delay_s": round(t_cross - gt_cross, 2),
-                    "missed_rise": math.isnan(t_rise), "missed_cross": math.isnan(t_cross)})
-    return rows
-
-
 def plot_perceived(studies: list[StudyTrial], path: Path, lam: float) -> None:
     """``perceived_collision_probability.png``: ground truth and the latency-agnostic operator's perceived
     risk at 0-400 ms, one panel per scenario, lambda dashed."""
@@ -270,9 +129,9 @@ def plot_perceived(studies: list[StudyTrial], path: Path, lam: float) -> None:
     fig, axes = plt.subplots(1, len(studies), figsize=(4.4 * len(studies), 3.4), squeeze=False, sharey=True)
     cmap = plt.get_cmap("viridis")
     for ax, st in zip(axes[0], studies):
-        t, gt, base, _ = _curves(st)
+        t, gt, base, _ = perceived_curves(st)
         k_hit = st.collision_step
-        t_hit = k_hit * 0.01 if k_hit is not None else t[-1]
+        t_hit = k_hit * st.step_s if k_hit is not None else t[-1]
         for i, (ms, curve) in enumerate(base.items()):
             ax.plot(t, curve, color=cmap(i / max(1, len(base) - 1)), lw=1.2, label=f"perceived, {ms} ms")
         ax.plot(t, gt, color="k", lw=2.0, label="ground truth")
@@ -302,7 +161,7 @@ def question_image(st: StudyTrial, k: int, tau_s: float, question: str, options,
     text = f"{question}\noptions: {' / '.join(options)}"
     if answer is not None:
         text += f"\nanswer: {answer}"
-    ax.set_title(f"t = {k * 0.01:.2f} s, LICOM for tau = {tau_s * 1000:.0f} ms", fontsize=9)
+    ax.set_title(f"t = {k * st.step_s:.2f} s, LICOM for tau = {tau_s * 1000:.0f} ms", fontsize=9)
     fig.text(0.02, 0.02, text, fontsize=9, va="bottom", wrap=True)
     fig.subplots_adjust(bottom=0.16, top=0.94)
     fig.savefig(path, dpi=90)
@@ -317,7 +176,7 @@ def write_animation(st: StudyTrial, tau_s: float, path: Path, every_s: float = 0
     k_end = st.collision_step if st.collision_step is not None else len(st.result.ego_pose) - 1
     seen = np.flatnonzero(~np.isnan(st.result.estimate[:, 0]))
     k0 = max(int(seen[0]) + 10 if seen.size else 0, k_end - 400)
-    frames = list(range(k0, k_end + 1, max(1, int(round(every_s / 0.01)))))
+    frames = list(range(k0, k_end + 1, max(1, int(round(every_s / st.step_s)))))
     grid = grid_for(st, frames)
     lanes = lane_shapes(st.scenario.network, st.scenario.ego_type.vclass)
     poses = lane_poses(lanes, grid)
@@ -326,7 +185,7 @@ def write_animation(st: StudyTrial, tau_s: float, path: Path, every_s: float = 0
     def draw(k):
         ax.clear()
         _draw_scene(ax, st, k, map_at(st, k, tau_s, grid, poses), tau_s=tau_s, lanes=lanes,
-                    title=f"{st.scenario.name}: t = {k * 0.01:.1f} s, tau = {tau_s:g} s")
+                    title=f"{st.scenario.name}: t = {k * st.step_s:.1f} s, tau = {tau_s:g} s")
         return []
 
     anim = FuncAnimation(fig, draw, frames=frames, blit=False)
@@ -342,51 +201,37 @@ def write_study_figures(out: Path, scenarios, trials, base_seed: int, operator, 
     with ``gif`` an animation per scenario. Returns the paths written."""
     import pandas as pd
 
-    from .sumo_gui import write_sumo_gui
-    from .trial import trial_seed
-
-    if simulator is None:
-        from .sumo_backend import SumoSimulator
-
-        simulator = SumoSimulator()
+    simulator = simulator or process_simulator()
     studies = []
     for sc in scenarios:
         i = representative_trial(trials, sc.name)
         studies.append(study_trial(simulator, sc, i, trial_seed(base_seed, sc.name, i), operator))
     written = []
     png = out / "licom_across_latencies.png"
-    maps = plot_licom_grid(studies, _tmp(png))
-    written.append(_commit(png))
+    with atomic_path(png) as tmp:
+        maps = plot_licom_grid(studies, tmp)
+    written.append(png)
     png = out / "perceived_collision_probability.png"
-    plot_perceived(studies, _tmp(png), operator.risk_threshold)
-    written.append(_commit(png))
-    csv = out / "detection_delays.csv"
+    with atomic_path(png) as tmp:
+        plot_perceived(studies, tmp, operator.risk_threshold)
+    written.append(png)
     table = pd.DataFrame(detection_table(studies, operator.rise_threshold, operator.risk_threshold))
-    _tmp(csv).write_text(table.to_csv(index=False), encoding="utf-8")
-    written.append(_commit(csv))
+    written.append(atomic_write_text(out / "detection_delays.csv", table.to_csv(index=False)))
     for st in studies:
         k, by_tau = maps[st.scenario.name]
         tau = 1.0 if 1.0 in by_tau else next(iter(by_tau))
-        note = (f"{st.scenario.name}, trial {st.trial} (seed {st.seed}), t = {k * 0.01:.2f} s, tau = {tau:g} s; "
+        t_s = k * st.step_s
+        note = (f"{st.scenario.name}, trial {st.trial} (seed {st.seed}), t = {t_s:.2f} s, tau = {tau:g} s; "
                 f"python -m lavqa_sumo.sumo_gui with scenario {st.scenario.name}, trial {st.trial}, seed {base_seed}, "
-                f"time_s {k * 0.01:.2f}, latency_s {tau:g} writes the same")
+                f"time_s {t_s:.2f}, latency_s {tau:g} writes the same")
         written.extend(write_sumo_gui(by_tau[tau], st.scenario.network, out / "sumo_gui",
-                                      f"{st.scenario.name}_trial{st.trial}_t{k * 0.01:.2f}s_tau{tau:g}s", note))
+                                      f"{st.scenario.name}_trial{st.trial}_t{t_s:.2f}s_tau{tau:g}s", note))
         if gif:
             path = out / f"licom_{st.scenario.name}.gif"
-            write_animation(st, 1.0, _tmp(path))
-            written.append(_commit(path))
+            with atomic_path(path) as tmp:
+                write_animation(st, 1.0, tmp)
+            written.append(path)
     return written
-
-
-def _tmp(path: Path) -> Path:
-    return path.with_name(f".{path.stem}.tmp{os.getpid()}{path.suffix}")
-
-
-def _commit(path: Path) -> Path:
-    """Move the temporary file of ``path`` into place (atomic: a reader never sees half a figure)."""
-    os.replace(_tmp(path), path)
-    return path
 
 
 MAX_QUESTION_IMAGES = 40
@@ -401,27 +246,22 @@ def save_question_images(out: Path, scenarios, trials, base_seed: int, operator,
     LAVQA: tau), the question, its options and the answer."""
     import json
 
-    from .methods import OPERATOR_METHODS
-    from .trial import trial_seed
-
-    if simulator is None:
-        from .sumo_backend import SumoSimulator
-
-        simulator = SumoSimulator()
+    simulator = simulator or process_simulator()
+    asks = operator_methods()
     written = []
     for sc in scenarios:
         i = representative_trial(trials, sc.name)
         seed = trial_seed(base_seed, sc.name, i)
-        for method in (m for m in methods if m in OPERATOR_METHODS):
+        for method in (m for m in methods if m in asks):
             for lat in (latencies_ms if method != "zero_latency" else latencies_ms[:1]):
                 st = tracked_trial(simulator, sc, i, seed, method, lat, operator)
                 tau = lat / 1000.0 if method == "lavqa" else 0.0
                 folder = out / "questions" / sc.name / f"{method}_{lat:g}ms_trial{i}"
                 folder.mkdir(parents=True, exist_ok=True)
                 for q in json.loads(st.result.row["question_log"])[:MAX_QUESTION_IMAGES]:
-                    k = int(round(q["asked_s"] / 0.01))
+                    k = int(round(q["asked_s"] / st.step_s))
                     path = folder / f"q{q['id']:03d}_t{q['asked_s']:.2f}s.png"
-                    question_image(st, k, tau, q["text"], q["options"], f"{q['answer']} ({q['status']})",
-                                   _tmp(path))
-                    written.append(_commit(path))
+                    with atomic_path(path) as tmp:
+                        question_image(st, k, tau, q["text"], q["options"], f"{q['answer']} ({q['status']})", tmp)
+                    written.append(path)
     return written

@@ -14,7 +14,10 @@ def wilson_interval(successes: int, n: int, z: float = Z95) -> tuple[float, floa
     """Wilson score interval for a binomial proportion (Wilson, JASA 1927).
 
     Returns ``(low, high)``; ``(nan, nan)`` for ``n == 0``. Unlike the normal approximation it stays
-    inside [0, 1] and is informative at 0 and n successes.
+    inside [0, 1] and is informative at 0 and n successes. Written out rather than calling scipy's
+    ``binomtest(k, n).proportion_ci(method="wilson")`` (the tests' oracle, equal within 1e-12): scipy's
+    arithmetic differs in the last bit for 24 of the 36 rows of the default study's ``summary.csv``, and
+    the tables are kept byte for byte.
     """
     if n <= 0:
         return (math.nan, math.nan)

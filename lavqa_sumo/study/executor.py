@@ -24,7 +24,7 @@ import os
 import signal
 from multiprocessing.connection import wait
 
-from .config import InputError
+from lavqa_sumo.core.config import InputError
 
 __all__ = ["run_isolated", "run_dask", "ONE_THREAD_ENV"]
 

@@ -25,7 +25,7 @@ Two evaluations of the same definition (:func:`latency_induced_collision_map`):
     adaptive heading quadrature (checked against Monte Carlo in the risk tests). About 0.1-1.5 s for a
     200 x 200 grid: the reference.
 ``exact=False`` (default, for live display)
-    The same octagon-and-Owen's-T mass (:mod:`lavqa_sumo.risk`), batched over all poses of a mode, with
+    The same octagon-and-Owen's-T mass (:mod:`lavqa_sumo.risk.collision`), batched over all poses of a mode, with
     three savings whose errors are bounded:
 
     1. *Pruning by an upper bound.* A pose can only collide if the obstacle's centre is inside the
@@ -70,9 +70,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.special import ndtr, ndtri
 
-from .config import check
-from .prediction import PredictionSpec, predict_mixture
-from .risk import _condition, _ego_frame, _octagon, _whitened_mass, collision_probability_batch
+from lavqa_sumo.core.config import check
+from lavqa_sumo.risk.prediction import PredictionSpec, predict_mixture
+from lavqa_sumo.risk.collision import (_condition, _ego_frame, _octagon, _whitened_mass, collision_probability_batch,
+                                       combine_obstacles)
 
 __all__ = ["GridSpec", "EgoPoses", "LICOM", "lane_poses", "latency_induced_collision_map",
            "HEADING_STEP_DEG", "TOLERANCE"]
@@ -310,8 +311,8 @@ def _mode_probability_fast(px, py, ph, mean, cov, weight, ego_size, obstacle_siz
 def _pose_probabilities(poses: EgoPoses, ego_size, obstacles, tau_s: float, prediction: PredictionSpec,
                         exact: bool, tolerance: float, density_threshold):
     px, py, ph = poses.x_m, poses.y_m, poses.heading_rad
-    none = np.ones(px.shape[0])
-    for o in obstacles:
+
+    def per_obstacle(o):
         mix = predict_mixture(o.mean5, o.cov5, o.paths, [tau_s], prediction)
         means, covs = mix.means[:, 0], mix.covs[:, 0]
         if exact:
@@ -329,8 +330,9 @@ def _pose_probabilities(poses: EgoPoses, ego_size, obstacles, tau_s: float, pred
                 d2 = inv[0, 0] * dx * dx + 2 * inv[0, 1] * dx * dy + inv[1, 1] * dy * dy
                 considered |= np.exp(-0.5 * d2) >= density_threshold
             p = np.where(considered, p, 0.0)
-        none *= 1.0 - np.clip(p, 0.0, 1.0)
-    return 1.0 - none
+        return p
+
+    return np.broadcast_to(combine_obstacles(per_obstacle(o) for o in obstacles), px.shape)
 
 
 def latency_induced_collision_map(obstacles, tau_s: float, poses: EgoPoses, ego_size, *,

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .config import check
+from lavqa_sumo.core.config import check
 
 __all__ = ["PredictionSpec", "Mixture", "predict_mixture"]
 

@@ -1,6 +1,9 @@
-"""The road network as the prediction sees it: lane polylines and the paths a vehicle can take.
+"""Reading SUMO networks (the package's one reader of ``.net.xml``: sumolib), and the road network as the
+prediction sees it: lane polylines and the paths a vehicle can take.
 
-Read once per network with sumolib (an edge of the package: files in, plain numpy data out). From each
+Each file is read once per process and modification time (:func:`read_net`); out come plain data: the
+topology a scenario is checked against (:func:`network_topology`), the lanes the maps are drawn on
+(:func:`lane_shapes`) and the :class:`RoadGraph` of the prediction. From each
 lane, one :class:`Path` per outgoing connection, through the junction's internal lanes to the next
 lane, then onwards (straight on where there is a choice) until the path is ``MIN_PATH_LENGTH_M``
 long; from an internal lane, the one path it is already on. :meth:`RoadGraph.match` map-matches an
@@ -16,7 +19,10 @@ from pathlib import Path as FsPath
 
 import numpy as np
 
-__all__ = ["Path", "RoadGraph", "load_road_graph", "lane_shapes", "MIN_PATH_LENGTH_M"]
+from lavqa_sumo.core.config import InputError
+
+__all__ = ["Path", "RoadGraph", "NetworkTopology", "read_net", "network_topology", "route_gap_m",
+           "load_road_graph", "lane_shapes", "MIN_PATH_LENGTH_M"]
 
 MIN_PATH_LENGTH_M = 200.0
 """Paths are extended along the network to at least this length [m] (then straight on)."""
@@ -142,10 +148,85 @@ def _path(lanes) -> Path:
 
 
 @lru_cache(maxsize=16)
-def _load(path: str, mtime_ns: int) -> RoadGraph:
+def _read_net(path: str, mtime_ns: int):
+    import xml.sax
+
     import sumolib  # at the edge: reading the file
 
-    net = sumolib.net.readNet(path, withInternal=True)
+    try:
+        return sumolib.net.readNet(path, withInternal=True)
+    except xml.sax.SAXParseException as exc:
+        raise InputError(f"{path}: line {exc.getLineNumber()}, column {exc.getColumnNumber()}: malformed XML "
+                         f"(network file): {exc.getMessage()}") from None
+    except (ValueError, KeyError, TypeError, AttributeError) as exc:
+        raise InputError(f"{path}: not a readable SUMO network: {type(exc).__name__}: {exc}") from None
+
+
+def read_net(net_path):
+    """The ``sumolib.net.Net`` of a ``.net.xml`` with its internal lanes (cached per file and modification
+    time); a missing or malformed file is an :class:`InputError` naming it (and the line)."""
+    p = FsPath(net_path).resolve()
+    if not p.is_file():
+        raise InputError(f"{p}: network file not found")
+    return _read_net(str(p), p.stat().st_mtime_ns)
+
+
+@dataclass(frozen=True, eq=False)
+class NetworkTopology:
+    """What a scenario is checked against: the normal (non-internal) edges of a network."""
+
+    edge_lengths_m: dict
+    """Edge id -> its shortest lane's length [m]."""
+    edge_speeds_mps: dict
+    """Edge id -> its fastest lane's speed limit [m/s]."""
+    connections: frozenset
+    """``(from_edge, to_edge)`` pairs that a vehicle can drive."""
+    edge_lanes: dict
+    """Edge id -> its lane shapes, tuple of (N, 2) arrays."""
+
+
+@lru_cache(maxsize=32)
+def _topology(path: str, mtime_ns: int) -> NetworkTopology:
+    net = _read_net(path, mtime_ns)
+    edges = [e for e in net.getEdges(withInternal=False)]
+    if not edges:
+        raise InputError(f"{path}: not a SUMO network (no edges)")
+    lengths, speeds, lanes, conns = {}, {}, {}, set()
+    for e in edges:
+        if not e.getLanes():
+            raise InputError(f"{path}: edge {e.getID()!r} has no lanes")
+        lengths[e.getID()] = min(lane.getLength() for lane in e.getLanes())
+        speeds[e.getID()] = max(lane.getSpeed() for lane in e.getLanes())
+        lanes[e.getID()] = tuple(np.asarray(lane.getShape(), dtype=float) for lane in e.getLanes())
+        conns.update((e.getID(), to.getID()) for to in e.getOutgoing())
+    return NetworkTopology(lengths, speeds, frozenset(conns), lanes)
+
+
+def network_topology(net_path) -> NetworkTopology:
+    """The :class:`NetworkTopology` of a ``.net.xml`` (cached per file and modification time)."""
+    p = FsPath(net_path).resolve()
+    read_net(p)  # the file's own errors first
+    return _topology(str(p), p.stat().st_mtime_ns)
+
+
+def route_gap_m(topology: NetworkTopology, edges_a, edges_b) -> float | None:
+    """Smallest distance [m] between the lanes of two routes (shapely's exact distance of their lane
+    shapes); None where a route has no lane shapes."""
+    from shapely.geometry import MultiLineString
+
+    def lines(edges):
+        shapes = [s for e in edges for s in topology.edge_lanes.get(e, ()) if len(s) >= 2]
+        return MultiLineString([s.tolist() for s in shapes]) if shapes else None
+
+    a, b = lines(edges_a), lines(edges_b)
+    if a is None or b is None:
+        return None
+    return float(a.distance(b))
+
+
+@lru_cache(maxsize=16)
+def _load(path: str, mtime_ns: int) -> RoadGraph:
+    net = _read_net(path, mtime_ns)
     lanes = [l for e in net.getEdges(withInternal=True) for l in e.getLanes()]
     paths_from = {}
     for lane in lanes:
@@ -176,9 +257,7 @@ def load_road_graph(net_path) -> RoadGraph:
 
 @lru_cache(maxsize=16)
 def _lane_shapes(path: str, mtime_ns: int, vclass: str) -> tuple:
-    import sumolib  # at the edge: reading the file
-
-    net = sumolib.net.readNet(path, withInternal=True)
+    net = _read_net(path, mtime_ns)
     return tuple((np.asarray(lane.getShape(), dtype=float), float(lane.getWidth()))
                  for edge in net.getEdges(withInternal=True) for lane in edge.getLanes()
                  if lane.allows(vclass) and len(lane.getShape()) >= 2)
@@ -186,7 +265,7 @@ def _lane_shapes(path: str, mtime_ns: int, vclass: str) -> tuple:
 
 def lane_shapes(net_path, vclass: str = "passenger") -> tuple:
     """``(shape (N, 2), width_m)`` of every lane (internal ones included) that ``vclass`` may use, in
-    driving direction (cached per file and modification time); what :func:`lavqa_sumo.licom.lane_poses`
+    driving direction (cached per file and modification time); what :func:`lavqa_sumo.risk.licom.lane_poses`
     and the figures draw the road from."""
     p = FsPath(net_path).resolve()
     return _lane_shapes(str(p), p.stat().st_mtime_ns, vclass)

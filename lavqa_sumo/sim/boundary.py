@@ -1,13 +1,13 @@
 """The narrow boundary between the closed loop and a traffic simulator.
 
-The loop (``lavqa_sumo.trial``) sees only what is defined here: a :class:`Simulator` starts a trial from
+The loop (:mod:`lavqa_sumo.study.trial`) sees only what is defined here: a :class:`Simulator` starts a trial from
 a :class:`TrialSetup` and returns a :class:`Simulation`, which can step, report the :class:`World` and
 take an :class:`EgoCommand`. Poses cross the boundary already in the package's conventions (rectangle
 centre, heading counter-clockwise from +x, see :mod:`lavqa_sumo.geometry`), so nothing outside the
 backend knows SUMO's front-bumper positions or compass angles.
 
-``lavqa_sumo.sumo_backend.SumoSimulator`` implements this with libsumo; unit tests of the loop may use a
-stand-in behind the same protocol.
+:class:`lavqa_sumo.sim.sumo.SumoSimulator` implements this with libsumo; unit tests of the loop use
+:mod:`lavqa_sumo.sim.kinematic` behind the same protocol.
 """
 
 from __future__ import annotations
@@ -29,9 +29,12 @@ __all__ = [
     "Simulator",
     "SimulationError",
     "EGO_ID",
+    "STEP_S",
 ]
 
 EGO_ID = "ego"
+STEP_S = 0.01
+"""The simulation step of every trial [s]: 100 Hz, as in the paper."""
 
 
 class SimulationError(RuntimeError):

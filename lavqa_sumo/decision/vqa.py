@@ -20,7 +20,7 @@ import math
 import re
 from dataclasses import dataclass
 
-from .control import required_deceleration
+from lavqa_sumo.ego.control import required_deceleration
 
 __all__ = ["TEMPLATES", "GO_WORDS", "STOP_WORDS", "Question", "Answer", "ParseError", "describe_vehicle",
            "make_question", "parse_answer", "check_answer"]

@@ -22,6 +22,8 @@ import math
 import os
 from pathlib import Path
 
+from lavqa_sumo.core.files import atomic_write_text
+
 __all__ = ["TrialRecords", "task_key", "fingerprint", "differences", "RECORDS_FILE", "RUN_FILE"]
 
 RECORDS_FILE = "trials.jsonl"
@@ -145,7 +147,4 @@ def read_run(folder: Path) -> dict | None:
 
 
 def write_run(folder: Path, fp: dict) -> None:
-    path = Path(folder) / RUN_FILE
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    tmp.write_text(json.dumps({"fingerprint": fp}, indent=1) + "\n")
-    os.replace(tmp, path)
+    atomic_write_text(Path(folder) / RUN_FILE, json.dumps({"fingerprint": fp}, indent=1) + "\n")

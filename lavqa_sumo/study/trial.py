@@ -5,7 +5,7 @@ The loop is plain Python over the :mod:`lavqa_sumo.simulator` boundary, with int
 1. draw the start conditions from the trial's ``numpy.random.Generator``;
 2. fetch (or record) the ego's reference trajectory for its start condition;
 3. each step: read the world, (for the operator methods) observe and track the obstacle and hand the
-   method a :class:`~lavqa_sumo.methods.Scene` with LICP on demand, ask the method for a plan, advance
+   method a :class:`~lavqa_sumo.decision.methods.Scene` with LICP on demand, ask the method for a plan, advance
    the longitudinal controller, command the ego to the reference pose at its new arc length, step the
    simulator;
 4. judge collisions on every step's true footprints (oriented rectangles from SUMO's poses and the
@@ -17,29 +17,26 @@ duration plus ``trial.extra_time_s``).
 
 from __future__ import annotations
 
-from collections import OrderedDict
 from dataclasses import dataclass, field
+from typing import Callable
 
 import numpy as np
 
-from .control import EgoPlan, EgoState, Limits, longitudinal_step
-from .geometry import rectangles_distance, rectangles_overlap
-from .licp import LICPSpec, TrackedObstacle, latency_induced_collision_probability
-from .methods import OperatorSpec, Scene, make_method
-from .reference import ReferenceTrajectory, record_reference
-from .scenario import Scenario, StartConditions, draw_start_conditions
-from .simulator import EGO_ID, PlaceEgo, Simulator, TrialSetup, VehicleSpawn
-from .tracking import CTRVTracker, observe
-from .vqa import describe_vehicle
+from lavqa_sumo.ego.control import EgoPlan, EgoState, Limits, longitudinal_step
+from lavqa_sumo.risk.geometry import rectangles_distance, rectangles_overlap
+from lavqa_sumo.risk.licp import LICPSpec, TrackedObstacle, latency_induced_collision_probability
+from lavqa_sumo.decision.methods import OperatorSpec, Scene, make_method
+from lavqa_sumo.decision.vqa import Question, describe_vehicle
+from lavqa_sumo.ego.reference import ReferenceTrajectory
+from lavqa_sumo.study.reference import reference_for
+from lavqa_sumo.scenario.load import Scenario, StartConditions, draw_start_conditions
+from lavqa_sumo.sim.boundary import EGO_ID, STEP_S, PlaceEgo, Simulator, TrialSetup, VehicleSpawn
+from lavqa_sumo.risk.tracking import CTRVTracker, observe
 
-__all__ = ["TrialResult", "run_trial", "replay_commands", "trial_setup", "trial_seed", "reference_for",
+__all__ = ["TrialConfig", "TrialResult", "run_trial", "replay_commands", "trial_setup", "trial_seed",
            "OBSTACLE_ID", "STEP_S"]
 
-STEP_S = 0.01
-"""Simulation step [s]: 100 Hz, as in the paper."""
 OBSTACLE_ID = "obstacle"
-_REFERENCE_CACHE: "OrderedDict[tuple, ReferenceTrajectory]" = OrderedDict()
-_REFERENCE_CACHE_SIZE = 64
 
 
 def trial_seed(base_seed: int, scenario_name: str, trial: int) -> int:
@@ -51,21 +48,6 @@ def trial_seed(base_seed: int, scenario_name: str, trial: int) -> int:
     name_key = [b for b in scenario_name.encode("utf-8")]
     ss = np.random.SeedSequence([int(base_seed), int(trial), len(name_key), *name_key])
     return int(ss.generate_state(1, dtype=np.uint32)[0] >> 1)
-
-
-def reference_for(simulator: Simulator, scenario: Scenario, ego_depart_pos_m: float,
-                  ego_depart_speed_mps: float, step_s: float = STEP_S) -> ReferenceTrajectory:
-    """The reference for a scenario and ego start condition, recorded once per process and cached."""
-    key = (str(scenario.source), scenario.spec, ego_depart_pos_m, ego_depart_speed_mps, step_s)
-    ref = _REFERENCE_CACHE.get(key)
-    if ref is None:
-        ref = record_reference(simulator, scenario, ego_depart_pos_m, ego_depart_speed_mps, step_s)
-        _REFERENCE_CACHE[key] = ref
-        while len(_REFERENCE_CACHE) > _REFERENCE_CACHE_SIZE:
-            _REFERENCE_CACHE.popitem(last=False)
-    else:
-        _REFERENCE_CACHE.move_to_end(key)
-    return ref
 
 
 @dataclass
@@ -139,24 +121,41 @@ def trial_setup(scenario: Scenario, start: StartConditions, seed: int, with_obst
     return setup
 
 
-def run_trial(simulator: Simulator, scenario: Scenario, *, method: str, latency_ms: float, trial: int,
-              seed: int, with_obstacle: bool = True, step_s: float = STEP_S, track: bool = False,
-              risk_taus_s: tuple = (), risk_every_steps: int = 1, licp_spec: LICPSpec | None = None,
-              operator: OperatorSpec | None = None, respond=None) -> TrialResult:
-    """Run one closed-loop trial and judge it.
+@dataclass(frozen=True, eq=False)
+class TrialConfig:
+    """What one trial runs: the method, the latency and the trial's identity, and what to record."""
 
-    ``track``: observe the obstacle every step (seeded noise, ``scenario.spec.perception``) and track it
-    with the EKF; ``risk_taus_s``: also evaluate LICP(t, tau) for each tau [s] every
-    ``risk_every_steps`` steps (implies ``track``). Both are recorded in the result.
-    ``operator``: the remote operator's settings for the operator methods (default
-    :class:`~lavqa_sumo.methods.OperatorSpec`); ``respond``: replaces the simulated operator's answer
-    text (``respond(question, perceived_risk) -> str``, for tests).
-    """
+    method: str
+    """A registered decision method (:data:`lavqa_sumo.decision.methods.REGISTRY`)."""
+    latency_ms: float
+    """The decision latency tau [ms]."""
+    trial: int
+    seed: int
+    """The trial's seed (:func:`trial_seed`): start conditions, perception noise and SUMO's ``--seed``."""
+    with_obstacle: bool = True
+    step_s: float = STEP_S
+    track: bool = False
+    """Observe and track the obstacle every step (seeded noise, ``scenario.spec.perception``)."""
+    risk_taus_s: tuple[float, ...] = ()
+    """Also evaluate LICP(t, tau) for each tau [s] every ``risk_every_steps`` steps (implies ``track``)."""
+    risk_every_steps: int = 1
+    licp_spec: LICPSpec | None = None
+    operator: OperatorSpec = OperatorSpec()
+    """The remote operator's settings for the operator methods."""
+    respond: Callable[[Question, float], str] | None = None
+    """Replaces the simulated operator's answer text (``respond(question, perceived_risk)``), for tests."""
+
+
+def run_trial(simulator: Simulator, scenario: Scenario, config: TrialConfig) -> TrialResult:
+    """Run one closed-loop trial and judge it; the estimate and LICP are recorded as ``config`` asks."""
+    method, latency_ms, trial, seed = config.method, config.latency_ms, config.trial, config.seed
+    with_obstacle, step_s, track = config.with_obstacle, config.step_s, config.track
+    risk_taus_s, risk_every_steps, licp_spec = config.risk_taus_s, config.risk_every_steps, config.licp_spec
+    operator, respond = config.operator, config.respond
     rng = np.random.default_rng(seed)
     start = draw_start_conditions(scenario, rng)
     ref = reference_for(simulator, scenario, start.ego_depart_pos_m, start.ego_depart_speed_mps, step_s)
     et = scenario.ego_type
-    operator = operator or OperatorSpec()
     ot = scenario.obstacle_type
     policy = make_method(method, latency_s=latency_ms / 1000.0, reference=ref, rng=rng, operator=operator,
                          situation=scenario.spec.maneuver.question_situation, vehicle=describe_vehicle(ot.vclass, ot.color),
@@ -180,7 +179,7 @@ def run_trial(simulator: Simulator, scenario: Scenario, *, method: str, latency_
     obs_rng = np.random.default_rng(np.random.SeedSequence([int(seed), 1]))
     graph = None
     if risk_taus_s or policy.needs_scene:
-        from .network import load_road_graph  # reads the network once per process
+        from lavqa_sumo.sim.network import load_road_graph  # reads the network once per process
 
         graph = load_road_graph(scenario.network)
     tracker = None

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .risk import collision_probability_batch
+from lavqa_sumo.risk.collision import collision_probability_batch
 
 __all__ = ["ground_truth_risk", "perceived_baseline", "perceived_lavqa", "detection_times", "shift_steps"]
 

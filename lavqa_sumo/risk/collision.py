@@ -15,15 +15,13 @@ up to a heading quadrature, following ../shared/notes/risk.md:
    piece in probability space (``u = Phi(z)``); the position is conditioned on each node's heading when
    the covariance couples them.
 
-``collision_probability`` is the scalar contract; ``collision_probability_batch`` broadcasts over any
-leading dimensions (horizon steps, mixture modes, ego poses of a map) and is where the speed is.
+``collision_probability_batch`` broadcasts over any leading dimensions (horizon steps, mixture modes,
+ego poses of a map); ``collision_probability`` is one element of it.
 Mixtures and several obstacles combine in :func:`mixture_collision_probability` and
 :func:`combine_obstacles`.
 """
 
 from __future__ import annotations
-
-import math
 
 import numpy as np
 from scipy.special import ndtr, ndtri, owens_t
@@ -302,14 +300,11 @@ def collision_probability_batch(ego_pose, ego_size, obstacle_mean, obstacle_cov,
     return p.reshape(shape)
 
 
-def _scalar_where(cond, a, b):
-    return a if cond else b
-
-
 def collision_probability(ego_pose, ego_size, obstacle_mean, obstacle_cov, obstacle_size) -> float:
     """Probability that the ego rectangle and a Gaussian obstacle rectangle overlap.
 
     The paper's Definition "Collision Probability" for one obstacle and one mode: ``P(E ∩ O ≠ ∅)``.
+    One element of :func:`collision_probability_batch`.
 
     Parameters
     ----------
@@ -326,46 +321,7 @@ def collision_probability(ego_pose, ego_size, obstacle_mean, obstacle_cov, obsta
     -------
     float in [0, 1]
     """
-    ex, ey, eh = (float(v) for v in ego_pose)
-    le, we = (float(v) for v in ego_size)
-    ox, oy, oh = (float(v) for v in obstacle_mean)
-    lo, wo = (float(v) for v in obstacle_size)
-    c = obstacle_cov
-    sxx, sxy, sxh = float(c[0][0]), float(c[0][1]), float(c[0][2])
-    syy, syh, shh = float(c[1][1]), float(c[1][2]), float(c[2][2])
-    mx, my, rxx, rxy, ryy, gx, gy, mu_phi = _ego_frame(ex, ey, eh, ox, oy, oh, sxx, sxy, syy, sxh, syh, xp=math)
-    sd, scale, kx, ky, cxx, cxy, cyy = _condition(rxx, rxy, ryy, gx, gy, shh, lo, wo, math.sqrt, _scalar_where,
-                                                  max, math.hypot)
-    return _integrate_one(mu_phi, sd, scale, mx, my, kx, ky, cxx, cxy, cyy, le, we, lo, wo)
-
-
-def _integrate_one(mu_phi, sd, scale, mx, my, kx, ky, cxx, cxy, cyy, le, we, lo, wo) -> float:
-    """:func:`_integrate` for one element, with the heading pieces built in plain Python (less overhead)."""
-    span = HEADING_SPAN_SD
-    if sd < _MIN_HEADING_SD:
-        off = np.zeros(1)
-        w = np.ones(1)
-    else:
-        width = min(max(PIECE_WIDTH_PER_SCALE * scale, MIN_PIECE_WIDTH_SD), 2 * span)
-        hard = [-span]
-        j = math.ceil((mu_phi - span * sd) / _HALF_PI)
-        while j * _HALF_PI <= mu_phi + span * sd:
-            hard.append(min(max((j * _HALF_PI - mu_phi) / sd, -span), span))
-            j += 1
-        hard.append(span)
-        cuts = [hard[0]]
-        for a, b in zip(hard, hard[1:]):
-            m = math.ceil((b - a) / width)
-            cuts.extend(a + (i + 1) * (b - a) / m for i in range(m))
-        z = np.array([c for c, nxt in zip(cuts, cuts[1:] + [math.inf]) if nxt > c] if len(cuts) > 1 else cuts)
-        u = ndtr(z)
-        du = np.diff(u)
-        un = u[:-1, None] + du[:, None] * (0.5 * (_GL_X + 1.0))
-        w = (du[:, None] * (0.5 * _GL_W)).ravel() / (u[-1] - u[0])
-        off = sd * ndtri(un.ravel())
-    vx, vy = _octagon(mu_phi + off, le, we, lo, wo)
-    mass = _whitened_mass(vx, vy, mx + kx * off, my + ky * off, cxx, cxy, cyy, prune=off.shape[0] > 16)
-    return min(max(float(w @ mass), 0.0), 1.0)
+    return float(collision_probability_batch(ego_pose, ego_size, obstacle_mean, obstacle_cov, obstacle_size))
 
 
 def mixture_collision_probability(ego_pose, ego_size, weights, means, covs, obstacle_size):
@@ -380,17 +336,16 @@ def mixture_collision_probability(ego_pose, ego_size, weights, means, covs, obst
     return np.tensordot(weights, p, axes=(0, 0))
 
 
-def combine_obstacles(probabilities, *, closest_only: bool = False, distances=None):
+def combine_obstacles(probabilities):
     """Several obstacles: the probability that any collides, ``1 - prod(1 - p_i)`` (independent obstacles).
 
-    With ``closest_only`` (the paper: "we only consider the one closest to the ego vehicle") it is the
-    probability of the obstacle with the smallest ``distances`` entry. The obstacle axis is the first.
+    ``probabilities``: one array (any shape, all alike) per obstacle, each clipped to [0, 1]; the one
+    place LICP (:mod:`lavqa_sumo.risk.licp`) and LICOM (:mod:`lavqa_sumo.risk.licom`) combine obstacles.
+    No obstacle gives 0. (The paper keeps only the obstacle closest to the ego:
+    ``LICPSpec.closest_only``.)
     """
-    p = np.asarray(probabilities, dtype=float)
-    if p.shape[0] == 0:
-        return np.zeros(p.shape[1:])
-    if closest_only:
-        if distances is None:
-            raise ValueError("closest_only needs the obstacles' distances")
-        return p[int(np.argmin(distances))]
-    return 1.0 - np.prod(1.0 - p, axis=0)
+    none = None
+    for p in probabilities:
+        q = 1.0 - np.clip(np.asarray(p, dtype=float), 0.0, 1.0)
+        none = q if none is None else none * q
+    return 0.0 if none is None else np.clip(1.0 - none, 0.0, 1.0)

@@ -1,0 +1,1 @@
+"""Foundations every layer uses: strict typed configuration, input errors, atomic files, package data."""

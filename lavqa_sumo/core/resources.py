@@ -1,0 +1,37 @@
+"""Where the built-in scenarios, networks and routes are, in a source checkout or an installed package.
+
+The source tree keeps them at the top level (``networks/``, ``routes/``, ``experiments/``, the layout
+users edit); the wheel carries the same folders inside the package as ``lavqa_sumo/data/`` (hatchling
+``force-include``). :func:`data_root` finds them through :mod:`importlib.resources` and falls back to
+the checkout an editable install runs from.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from importlib import resources
+from pathlib import Path
+
+__all__ = ["BUILTIN_SCENARIOS", "DATA_FOLDERS", "data_root", "builtin_scenario_file", "paper_study_file"]
+
+BUILTIN_SCENARIOS = ("merge", "right_turn", "left_turn")
+DATA_FOLDERS = ("networks", "routes", "experiments")
+
+
+@lru_cache(maxsize=1)
+def data_root() -> Path:
+    """The folder holding ``networks/``, ``routes/`` and ``experiments/``."""
+    packaged = Path(str(resources.files("lavqa_sumo") / "data"))
+    if (packaged / "experiments").is_dir():
+        return packaged
+    return Path(__file__).resolve().parents[2]  # a source checkout (editable install)
+
+
+def builtin_scenario_file(name: str) -> Path:
+    """``experiments/<name>.toml`` of a built-in scenario."""
+    return data_root() / "experiments" / f"{name}.toml"
+
+
+def paper_study_file() -> Path:
+    """``experiments/paper.toml``: the sweep read when no ``--config`` is given (the paper's study)."""
+    return data_root() / "experiments" / "paper.toml"

@@ -1,0 +1,186 @@
+"""Decision methods: the protocol every method implements, and the registry that names them.
+
+A method is built per trial by its factory from a :class:`MethodContext` and is asked once per step,
+``plan(step, ego_state, scene) -> EgoPlan``; ``record(step_s)`` gives its columns of ``trials.csv``.
+A new method is one :func:`register` call: the sweep, the CLIs' ``--methods`` and every
+method-parametrized test take their list from :data:`REGISTRY`. The methods, after the paper:
+
+* ``proceed``: no operator; the ego always carries out its maneuver.
+* ``baseline``: the operator judges the current scene, ``LICP(t, 0)`` (the paper's Baseline VQA).
+* ``lavqa``: the operator sees ``LICP(t, tau)``, the risk when its answer takes effect.
+* ``zero_latency``: the same operator with ``tau = 0``, an oracle for the delay.
+
+The question loop of the operator methods is :class:`lavqa_sumo.decision.operator.RemoteOperator`;
+``docs/study.md`` describes it step by step.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable, Protocol
+
+import numpy as np
+
+from lavqa_sumo.core.config import check
+from lavqa_sumo.decision.vqa import Question
+from lavqa_sumo.ego.control import EgoPlan, EgoState
+from lavqa_sumo.ego.reference import ReferenceTrajectory
+
+__all__ = ["OperatorSpec", "Scene", "DecisionMethod", "MethodContext", "MethodInfo", "REGISTRY", "register",
+           "make_method", "method_names", "operator_methods", "latency_free_methods", "Proceed", "empty_record"]
+
+
+@dataclass(frozen=True)
+class OperatorSpec:
+    """``[sweep.operator]``: the simulated remote operator and the ego's question trigger."""
+
+    risk_threshold: float = 0.3
+    """lambda: the operator withholds the maneuver when the perceived collision probability exceeds it."""
+    horizon_s: float = 0.4
+    """LICP's planning horizon after the answer takes effect [s] (the paper: 40 steps of 0.01 s)."""
+    approach_s: float = 3.0
+    """The approach window opens this long before the maneuver starts on the reference [s]."""
+    rise_threshold: float = 0.01
+    """Trigger (a): the ego's own LICP(t, 0) at least this and rising."""
+    uncertainty_m: float = 1.0
+    """Trigger (b): tracker position standard deviation above this [m]."""
+    monitor_every_s: float = 0.1
+    """How often the ego checks its own risk for trigger (a) [s]."""
+    question_interval_s: float = 0.1
+    """Least time between two questions [s] (matters for short latencies)."""
+
+    def __post_init__(self):
+        check(0 < self.risk_threshold < 1, "risk_threshold", f"lambda must be in (0, 1), got {self.risk_threshold:g}")
+        check(0.01 <= self.horizon_s <= 10, "horizon_s", f"must be in [0.01, 10] s, got {self.horizon_s:g}")
+        check(0 <= self.approach_s <= 60, "approach_s", f"must be in [0, 60] s, got {self.approach_s:g}")
+        check(0 <= self.rise_threshold < 1, "rise_threshold", f"must be in [0, 1), got {self.rise_threshold:g}")
+        check(0 < self.uncertainty_m <= 100, "uncertainty_m", f"must be in (0, 100] m, got {self.uncertainty_m:g}")
+        check(0.01 <= self.monitor_every_s <= 10, "monitor_every_s", f"must be in [0.01, 10] s, got {self.monitor_every_s:g}")
+        check(0.01 <= self.question_interval_s <= 10, "question_interval_s",
+              f"must be in [0.01, 10] s, got {self.question_interval_s:g}")
+
+
+@dataclass(frozen=True, eq=False)
+class Scene:
+    """What the ego knows at one step, as the loop hands it to a method.
+
+    ``obstacle_ids``/``position_sd_m``: the tracked obstacles (closest first) and the larger standard
+    deviation of each one's position estimate; ``risk(tau_s, plan)``: LICP(t, tau) of carrying on after
+    ``tau_s`` of executing ``plan``, over all tracked obstacles (0 when none is tracked).
+    """
+
+    obstacle_ids: tuple[str, ...] = ()
+    position_sd_m: tuple[float, ...] = ()
+    risk: Callable[[float, EgoPlan], float] = lambda tau_s, plan: 0.0
+
+
+class DecisionMethod(Protocol):
+    """What the closed loop asks of a method (one instance per trial)."""
+
+    name: str
+    needs_scene: bool
+    """Whether the loop must track the obstacle and hand over a :class:`Scene` with LICP."""
+
+    def plan(self, step: int, ego_state: EgoState, scene: Scene) -> EgoPlan:
+        """The plan the ego executes at integer step ``step``."""
+        ...
+
+    def record(self, step_s: float) -> dict:
+        """This trial's method columns of ``trials.csv`` (the same keys for every method)."""
+        ...
+
+
+@dataclass(frozen=True, eq=False)
+class MethodContext:
+    """Everything a method's factory gets for one trial."""
+
+    latency_s: float
+    """The decision latency tau [s]."""
+    reference: ReferenceTrajectory
+    operator: OperatorSpec = OperatorSpec()
+    situation: str = "generic"
+    """The visual-question template (:data:`lavqa_sumo.decision.vqa.TEMPLATES`)."""
+    vehicle: str = "vehicle"
+    """How a question names the obstacle ("red car")."""
+    emergency_decel_mps2: float = 9.0
+    step_s: float = 0.01
+    rng: np.random.Generator | None = None
+    respond: Callable[[Question, float], str] | None = None
+    """Replaces the simulated operator's answer text (``respond(question, perceived_risk)``), for tests."""
+
+
+@dataclass(frozen=True)
+class MethodInfo:
+    """A registered method: its factory and what the sweep needs to know of it."""
+
+    name: str
+    help: str
+    factory: Callable[[MethodContext], DecisionMethod]
+    latency_free: bool = False
+    """Its trials do not depend on tau: run once per trial, the row repeated for every latency."""
+    asks_operator: bool = False
+    """It asks the remote operator visual questions (the figures draw its questions)."""
+
+
+REGISTRY: dict[str, MethodInfo] = {}
+"""Method name -> :class:`MethodInfo`, in registration order (the order of the sweep's tables)."""
+
+
+def register(name: str, help: str, *, latency_free: bool = False, asks_operator: bool = False):
+    """Decorator: register ``factory(context) -> DecisionMethod`` under ``name``."""
+
+    def deco(factory: Callable[[MethodContext], DecisionMethod]):
+        if name in REGISTRY:
+            raise ValueError(f"method {name!r} is registered twice")
+        REGISTRY[name] = MethodInfo(name, help, factory, latency_free, asks_operator)
+        return factory
+
+    return deco
+
+
+def method_names() -> tuple[str, ...]:
+    return tuple(REGISTRY)
+
+
+def operator_methods() -> tuple[str, ...]:
+    return tuple(n for n, m in REGISTRY.items() if m.asks_operator)
+
+
+def latency_free_methods() -> tuple[str, ...]:
+    return tuple(n for n, m in REGISTRY.items() if m.latency_free)
+
+
+def make_method(name: str, *, latency_s: float, reference, rng=None, operator: OperatorSpec | None = None,
+                situation: str = "generic", vehicle: str = "vehicle", emergency_decel_mps2: float = 9.0,
+                step_s: float = 0.01, respond=None) -> DecisionMethod:
+    """A fresh policy for one trial of the registered method ``name``; ``latency_s`` is tau [s]."""
+    if name not in REGISTRY:
+        raise ValueError(f"unknown method {name!r} (known: {', '.join(REGISTRY)})")
+    ctx = MethodContext(float(latency_s), reference, operator or OperatorSpec(), situation, vehicle,
+                        float(emergency_decel_mps2), float(step_s), rng, respond)
+    return REGISTRY[name].factory(ctx)
+
+
+def empty_record() -> dict:
+    """The method columns of a trial without questions."""
+    return {"questions": 0, "first_question_s": math.nan, "first_question": "", "answers": "",
+            "executed": 0, "rejected": 0, "rejections": "", "peak_perceived_risk": math.nan,
+            "braked": False, "brake_time_s": math.nan, "question_log": "[]"}
+
+
+class Proceed:
+    """No operator: always follow the reference."""
+
+    name = "proceed"
+    needs_scene = False
+
+    def plan(self, step: int, ego_state: EgoState, scene: Scene | None = None) -> EgoPlan:
+        return EgoPlan.CONTINUE
+
+    def record(self, step_s: float) -> dict:
+        return empty_record()
+
+
+register("proceed", "no operator: always carry out the maneuver", latency_free=True)(lambda ctx: Proceed())
+

@@ -1,0 +1,279 @@
+"""The remote operator methods: a vehicle that asks visual questions, and a delayed simulated operator.
+
+:class:`RemoteOperator` is the method (``baseline``, ``lavqa``, ``zero_latency``); it composes four
+parts, each with one job, after the paper's Sections "VQA Triggering Condition and Execution",
+"Latency Definition" and "Experimental Setup":
+
+1. :class:`QuestionTrigger`: when the ego asks (approach window, one question in flight, a least
+   interval, and rising risk, high uncertainty or yielding);
+2. :class:`BestEffortOperator`: the simulated operator's answer from the perceived collision probability
+   against lambda;
+3. :class:`AnswerExecutor`: parsing and checking an answer when it takes effect, tau later, and the plan
+   it leaves the ego with;
+4. :class:`QuestionLog`: every question's entry and the trial's columns of ``trials.csv``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections import deque
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from lavqa_sumo.decision.methods import MethodContext, OperatorSpec, Scene, empty_record, register
+from lavqa_sumo.decision.vqa import Answer, ParseError, Question, check_answer, make_question, parse_answer
+from lavqa_sumo.ego.control import EgoPlan, EgoState
+from lavqa_sumo.ego.reference import ReferenceTrajectory
+
+__all__ = ["QuestionTrigger", "BestEffortOperator", "AnswerExecutor", "QuestionLog", "RemoteOperator"]
+
+
+@dataclass
+class _Pending:
+    question: Question
+    answer_text: str
+    perceived_risk: float
+    effect_step: int
+    log: dict
+
+
+class QuestionTrigger:
+    """When the ego raises a question (``docs/study.md``, "The question loop", step 1).
+
+    In the approach window (from ``approach_s`` before the maneuver's start on the reference to the end
+    of the trial), with an obstacle tracked and no question waiting, at least ``question_interval_s``
+    after the last question, and one of: (a) the ego's own ``LICP(t, 0)``, checked every
+    ``monitor_every_s``, at least ``rise_threshold`` and higher than at the previous check; (b) the
+    tracker's position sd above ``uncertainty_m``; (c) the ego yielding. A pending question about
+    another obstacle than the closest is superseded at once.
+    """
+
+    def __init__(self, spec: OperatorSpec, reference: ReferenceTrajectory, step_s: float):
+        self.spec = spec
+        start = max(0, reference.maneuver_start_step - int(round(spec.approach_s / step_s)))
+        self.window_start_s_m = float(reference.s_m[start])
+        self.window_end_s_m = math.inf  # the window stays open until the trial ends
+        self.monitor_steps = max(1, int(round(spec.monitor_every_s / step_s)))
+        self.interval_steps = max(1, int(round(spec.question_interval_s / step_s)))
+        self.last_asked_step: int | None = None
+        self.last_monitor_step: int | None = None
+        self.last_monitor_risk = math.nan
+
+    def reason(self, step: int, ego_state: EgoState, scene: Scene, pending_obstacle: str | None,
+               current: EgoPlan) -> str:
+        """Why to ask now about ``scene.obstacle_ids[0]`` ("" for not now). ``pending_obstacle``: the
+        obstacle of the question in flight (None if none); ``current``: the plan being executed."""
+        if not scene.obstacle_ids or not (self.window_start_s_m <= ego_state.s_m < self.window_end_s_m):
+            return ""
+        superseded = pending_obstacle is not None and pending_obstacle != scene.obstacle_ids[0]
+        if pending_obstacle is not None and not superseded:
+            return ""
+        if not superseded and self.last_asked_step is not None and step - self.last_asked_step < self.interval_steps:
+            return ""
+        if superseded:
+            return "superseded"
+        if current.is_stop:
+            return "yielding"
+        if scene.position_sd_m and scene.position_sd_m[0] > self.spec.uncertainty_m:
+            return "uncertainty"
+        if self.last_monitor_step is None or step - self.last_monitor_step >= self.monitor_steps:
+            own = float(scene.risk(0.0, current))
+            rising = own >= self.spec.rise_threshold and (math.isnan(self.last_monitor_risk)
+                                                          or own > self.last_monitor_risk)
+            self.last_monitor_step, self.last_monitor_risk = step, own
+            if rising:
+                return "rising risk"
+        return ""
+
+    def asked(self, step: int) -> None:
+        self.last_asked_step = step
+
+
+class BestEffortOperator:
+    """The paper's simulated operator: withhold the maneuver (the stop word) when the perceived collision
+    probability exceeds lambda (``risk_threshold``), else let the ego go."""
+
+    def __init__(self, risk_threshold: float):
+        self.risk_threshold = float(risk_threshold)
+
+    def __call__(self, question: Question, perceived_risk: float) -> str:
+        word = question.answers[1] if perceived_risk > self.risk_threshold else question.answers[0]
+        return word.capitalize()
+
+
+class AnswerExecutor:
+    """An answer when it takes effect: parsed, checked by the planner (outdated or infeasible), and turned
+    into the ego's plan. A valid stop is ``EgoPlan.stop_before(conflict)``, a valid go
+    ``EgoPlan.CONTINUE``, a waypoint a stop at its arc length; a rejected or unparsable answer leaves the
+    plan being executed (the safe default)."""
+
+    def __init__(self, reference: ReferenceTrajectory, emergency_decel_mps2: float):
+        self.reference = reference
+        self.conflict_s_m = reference.conflict_s_m
+        self.emergency_decel_mps2 = float(emergency_decel_mps2)
+        self.current = EgoPlan.CONTINUE
+        self.current_question_id = 0
+        self.brake_step: int | None = None
+
+    def execute(self, answer_text: str, question: Question, step: int, ego_state: EgoState) -> str:
+        """Carry out an answer at ``step``; returns its status for the log."""
+        try:
+            answer = parse_answer(answer_text, question)
+        except ParseError as exc:
+            return f"parse error: {exc}"
+        waypoint_s = None
+        if answer.kind == "waypoint":
+            waypoint_s = self._waypoint_s(answer)
+        reason = check_answer(answer, current_question_id=self.current_question_id, ego_s_m=ego_state.s_m,
+                              ego_v_mps=ego_state.v_mps, conflict_s_m=self.conflict_s_m,
+                              emergency_decel_mps2=self.emergency_decel_mps2, waypoint_s_m=waypoint_s)
+        if reason is None and answer.kind == "waypoint":
+            reason = check_answer(Answer(answer.question_id, "stop"), current_question_id=self.current_question_id,
+                                  ego_s_m=ego_state.s_m, ego_v_mps=ego_state.v_mps, conflict_s_m=waypoint_s,
+                                  emergency_decel_mps2=self.emergency_decel_mps2)
+        if reason is not None:
+            return f"rejected: {reason}"
+        if answer.kind == "go":
+            self.current = EgoPlan.CONTINUE
+        else:
+            stop_s = self.conflict_s_m if answer.kind == "stop" else waypoint_s
+            if not self.current.is_stop and self.brake_step is None:
+                self.brake_step = step
+            self.current = EgoPlan.stop_before(stop_s)
+        return "executed"
+
+    def _waypoint_s(self, answer: Answer, max_lateral_m: float = 2.0) -> float | None:
+        """The waypoint's arc length along the ego's path, or ``None`` if it is off the path."""
+        xy = self.reference.pose[:, :2]
+        d = np.hypot(xy[:, 0] - answer.waypoint[0], xy[:, 1] - answer.waypoint[1])
+        i = int(np.argmin(d))
+        return float(self.reference.s_m[i]) if d[i] <= max_lateral_m else None
+
+
+class QuestionLog:
+    """Every question of a trial (text, options, trigger, times, perceived risk, answer, status) and the
+    trial's question columns of ``trials.csv``."""
+
+    def __init__(self, step_s: float):
+        self.step_s = float(step_s)
+        self.entries: list[dict] = []
+        self.peak_risk = math.nan
+
+    def add(self, question: Question, trigger: str, step: int, effect_step: int, perceived_risk: float,
+            answer_text: str) -> dict:
+        self.peak_risk = perceived_risk if math.isnan(self.peak_risk) else max(self.peak_risk, perceived_risk)
+        entry = {"id": question.question_id, "text": question.text, "options": list(question.answers),
+                 "trigger": trigger, "asked_s": round(step * self.step_s, 6),
+                 "effect_s": round(effect_step * self.step_s, 6), "perceived_risk": round(perceived_risk, 6),
+                 "answer": answer_text, "status": "pending"}
+        self.entries.append(entry)
+        return entry
+
+    def record(self, step_s: float, brake_step: int | None) -> dict:
+        log = self.entries
+        for e in log:
+            if e["status"] == "pending":
+                e["status"] = "pending at end of trial"
+        rec = empty_record()
+        if log:
+            refused = [e for e in log if e["status"] != "executed" and not e["status"].startswith("pending")]
+            rec.update(
+                questions=len(log), first_question_s=log[0]["asked_s"], first_question=log[0]["text"],
+                answers=";".join(e["answer"] for e in log),
+                executed=sum(e["status"] == "executed" for e in log),
+                rejected=len(refused), rejections=";".join(f"q{e['id']} {e['status']}" for e in refused),
+                peak_perceived_risk=self.peak_risk, question_log=json.dumps(log, separators=(",", ":")))
+        rec["braked"] = brake_step is not None
+        rec["brake_time_s"] = brake_step * step_s if brake_step is not None else math.nan
+        return rec
+
+
+class RemoteOperator:
+    """A vehicle that asks visual questions and a simulated operator who answers them tau later.
+
+    ``latency_s``: tau, from asking to the answer taking effect (``round(tau / dt)`` steps, one question
+    in flight); ``perceived_tau_s``: the latency the operator accounts for (0 for ``baseline``, tau for
+    ``lavqa``); ``respond(question, p)`` produces the answer text (default :class:`BestEffortOperator`).
+    The operator sees the scene of the step the question was asked.
+    """
+
+    needs_scene = True
+
+    def __init__(self, name: str, *, latency_s: float, perceived_tau_s: float, spec: OperatorSpec,
+                 reference: ReferenceTrajectory, situation: str, vehicle: str, emergency_decel_mps2: float,
+                 step_s: float, respond: Callable[[Question, float], str] | None = None):
+        self.name = name
+        self.spec = spec
+        self.situation = situation
+        self.vehicle = vehicle
+        self.step_s = float(step_s)
+        self.delay_steps = int(round(latency_s / step_s))
+        self.perceived_tau_s = float(perceived_tau_s)
+        self.respond = respond or BestEffortOperator(spec.risk_threshold)
+        self.trigger = QuestionTrigger(spec, reference, step_s)
+        self.executor = AnswerExecutor(reference, emergency_decel_mps2)
+        self.questions = QuestionLog(step_s)
+        self.pending: deque[_Pending] = deque()
+        self.next_id = 1
+
+    @property
+    def log(self) -> list[dict]:
+        return self.questions.entries
+
+    @property
+    def current(self) -> EgoPlan:
+        return self.executor.current
+
+    def plan(self, step: int, ego_state: EgoState, scene: Scene) -> EgoPlan:
+        self._deliver(step, ego_state)  # answers due now, so the next question can follow at once
+        pending_obstacle = self.pending[-1].question.obstacle_id if self.pending else None
+        reason = self.trigger.reason(step, ego_state, scene, pending_obstacle, self.executor.current)
+        if reason:
+            self._ask(step, scene, scene.obstacle_ids[0], reason)
+        self._deliver(step, ego_state)  # with tau = 0 the answer takes effect the step it is asked
+        return self.executor.current
+
+    def _deliver(self, step: int, ego_state: EgoState) -> None:
+        while self.pending and self.pending[0].effect_step <= step:
+            item = self.pending.popleft()
+            item.log["status"] = self.executor.execute(item.answer_text, item.question, step, ego_state)
+
+    def _ask(self, step: int, scene: Scene, obstacle_id: str, trigger: str) -> None:
+        q = make_question(self.situation, self.vehicle, self.next_id, step, obstacle_id)
+        self.next_id += 1
+        self.executor.current_question_id = q.question_id
+        self.trigger.asked(step)
+        p = float(scene.risk(self.perceived_tau_s, self.executor.current))
+        try:
+            text = self.respond(q, p)
+        except Exception as exc:  # a broken operator is recorded, not raised
+            text = f"<operator error: {type(exc).__name__}: {exc}>"
+        effect = step + self.delay_steps
+        entry = self.questions.add(q, trigger, step, effect, p, text)
+        self.pending.append(_Pending(q, text, p, effect, entry))
+
+    def record(self, step_s: float) -> dict:
+        """This trial's question columns of ``trials.csv``."""
+        return self.questions.record(step_s, self.executor.brake_step)
+
+
+def _operator(name: str, tau_of: Callable[[float], float], perceived_of: Callable[[float], float]):
+    def factory(ctx: MethodContext) -> RemoteOperator:
+        tau = tau_of(ctx.latency_s)
+        return RemoteOperator(name, latency_s=tau, perceived_tau_s=perceived_of(tau), spec=ctx.operator,
+                              reference=ctx.reference, situation=ctx.situation, vehicle=ctx.vehicle,
+                              emergency_decel_mps2=ctx.emergency_decel_mps2, step_s=ctx.step_s,
+                              respond=ctx.respond)
+
+    return factory
+
+
+register("baseline", "operator judges the current scene, LICP(t, 0)", asks_operator=True)(
+    _operator("baseline", float, lambda tau: 0.0))
+register("lavqa", "operator sees the latency-induced risk, LICP(t, tau)", asks_operator=True)(
+    _operator("lavqa", float, float))
+register("zero_latency", "operator with no delay (tau = 0): an oracle for the latency", latency_free=True,
+         asks_operator=True)(_operator("zero_latency", lambda tau: 0.0, lambda tau: 0.0))

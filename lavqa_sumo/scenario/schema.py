@@ -1,0 +1,201 @@
+"""The scenario file's schema: frozen dataclasses with their defaults and checks (the TOML overrides them),
+and the loaded :class:`Scenario` the loop runs. The format is described in ``docs/scenarios.md``."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from lavqa_sumo.core.config import Range, check
+from lavqa_sumo.decision.vqa import TEMPLATES
+from lavqa_sumo.risk.prediction import PredictionSpec
+from lavqa_sumo.risk.tracking import PerceptionSpec, TrackingSpec
+
+__all__ = ["MANEUVER_KINDS", "EgoSpec", "ObstacleSpec", "ManeuverSpec", "TrialTiming", "ScenarioSpec",
+           "VehicleType", "Scenario", "StartConditions", "draw_start_conditions"]
+
+MANEUVER_KINDS = ("lane_change", "turn")
+
+
+@dataclass(frozen=True)
+class _VehicleSpec:
+    """What ``[ego]`` and ``[obstacle]`` share: the vehicle type and the route."""
+
+    type: str = ""
+    """vType id in the route file."""
+    route: str | None = None
+    """Route id in the route file; give ``route`` or ``edges`` (neither: the route named like the table)."""
+    edges: tuple[str, ...] | None = None
+    """The route as a list of edge ids."""
+    depart_pos_m: Range = Range(0.0, 0.0)
+    """Start position of the front bumper along the first edge [m]."""
+
+    def __post_init__(self):
+        check(self.route is None or self.edges is None, "route", "give route or edges, not both")
+        check(self.edges is None or len(self.edges) > 0, "edges", "must not be empty")
+        check(self.depart_pos_m.low >= 0, "depart_pos_m", "must be >= 0")
+
+
+@dataclass(frozen=True)
+class EgoSpec(_VehicleSpec):
+    """``[ego]``: the automated vehicle that asks the questions."""
+
+    type: str = "ego"
+    depart_speed_mps: Range = Range(10.0, 10.0)
+    """Start speed [m/s]."""
+
+    def __post_init__(self):
+        super().__post_init__()
+        check(self.depart_speed_mps.low >= 0, "depart_speed_mps", "must be >= 0")
+
+
+@dataclass(frozen=True)
+class ObstacleSpec(_VehicleSpec):
+    """``[obstacle]``: the vehicle in conflict with the ego. It keeps its speed and does not yield."""
+
+    type: str = "obstacle"
+    depart_time_s: Range = Range(0.0, 0.0)
+    """Time after the ego's start at which the obstacle enters the network [s]."""
+    speed_mps: Range = Range(10.0, 10.0)
+    """Speed at insertion, held for the whole trial [m/s]."""
+
+    def __post_init__(self):
+        super().__post_init__()
+        check(self.depart_time_s.low >= 0, "depart_time_s", "must be >= 0")
+        check(self.speed_mps.low > 0, "speed_mps", "must be > 0")
+
+
+@dataclass(frozen=True)
+class ManeuverSpec:
+    """``[maneuver]``: what the ego does at the conflict.
+
+    ``kind = "turn"``: the turn is the ego's route through a junction; the maneuver spans the ego's time
+    on the junction's internal lanes.
+    ``kind = "lane_change"``: on ``edge`` at lane position ``pos_m`` the ego changes ``lane_offset``
+    lanes (+1 = one lane to the left, which on a one-lane edge whose lane has an opposite ``<neigh>`` is
+    the lane of oncoming traffic) over ``duration_s``.
+    """
+
+    kind: str = "turn"
+    question: str = "Should I proceed?"
+    """The paper's name for the situation ("Should I merge?")."""
+    situation: str = ""
+    """Which visual-question template the ego asks with (``merge``, ``right_turn``, ``left_turn``,
+    ``generic``; :data:`lavqa_sumo.decision.vqa.TEMPLATES`); empty: ``merge`` for a lane change, else ``generic``."""
+    edge: str | None = None
+    pos_m: float | None = None
+    lane_offset: int = 1
+    duration_s: float = 2.5
+    """Lane-change duration [s] (``lane_change`` only)."""
+    post_maneuver_s: float = 2.0
+    """How long the reference goes on after the maneuver ends [s]."""
+
+    @property
+    def question_situation(self) -> str:
+        """The template the ego asks with: ``situation``, or its default for the maneuver's kind."""
+        return self.situation or ("merge" if self.kind == "lane_change" else "generic")
+
+    def __post_init__(self):
+        check(self.kind in MANEUVER_KINDS, "kind", f"must be one of {', '.join(MANEUVER_KINDS)}, got {self.kind!r}")
+        if self.kind == "lane_change":
+            check(self.edge is not None, "edge", "required for kind = \"lane_change\"")
+            check(self.pos_m is not None, "pos_m", "required for kind = \"lane_change\"")
+            check(self.pos_m is None or self.pos_m >= 0, "pos_m", "must be >= 0")
+            check(self.lane_offset != 0, "lane_offset", "must not be 0")
+        else:
+            check(self.edge is None and self.pos_m is None, "edge", "only for kind = \"lane_change\"")
+        check(0 < self.duration_s <= 30, "duration_s", "must be in (0, 30]")
+        check(self.situation == "" or self.situation in TEMPLATES, "situation",
+              f"must be one of {', '.join(TEMPLATES)} (or empty), got {self.situation!r}")
+        check(0 <= self.post_maneuver_s <= 60, "post_maneuver_s", "must be in [0, 60]")
+
+
+@dataclass(frozen=True)
+class TrialTiming:
+    """``[trial]``: time limits of one trial."""
+
+    extra_time_s: float = 10.0
+    """Time allowed beyond the reference's duration for the ego to complete (after braking) [s]."""
+
+    def __post_init__(self):
+        check(0 <= self.extra_time_s <= 600, "extra_time_s", "must be in [0, 600]")
+
+
+@dataclass(frozen=True)
+class ScenarioSpec:
+    """A scenario file as written (paths not yet resolved)."""
+
+    name: str
+    network: str
+    routes: str
+    description: str = ""
+    ego: EgoSpec = EgoSpec()
+    obstacle: ObstacleSpec = ObstacleSpec()
+    maneuver: ManeuverSpec = ManeuverSpec()
+    trial: TrialTiming = TrialTiming()
+    perception: PerceptionSpec = PerceptionSpec()
+    tracking: TrackingSpec = TrackingSpec()
+    prediction: PredictionSpec = PredictionSpec()
+
+    def __post_init__(self):
+        check(bool(self.name) and all(c.isalnum() or c in "_-." for c in self.name), "name",
+              f"must be a non-empty word of letters, digits, '_', '-' or '.', got {self.name!r}")
+
+
+@dataclass(frozen=True)
+class VehicleType:
+    """A ``<vType>`` of the route file, with the values the loop needs."""
+
+    id: str
+    length_m: float
+    width_m: float
+    accel_mps2: float
+    decel_mps2: float
+    emergency_decel_mps2: float
+    color: str
+    vclass: str = "passenger"
+    """SUMO's ``vClass`` (names the vehicle in a visual question: "red car")."""
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A loaded, checked scenario with absolute paths and resolved routes."""
+
+    spec: ScenarioSpec
+    source: Path
+    network: Path
+    routes: Path
+    ego_edges: tuple[str, ...]
+    obstacle_edges: tuple[str, ...]
+    ego_type: VehicleType
+    obstacle_type: VehicleType
+    edge_lengths_m: dict = field(repr=False, compare=False, hash=False)
+
+    @property
+    def name(self) -> str:
+        return self.spec.name
+
+
+@dataclass(frozen=True)
+class StartConditions:
+    """What one trial draws from the scenario's ranges."""
+
+    ego_depart_pos_m: float
+    ego_depart_speed_mps: float
+    obstacle_depart_time_s: float
+    obstacle_depart_pos_m: float
+    obstacle_speed_mps: float
+
+
+def draw_start_conditions(scenario: Scenario, rng: np.random.Generator) -> StartConditions:
+    """Draw a trial's start conditions uniformly from the scenario's ranges, in a fixed order."""
+    e, o = scenario.spec.ego, scenario.spec.obstacle
+    return StartConditions(
+        ego_depart_pos_m=e.depart_pos_m.draw(rng),
+        ego_depart_speed_mps=e.depart_speed_mps.draw(rng),
+        obstacle_depart_time_s=o.depart_time_s.draw(rng),
+        obstacle_depart_pos_m=o.depart_pos_m.draw(rng),
+        obstacle_speed_mps=o.speed_mps.draw(rng),
+    )

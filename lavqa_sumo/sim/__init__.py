@@ -1,0 +1,1 @@
+"""The simulator edge: the boundary protocol, the libsumo backend, a kinematic stand-in, SUMO files."""

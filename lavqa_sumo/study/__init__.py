@@ -1,0 +1,1 @@
+"""The study: closed-loop trials, sweeps over latencies and methods, executors, records, tables, figures."""

@@ -1,0 +1,93 @@
+"""Recording the ego's reference trajectory: the scenario run in the simulator without its obstacle.
+
+The paper (Section "Experimental Setup"): "The reference trajectory of the ego-vehicle is collected by
+running the full simulation without the obstacle vehicle." SUMO drives the ego on its route and every
+step's pose and speed are recorded; :func:`reference_for` caches one recording per start condition.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+
+import numpy as np
+
+from lavqa_sumo.ego.reference import ReferenceTrajectory
+from lavqa_sumo.scenario.load import Scenario
+from lavqa_sumo.sim.boundary import EGO_ID, STEP_S, ChangeLane, SimulationError, Simulator, TrialSetup, VehicleSpawn
+
+__all__ = ["record_reference", "reference_for", "MAX_REFERENCE_S"]
+
+MAX_REFERENCE_S = 300.0
+"""Longest reference recorded before giving up on reaching the maneuver [s]."""
+_REFERENCE_CACHE: "OrderedDict[tuple, ReferenceTrajectory]" = OrderedDict()
+_REFERENCE_CACHE_SIZE = 64
+
+
+def record_reference(simulator: Simulator, scenario: Scenario, ego_depart_pos_m: float, ego_depart_speed_mps: float,
+                     step_s: float) -> ReferenceTrajectory:
+    """Run ``scenario`` without its obstacle and record the ego's trajectory.
+
+    The recording ends ``maneuver.post_maneuver_s`` after the maneuver ends (or when the ego leaves the
+    network, if that is earlier and the maneuver has ended).
+    """
+    m = scenario.spec.maneuver
+    setup = TrialSetup(
+        network=scenario.network, routes=scenario.routes, seed=0, step_s=step_s,
+        ego=VehicleSpawn(EGO_ID, scenario.ego_type.id, scenario.ego_edges, 0.0, ego_depart_pos_m,
+                         ego_depart_speed_mps),
+        obstacles=(), ego_autopilot=True, lane_change_duration_s=m.duration_s,
+    )
+    post_steps = int(round(m.post_maneuver_s / step_s))
+    lc_steps = int(round(m.duration_s / step_s))
+    max_steps = int(round(MAX_REFERENCE_S / step_s))
+    rows = []
+    start = end = None
+    sim = simulator.start(setup)
+    try:
+        world = sim.world()
+        for k in range(max_steps):
+            ego = world.ego
+            if ego is None:
+                break
+            rows.append((ego.x_m, ego.y_m, ego.heading_rad, ego.speed_mps))
+            if m.kind == "lane_change":
+                if start is None and ego.edge_id == m.edge and ego.lane_pos_m >= m.pos_m:
+                    start, end = k, k + lc_steps
+                    sim.command_ego(ChangeLane(m.lane_offset))
+            else:
+                internal = ego.edge_id.startswith(":")
+                if start is None and internal:
+                    start = k
+                elif start is not None and end is None and not internal:
+                    end = k
+            if end is not None and k >= end + post_steps:
+                break
+            world = sim.step()
+    finally:
+        sim.close()
+    if start is None or end is None or len(rows) <= end:
+        where = f"edge {m.edge!r} pos {m.pos_m}" if m.kind == "lane_change" else "a junction"
+        raise SimulationError(f"{scenario.source}: the ego never completed its maneuver at {where} "
+                              f"(recorded {len(rows) * step_s:.1f} s without the obstacle)")
+    a = np.asarray(rows, dtype=float)
+    pose = a[:, :3].copy()
+    pose[:, 2] = np.unwrap(pose[:, 2])
+    # arc length from the speeds, as SUMO integrates (Euler: s[k+1] = s[k] + v[k+1] * dt); SUMO's own
+    # odometer is not usable here, it jumps when the ego moves onto an opposite-direction lane
+    s = np.concatenate([[0.0], np.cumsum(a[1:, 3] * step_s)])
+    return ReferenceTrajectory(step_s, pose, a[:, 3].copy(), s, start, end)
+
+
+def reference_for(simulator: Simulator, scenario: Scenario, ego_depart_pos_m: float,
+                  ego_depart_speed_mps: float, step_s: float = STEP_S) -> ReferenceTrajectory:
+    """The reference for a scenario and ego start condition, recorded once per process and cached."""
+    key = (str(scenario.source), scenario.spec, ego_depart_pos_m, ego_depart_speed_mps, step_s)
+    ref = _REFERENCE_CACHE.get(key)
+    if ref is None:
+        ref = record_reference(simulator, scenario, ego_depart_pos_m, ego_depart_speed_mps, step_s)
+        _REFERENCE_CACHE[key] = ref
+        while len(_REFERENCE_CACHE) > _REFERENCE_CACHE_SIZE:
+            _REFERENCE_CACHE.popitem(last=False)
+    else:
+        _REFERENCE_CACHE.move_to_end(key)
+    return ref

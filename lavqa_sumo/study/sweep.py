@@ -1,0 +1,367 @@
+"""Sweeps as a function: :func:`run_sweep` runs scenarios x latencies x methods x trials and returns the
+trials and summary tables (:class:`SweepResult`), writing ``trials.csv``, ``summary.csv``,
+``summary.md``, the plot, ``config.json`` and the figures into ``out_dir`` when one is given.
+
+Trials run in worker processes (:mod:`lavqa_sumo.study.executor`; a dying worker costs only its trial)
+or on Dask. With an ``out_dir`` each finished trial is appended to ``trials.jsonl`` at once
+(:mod:`lavqa_sumo.study.records`): running the same sweep again runs only the missing trials, and a
+different configuration in the same folder is refused unless ``fresh``. Nothing here prints or parses
+arguments: ``python -m lavqa_sumo.sweep`` and ``python -m lavqa_sumo.sensitivity`` are CLIs over it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import datetime as _dt
+import json
+import os
+import platform
+import tempfile
+from dataclasses import dataclass, field
+from importlib import metadata
+from pathlib import Path
+from typing import Any, Callable
+
+from lavqa_sumo import __version__
+from lavqa_sumo.core.config import InputError, check, from_mapping, load_toml
+from lavqa_sumo.core.files import atomic_path, atomic_write_text
+from lavqa_sumo.core.resources import BUILTIN_SCENARIOS
+from lavqa_sumo.decision.methods import REGISTRY, OperatorSpec
+from lavqa_sumo.scenario.load import Scenario, display_path, load_scenario, scenario_summary
+from lavqa_sumo.sim.boundary import STEP_S
+from lavqa_sumo.sim.sumo import sumo_options
+from lavqa_sumo.study.records import RECORDS_FILE, TrialRecords, differences, fingerprint, read_run, write_run
+from lavqa_sumo.study.stats import wilson_interval
+from lavqa_sumo.study.tasks import Task, build_tasks, failure_rows, run_task, task_key_of
+
+__all__ = ["SweepConfig", "SweepResult", "FigureOptions", "run_sweep", "load_sweep_file", "summarise",
+           "load_scenarios"]
+
+
+@dataclass(frozen=True)
+class SweepConfig:
+    """The sweep's settings: defaults here, overridden by a sweep file (table ``[sweep]``) and flags."""
+
+    scenarios: tuple[str, ...] = BUILTIN_SCENARIOS
+    """Built-in scenario names or paths of scenario files."""
+    latency_ms: tuple[float, ...] = (200.0, 300.0, 400.0)
+    """Decision latencies tau [ms]."""
+    methods: tuple[str, ...] = ("proceed", "baseline", "lavqa", "zero_latency")
+    trials: int = 100
+    """Trials per scenario, latency and method."""
+    seed: int = 2026
+    workers: int = 0
+    """Worker processes (one libsumo each); 0 = one per CPU."""
+    out: str = "results"
+    obstacle: bool = True
+    """False runs every trial without the obstacle (a control: nothing may collide)."""
+    step_s: float = STEP_S
+    operator: OperatorSpec = OperatorSpec()
+    """Table ``[sweep.operator]``: lambda, the LICP horizon and the question trigger."""
+
+    def __post_init__(self):
+        check(len(self.scenarios) > 0, "scenarios", "must not be empty")
+        check(len(self.latency_ms) > 0, "latency_ms", "must not be empty")
+        for v in self.latency_ms:
+            check(0 <= v <= 60_000, "latency_ms", f"must be in [0, 60000] ms, got {v:g}")
+        check(len(self.methods) > 0, "methods", "must not be empty")
+        for m in self.methods:
+            check(m in REGISTRY, "methods", f"unknown method {m!r} (known: {', '.join(REGISTRY)})")
+        check(len(set(self.methods)) == len(self.methods), "methods", "lists a method twice")
+        check(len(set(self.latency_ms)) == len(self.latency_ms), "latency_ms", "lists a latency twice")
+        check(1 <= self.trials <= 1_000_000, "trials", f"must be in [1, 1000000], got {self.trials}")
+        check(0 <= self.seed < 2**63, "seed", f"must be in [0, 2^63), got {self.seed}")
+        check(0 <= self.workers <= 512, "workers", f"must be in [0, 512], got {self.workers}")
+        check(bool(self.out), "out", "must not be empty")
+        check(self.step_s == STEP_S, "step_s", "only 0.01 s (100 Hz, as in the paper) is supported")
+
+
+@dataclass(frozen=True)
+class FigureOptions:
+    """What :func:`run_sweep` draws after the tables (into ``out_dir``; never without one)."""
+
+    study: bool = True
+    """The LICOM and perceived-risk figures, ``detection_delays.csv`` and the sumo-gui export."""
+    save_questions: bool = False
+    gif: bool = False
+
+
+@dataclass
+class SweepResult:
+    """What a sweep produced. ``interrupted``: ``""``, ``"trials"`` (Ctrl-C while trials ran: the tables
+    hold the finished ones) or ``"figures"`` (every trial done, the figures not)."""
+
+    trials: Any
+    """pandas DataFrame, one row per trial and latency (``trials.csv``); empty if none finished."""
+    summary: Any
+    """pandas DataFrame, per scenario, latency and method (``summary.csv``); None if no trial finished."""
+    tasks: int
+    resumed: int
+    """Trial runs that were already done in ``out_dir`` and not run again."""
+    runs_done: int = 0
+    """Trial runs finished (resumed ones included)."""
+    out_dir: Path | None = None
+    written: list[Path] = field(default_factory=list)
+    figures: list[Path] = field(default_factory=list)
+    figures_error: str | None = None
+    interrupted: str = ""
+
+    @property
+    def failed(self) -> int:
+        """Rows whose trial failed (``error`` set)."""
+        if self.trials is None or len(self.trials) == 0:
+            return 0
+        return int((self.trials["error"] != "").sum())
+
+
+def load_sweep_file(path: Path) -> dict:
+    """The ``[sweep]`` table of a sweep file, with scenario paths made relative to the file."""
+    raw = load_toml(Path(path))
+    unknown = sorted(set(raw) - {"sweep"})
+    if unknown:
+        raise InputError(f"{path}: {unknown[0]}: unknown table (expected [sweep])")
+    if not isinstance(raw.get("sweep", {}), dict):
+        raise InputError(f"{path}: sweep: expected a table")
+    base = dict(raw.get("sweep", {}))
+    cfg_dir = Path(path).parent
+    # scenario paths in a sweep file are relative to it, like the paths in a scenario file
+    if isinstance(base.get("scenarios"), list):
+        base["scenarios"] = [s if (not isinstance(s, str) or s in BUILTIN_SCENARIOS) else str(cfg_dir / s)
+                             for s in base["scenarios"]]
+    return base
+
+
+def sweep_config_from_file(path: Path | None) -> SweepConfig:
+    """A :class:`SweepConfig` from a sweep file (None: the defaults)."""
+    if path is None:
+        return SweepConfig()
+    return from_mapping(SweepConfig, load_sweep_file(path), source=str(path), prefix="sweep")
+
+
+def load_scenarios(config: SweepConfig) -> list[Scenario]:
+    """Every scenario of the sweep, loaded and checked (before any simulation)."""
+    scenarios = [load_scenario(s) for s in config.scenarios]
+    names = [s.name for s in scenarios]
+    if len(set(names)) != len(names):
+        raise InputError(f"--scenario: two scenarios share the name {sorted(n for n in names if names.count(n) > 1)[0]!r}")
+    return scenarios
+
+
+def summarise(trials):
+    """``summary.csv``: per scenario, latency and method (pandas DataFrame in, DataFrame out)."""
+    import pandas as pd
+
+    from lavqa_sumo.study.report import add_reduction_ratio
+
+    rows = []
+    ok = trials[trials["error"].fillna("") == ""]
+    for (sc, lat, m), g in trials.groupby(["scenario", "latency_ms", "method"], sort=False):
+        good = ok[(ok["scenario"] == sc) & (ok["latency_ms"] == lat) & (ok["method"] == m)]
+        n = len(good)
+        k = int(good["collided"].astype(bool).sum())
+        lo, hi = wilson_interval(k, n)
+        rows.append({
+            "scenario": sc, "latency_ms": lat, "method": m, "trials": n, "failed": len(g) - n,
+            "collisions": k, "collision_rate": k / n if n else float("nan"), "ci_low": lo, "ci_high": hi,
+            "sumo_collisions": int(good["sumo_collision"].astype(bool).sum()),
+            "sumo_agreement": float((good["sumo_collision"].astype(bool) == good["collided"].astype(bool)).mean())
+            if n else float("nan"),
+            "completion_rate": float(good["completed"].astype(bool).mean()) if n else float("nan"),
+            "mean_time_to_complete_s": float(good["time_to_complete_s"].mean()) if n else float("nan"),
+            "mean_min_distance_m": float(good["min_distance_m"].mean()) if n else float("nan"),
+        })
+    return add_reduction_ratio(pd.DataFrame(rows))
+
+
+def _versions() -> dict:
+    out: dict[str, str | None] = {"lavqa_sumo": __version__, "python": platform.python_version()}
+    for dist in ("eclipse-sumo", "libsumo", "sumolib", "numpy", "pandas", "scipy", "filterpy"):
+        try:
+            out[dist] = metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            out[dist] = None
+    return out
+
+
+def _trials_frame(rows: list[dict], names: list[str], methods: tuple[str, ...]):
+    import pandas as pd
+
+    trials = pd.DataFrame(rows)
+    if "error" not in trials:
+        trials["error"] = ""
+    trials["error"] = trials["error"].fillna("")
+    # integer columns stay integers where failed rows leave them empty
+    typical = next((r for r in rows if not r.get("error")), {})
+    for c, v in typical.items():
+        if isinstance(v, int) and not isinstance(v, bool) and trials[c].isna().any():
+            trials[c] = trials[c].astype("Int64")
+    order = {n: i for i, n in enumerate(names)}
+    morder = {m: i for i, m in enumerate(methods)}
+    return trials.sort_values(["scenario", "method", "latency_ms", "trial"],
+                              key=lambda c: c.map(order) if c.name == "scenario" else
+                              (c.map(morder) if c.name == "method" else c), kind="stable").reset_index(drop=True)
+
+
+def _figures_job(job: dict) -> list[str]:
+    """The figures, in a worker process (they rerun trials with libsumo)."""
+    from lavqa_sumo.study.figures import save_question_images, write_study_figures
+
+    opts: FigureOptions = job["options"]
+    paths = write_study_figures(job["out"], job["scenarios"], job["trials"], job["seed"], job["operator"],
+                                gif=opts.gif)
+    if opts.save_questions:
+        paths += save_question_images(job["out"], job["scenarios"], job["trials"], job["seed"], job["operator"],
+                                      job["methods"], job["latency_ms"])
+    return [str(p) for p in paths]
+
+
+def run_sweep(config: SweepConfig, out_dir: Path | str | None = None, executor: str = "processes", *,
+              dask_scheduler: str | None = None, fresh: bool = False, figures: FigureOptions | None = None,
+              on_start: Callable[[int], None] | None = None, on_trial: Callable[[], None] | None = None,
+              on_notice: Callable[[str], None] | None = None,
+              provenance: dict | None = None) -> SweepResult:
+    """Run the sweep ``config`` and return its tables.
+
+    ``out_dir``: where the tables, records and figures go (None: nothing is written, no figures; the
+    trials run from a scratch folder). ``executor``: ``"processes"`` (worker processes on this machine)
+    or ``"dask"`` (a LocalCluster of ``config.workers`` processes, or ``dask_scheduler``).
+    ``on_start(n)`` is called with the number of trial runs to do, ``on_trial()`` after each one,
+    ``on_notice(text)`` with what a user should
+    know (resuming); ``provenance`` (``argv``, ``config_file``) goes into ``config.json``.
+    Bad input raises :class:`~lavqa_sumo.core.config.InputError` before anything is written.
+    """
+    if executor not in ("processes", "dask"):
+        raise InputError(f"--executor: must be processes or dask, got {executor!r}")
+    if dask_scheduler and executor != "dask":
+        raise InputError("--dask-scheduler: runs on Dask; it cannot be combined with --executor processes")
+    if executor == "dask":
+        try:
+            import distributed  # noqa: F401
+        except ImportError:
+            raise InputError("--executor dask: Dask is not installed (pip install \"lavqa_sumo[dask]\")") from None
+    scenarios = load_scenarios(config)  # every input checked before any simulation
+    names = [s.name for s in scenarios]
+    scratch = None
+    if out_dir is None:
+        scratch = tempfile.TemporaryDirectory(prefix="lavqa_sweep_")
+        out = Path(scratch.name)
+    else:
+        out = Path(out_dir)
+    figures = figures if figures is not None else FigureOptions()
+    try:
+        if out.exists() and not out.is_dir():
+            raise InputError(f"{out}: --out exists and is not a folder")
+        fp = fingerprint(json.loads(json.dumps(dataclasses.asdict(config), default=str)), scenarios, __version__)
+        old = read_run(out)
+        if old is not None and old != fp and not fresh:
+            what = "; ".join(differences(old, fp))
+            raise InputError(f"{out}: holds a sweep with another configuration ({what}); rerun with --fresh to "
+                             f"discard its trials, or choose another --out")
+        return _run(config, scenarios, names, out, executor, dask_scheduler, fresh, figures, fp,
+                    (on_start, on_trial, on_notice), provenance or {}, keep_files=scratch is None)
+    finally:
+        if scratch is not None:
+            scratch.cleanup()
+
+
+def _run(config: SweepConfig, scenarios, names, out: Path, executor: str, dask_scheduler, fresh: bool,
+         figures: FigureOptions, fp: dict, callbacks, provenance: dict, keep_files: bool) -> SweepResult:
+    import pandas as pd
+
+    on_start, on_trial, on_notice = callbacks
+    out.mkdir(parents=True, exist_ok=True)
+    records = TrialRecords(out)
+    if fresh:
+        records.remove()
+    write_run(out, fp)
+    tasks = build_tasks(config, scenarios)
+    done = records.load()
+    keys = [task_key_of(t) for t in tasks]
+    todo = [i for i, k in enumerate(keys) if k not in done]
+    workers = config.workers or os.cpu_count() or 1
+    workers = max(1, min(workers, max(1, len(todo))))
+    effective = {
+        "package": "lavqa_sumo", "version": __version__, "versions": _versions(),
+        "started_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "argv": list(provenance.get("argv", [])),
+        "config_file": display_path(Path(provenance["config_file"])) if provenance.get("config_file") else None,
+        "sweep": {**dataclasses.asdict(config), "workers_used": workers, "tasks": len(tasks),
+                  "executor": executor, "dask_scheduler": dask_scheduler,
+                  "resumed_tasks": len(tasks) - len(todo)},
+        "scenarios": [scenario_summary(s) for s in scenarios],
+        "sumo_options": {s.name: sumo_options(config.step_s, 0, s.spec.maneuver.duration_s) for s in scenarios},
+        "sumo_options_note": "--seed is each trial's seed (column seed of trials.csv), not the 0 shown",
+    }
+    written = [atomic_write_text(out / "config.json", json.dumps(effective, indent=2, default=str) + "\n")]
+    if done and on_notice:
+        on_notice(f"resuming: {len(tasks) - len(todo)} of {len(tasks)} trial runs already in {out / RECORDS_FILE}")
+
+    if on_start:
+        on_start(len(todo))
+
+    def on_done(j: int, rows, error) -> None:
+        task = tasks[todo[j]]
+        if error is not None:
+            rows = failure_rows(task, error)
+        records.append(keys[todo[j]], rows)
+        done[keys[todo[j]]] = rows
+        if on_trial:
+            on_trial()
+
+    interrupted = ""
+    try:
+        items: list[Task] = [tasks[i] for i in todo]
+        if executor == "dask":
+            from lavqa_sumo.study.executor import run_dask
+
+            try:
+                run_dask(items, run_task, on_done, scheduler=dask_scheduler, workers=workers,
+                         keys=[f"lavqa-trial-{keys[i]}" for i in todo])
+            except OSError as exc:  # no scheduler at that address
+                raise InputError(str(exc).replace("\n", " ")) from None
+        else:
+            from lavqa_sumo.study.executor import run_isolated
+
+            run_isolated(items, run_task, on_done, workers=workers)
+    except KeyboardInterrupt:
+        interrupted = "trials"
+    finally:
+        records.close()
+
+    resumed = len(tasks) - len(todo)
+    runs_done = sum(k in done for k in keys)
+    rows = [r for k in keys if k in done for r in done[k]]
+    if not rows:
+        return SweepResult(pd.DataFrame(), None, len(tasks), resumed, runs_done, out if keep_files else None,
+                           written, interrupted=interrupted)
+    trials = _trials_frame(rows, names, config.methods)
+    summary = summarise(trials)
+    result = SweepResult(trials, summary, len(tasks), resumed, runs_done, out if keep_files else None, written,
+                         interrupted=interrupted)
+    if not keep_files:
+        return result
+    from lavqa_sumo.study.report import plot_collision_rates, summary_markdown
+
+    written.append(atomic_write_text(out / "trials.csv", trials.to_csv(index=False)))
+    written.append(atomic_write_text(out / "summary.csv", summary.to_csv(index=False)))
+    written.append(atomic_write_text(out / "summary.md", summary_markdown(summary) + "\n"))
+    png = out / "collision_rate_vs_latency.png"
+    with atomic_path(png) as tmp:
+        plot_collision_rates(summary, tmp)
+    written.append(png)
+    if interrupted or not (config.obstacle and figures.study):
+        return result
+    from lavqa_sumo.study.executor import run_isolated
+
+    job = {"out": out, "scenarios": scenarios, "trials": trials, "seed": config.seed, "operator": config.operator,
+           "options": figures, "methods": config.methods, "latency_ms": config.latency_ms}
+
+    def got_figures(_, paths, error):
+        result.figures = [Path(p) for p in (paths or [])]
+        result.figures_error = error
+
+    try:
+        run_isolated([job], _figures_job, got_figures, workers=1)
+    except KeyboardInterrupt:
+        result.interrupted = "figures"
+    return result

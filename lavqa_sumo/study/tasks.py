@@ -1,0 +1,92 @@
+"""A sweep's unit of work: one trial of one scenario, method and latency, run in a worker process.
+
+Trial ``i`` of a scenario has the same seed, hence the same start conditions, for every method and
+latency (paired comparison). A latency-free method (``MethodInfo.latency_free``) runs once per trial
+and its row stands for every latency of the sweep.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+from dataclasses import dataclass
+
+from lavqa_sumo.decision.methods import REGISTRY, OperatorSpec
+from lavqa_sumo.scenario.load import Scenario
+from lavqa_sumo.sim.boundary import STEP_S
+from lavqa_sumo.study.records import task_key
+from lavqa_sumo.study.trial import TrialConfig, run_trial, trial_seed
+
+__all__ = ["Task", "build_tasks", "run_task", "failure_rows", "task_key_of", "FAULT_ENV"]
+
+FAULT_ENV = "LAVQA_SUMO_FAULT"
+"""Fault injection: ``LAVQA_SUMO_FAULT=scenario:method:trial`` makes the worker running that trial die
+of SIGSEGV (to check a sweep's, or a cluster's, crash recovery)."""
+
+
+@dataclass(frozen=True)
+class Task:
+    """One trial to run; the key ``(scenario, method, latency_ms, trial)`` is unique in a sweep.
+
+    ``latencies_ms``: the rows of ``trials.csv`` this run stands for (all the sweep's latencies for a
+    latency-free method, else just ``latency_ms``).
+    """
+
+    scenario: Scenario
+    method: str
+    latency_ms: float
+    trial: int
+    seed: int
+    obstacle: bool = True
+    step_s: float = STEP_S
+    operator: OperatorSpec = OperatorSpec()
+    latencies_ms: tuple[float, ...] = ()
+
+    @property
+    def trial_config(self) -> TrialConfig:
+        return TrialConfig(method=self.method, latency_ms=self.latency_ms, trial=self.trial, seed=self.seed,
+                           with_obstacle=self.obstacle, step_s=self.step_s, operator=self.operator)
+
+    @property
+    def rows_latencies_ms(self) -> tuple[float, ...]:
+        return self.latencies_ms or (self.latency_ms,)
+
+
+def build_tasks(config, scenarios: list[Scenario]) -> list[Task]:
+    """All trials of a :class:`~lavqa_sumo.study.sweep.SweepConfig`, ordered so that one trial's methods
+    and latencies are adjacent (they share a reference)."""
+    tasks = []
+    lats = tuple(float(v) for v in config.latency_ms)
+    for sc in scenarios:
+        for i in range(config.trials):
+            seed = trial_seed(config.seed, sc.name, i)
+            for m in config.methods:
+                rows = [lats] if REGISTRY[m].latency_free else [(lat,) for lat in lats]
+                tasks.extend(Task(sc, m, r[0], i, seed, config.obstacle, config.step_s, config.operator, r)
+                             for r in rows)
+    return tasks
+
+
+def run_task(task: Task) -> list[dict]:
+    """Run one trial in this process: its rows (one per latency it stands for); a failure becomes rows
+    with ``error`` set (never an exception)."""
+    from lavqa_sumo.sim.sumo import process_simulator
+
+    if os.environ.get(FAULT_ENV) == f"{task.scenario.name}:{task.method}:{task.trial}":
+        os.kill(os.getpid(), signal.SIGSEGV)  # fault injection: this worker dies as a segfaulting SUMO would
+    try:
+        row = run_trial(process_simulator(), task.scenario, task.trial_config).row
+    except Exception as exc:  # the row records it (SUMO's message as text: libsumo's exceptions do not pickle)
+        return failure_rows(task, f"{type(exc).__name__}: {exc}")
+    return [{**row, "latency_ms": float(lat)} for lat in task.rows_latencies_ms]
+
+
+def failure_rows(task: Task, reason: str) -> list[dict]:
+    """The rows of a trial that failed (an exception, or its worker process died), ``error`` = the reason."""
+    row = {"scenario": task.scenario.name, "method": task.method, "latency_ms": task.latency_ms,
+           "trial": task.trial, "seed": task.seed, "error": reason.replace("\n", " ")}
+    return [{**row, "latency_ms": float(lat)} for lat in task.rows_latencies_ms]
+
+
+def task_key_of(task: Task) -> str:
+    return task_key(task.scenario.name, task.method, task.trial, task.rows_latencies_ms)
