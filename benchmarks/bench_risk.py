@@ -13,11 +13,10 @@ import time
 
 import numpy as np
 
-from lavqa_sumo.risk.geometry import rectangles_overlap
-from lavqa_sumo.sim.network import Path
-from lavqa_sumo.risk.prediction import predict_mixture
 from lavqa_sumo.risk.collision import collision_probability, collision_probability_batch
+from lavqa_sumo.risk.prediction import predict_mixture
 from lavqa_sumo.risk.tracking import CTRVTracker, PerceptionSpec, TrackingSpec, observe
+from lavqa_sumo.sim.network import Path
 
 EGO_SIZE = (4.6, 1.9)
 OBSTACLE_SIZE = (4.5, 1.8)
@@ -43,8 +42,9 @@ def horizon_case(heading_sd, coupling):
     """
     t = np.arange(40) * 0.01
     ego = np.column_stack([5.0 + 10.0 * t, np.full(40, -1.6), np.zeros(40)])
-    means = np.stack([np.column_stack([18.0 - 12.0 * t, np.full(40, 1.6 - 1.2 * j), np.full(40, np.pi)])
-                      for j in range(3)])
+    means = np.stack(
+        [np.column_stack([18.0 - 12.0 * t, np.full(40, 1.6 - 1.2 * j), np.full(40, np.pi)]) for j in range(3)]
+    )
     sd = np.array([0.9, 0.55, heading_sd])
     corr = np.array([[1.0, 0.2, coupling], [0.2, 1.0, coupling / 3], [coupling, coupling / 3, 1.0]])
     cov = corr * np.outer(sd, sd)
@@ -92,8 +92,10 @@ def mc_batch(ego, means, covs, n=1000, seed=0):
 
 def main() -> int:
     print("collision_probability, 40-step horizon x 3 modes = 120 evaluations per call")
-    print(f"{'x-heading corr':>15} {'heading sd [rad]':>17} {'exact [us/eval]':>16} {'MC 1e3 [us/eval]':>17} "
-          f"{'MC / exact':>11}")
+    print(
+        f"{'x-heading corr':>15} {'heading sd [rad]':>17} {'exact [us/eval]':>16} {'MC 1e3 [us/eval]':>17} "
+        f"{'MC / exact':>11}"
+    )
     for coupling in (0.0, 0.3):
         for sd in (0.02, 0.1, 0.3):
             _, ego_b, means, covs = horizon_case(sd, coupling)
@@ -103,8 +105,10 @@ def main() -> int:
     ego_b, means, covs, sd = tracked_case()
     exact = timed(lambda: collision_probability_batch(ego_b, EGO_SIZE, means, covs, OBSTACLE_SIZE)) / 120
     mc = timed(lambda: mc_batch(ego_b, means, covs), number=5) / 120
-    print(f"{'as in LICP':>15} {sd:>17.3f} {exact * 1e6:>16.2f} {mc * 1e6:>17.2f} {mc / exact:>10.1f}x"
-          "   (EKF after 2 s, 3-mode prediction 0.4 s ahead)")
+    print(
+        f"{'as in LICP':>15} {sd:>17.3f} {exact * 1e6:>16.2f} {mc * 1e6:>17.2f} {mc / exact:>10.1f}x"
+        "   (EKF after 2 s, 3-mode prediction 0.4 s ahead)"
+    )
     args = ((0.0, 0.0, 0.0), EGO_SIZE, (3.0, 1.0, 0.3), np.diag([1.0, 1.0, 0.01]), OBSTACLE_SIZE)
     scalar = timed(lambda: collision_probability(*args), number=500)
     print(f"single scalar call: {scalar * 1e6:.1f} us")

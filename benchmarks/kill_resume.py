@@ -24,8 +24,19 @@ from pathlib import Path
 
 
 def sweep_cmd(out: Path, trials: int, workers: int) -> list[str]:
-    return [sys.executable, "-m", "lavqa_sumo.sweep", "--trials", str(trials), "--workers", str(workers),
-            "--out", str(out), "--no-figures", "--quiet"]
+    return [
+        sys.executable,
+        "-m",
+        "lavqa_sumo.sweep",
+        "--trials",
+        str(trials),
+        "--workers",
+        str(workers),
+        "--out",
+        str(out),
+        "--no-figures",
+        "--quiet",
+    ]
 
 
 def records(out: Path) -> int:
@@ -49,8 +60,9 @@ def main(argv=None) -> int:
     print(f"uninterrupted: {total} trial runs in {t_whole:.0f} s")
     t0 = time.monotonic()
     for k, frac in enumerate((1 / 3, 2 / 3), start=1):
-        proc = subprocess.Popen(sweep_cmd(killed, args.trials, args.workers), start_new_session=True,
-                                stderr=subprocess.DEVNULL)
+        proc = subprocess.Popen(
+            sweep_cmd(killed, args.trials, args.workers), start_new_session=True, stderr=subprocess.DEVNULL
+        )
         while records(killed) < frac * total:
             if proc.poll() is not None:
                 print("the sweep ended before it was killed", file=sys.stderr)
@@ -61,9 +73,13 @@ def main(argv=None) -> int:
         print(f"kill {k}: SIGKILL with {records(killed)} of {total} trial runs recorded")
     done = subprocess.run(sweep_cmd(killed, args.trials, args.workers), capture_output=True, text=True)
     t_killed = time.monotonic() - t0
-    print(f"resumed twice: exit {done.returncode}; {done.stderr.strip().splitlines()[0] if done.stderr.strip() else ''}")
+    print(
+        f"resumed twice: exit {done.returncode}; {done.stderr.strip().splitlines()[0] if done.stderr.strip() else ''}"
+    )
     print(f"killed and resumed: {records(killed)} trial runs recorded, {t_killed:.0f} s in all")
-    same = all((whole / f).read_bytes() == (killed / f).read_bytes() for f in ("trials.csv", "summary.csv", "summary.md"))
+    same = all(
+        (whole / f).read_bytes() == (killed / f).read_bytes() for f in ("trials.csv", "summary.csv", "summary.md")
+    )
     print(f"trials.csv, summary.csv, summary.md identical to the uninterrupted run: {same}")
     return 0 if same and done.returncode == 0 and records(killed) == total else 1
 

@@ -18,9 +18,9 @@ input.
 from __future__ import annotations
 
 import argparse
+import os
 import platform
 import sys
-import os
 import time
 from pathlib import Path
 
@@ -45,9 +45,10 @@ def risk_throughput(horizon_steps: int = 40, repeats: int = 200) -> tuple[float,
     rng = np.random.default_rng(0)
     h = horizon_steps
     ego = np.column_stack([np.linspace(0, 8, h), np.zeros(h), np.zeros(h)])[None]
-    means = np.stack([np.column_stack([np.linspace(6, 3, h), np.full(h, 1.0 + j), np.full(h, np.pi / 2)])
-                      for j in range(3)])
-    cov = np.diag([0.25, 0.25, 0.03 ** 2])
+    means = np.stack(
+        [np.column_stack([np.linspace(6, 3, h), np.full(h, 1.0 + j), np.full(h, np.pi / 2)]) for j in range(3)]
+    )
+    cov = np.diag([0.25, 0.25, 0.03**2])
     covs = np.broadcast_to(cov, (3, h, 3, 3)).copy() * rng.uniform(0.8, 1.2, size=(3, h, 1, 1))
     collision_probability_batch(ego, (4.6, 1.9), means, covs, (4.5, 1.8))
     best = float("inf")
@@ -78,8 +79,11 @@ def _parser():
     p.add_argument("--methods", nargs="+", default=list(method_names()), metavar="METHOD")
     p.add_argument("--horizon-s", type=float, default=OperatorSpec().horizon_s)
     p.add_argument("--seed", type=int, default=2026)
-    p.add_argument("--licom", action="store_true",
-                   help="only the LICOM benchmark: a 200 x 200 grid at 0.5 m per scenario and latency 0.5-2.5 s")
+    p.add_argument(
+        "--licom",
+        action="store_true",
+        help="only the LICOM benchmark: a 200 x 200 grid at 0.5 m per scenario and latency 0.5-2.5 s",
+    )
     return p
 
 
@@ -87,18 +91,30 @@ def licom_benchmark(sim, scenarios, base_seed: int, repeats: int = 7) -> list[di
     """Print and return the LICOM time for a 200 x 200 grid at 0.5 m: for each scenario, the scene 3 s
     before the first trial whose proceeding ego collides, at tau = 0.5 .. 2.5 s; the fastest of
     ``repeats`` runs of the fast path, one run of the exact reference, and their largest difference."""
-    from lavqa_sumo.study.analysis import LICOM_LATENCIES_S, moment_step, tracked_at, tracked_trial
     from lavqa_sumo.risk.licom import GridSpec, lane_poses, latency_induced_collision_map
     from lavqa_sumo.sim.network import lane_shapes
+    from lavqa_sumo.study.analysis import LICOM_LATENCIES_S, moment_step, tracked_at, tracked_trial
     from lavqa_sumo.study.trial import TrialConfig, run_trial, trial_seed
 
-    print(f"machine: {_cpu_name()}, {os.cpu_count()} cpus, python {platform.python_version()}; "
-          f"LICOM 200 x 200 cells of 0.5 m, fastest of {repeats}")
+    print(
+        f"machine: {_cpu_name()}, {os.cpu_count()} cpus, python {platform.python_version()}; "
+        f"LICOM 200 x 200 cells of 0.5 m, fastest of {repeats}"
+    )
     print(f"{'scenario':<12}{'tau':>6}{'poses':>7}{'fast':>10}{'exact':>11}{'ratio':>8}{'max |diff|':>12}")
     rows = []
     for sc in scenarios:
-        trial = next((i for i in range(50) if run_trial(sim, sc, TrialConfig(method="proceed", latency_ms=0, trial=i,
-                                                       seed=trial_seed(base_seed, sc.name, i))).row["collided"]), 0)
+        trial = next(
+            (
+                i
+                for i in range(50)
+                if run_trial(
+                    sim,
+                    sc,
+                    TrialConfig(method="proceed", latency_ms=0, trial=i, seed=trial_seed(base_seed, sc.name, i)),
+                ).row["collided"]
+            ),
+            0,
+        )
         st = tracked_trial(sim, sc, trial, trial_seed(base_seed, sc.name, trial))
         k = moment_step(st)
         ego, obs = st.result.ego_pose[k], st.result.obstacle_pose[k]
@@ -113,17 +129,22 @@ def licom_benchmark(sim, scenarios, base_seed: int, repeats: int = 7) -> list[di
                 fast = latency_induced_collision_map(obstacles, tau, poses, size, prediction=sc.spec.prediction)
                 times.append(time.perf_counter() - t0)
             t0 = time.perf_counter()
-            exact = latency_induced_collision_map(obstacles, tau, poses, size, prediction=sc.spec.prediction,
-                                                  exact=True)
+            exact = latency_induced_collision_map(
+                obstacles, tau, poses, size, prediction=sc.spec.prediction, exact=True
+            )
             te = time.perf_counter() - t0
             diff = float(np.nanmax(np.abs(fast.values - exact.values)))
             tf = min(times)
             rows.append({"scenario": sc.name, "tau_s": tau, "fast_ms": tf * 1000, "exact_ms": te * 1000, "diff": diff})
-            print(f"{sc.name:<12}{tau:>5.1f}s{poses.cell.size:>7}{tf * 1000:>7.1f} ms{te * 1000:>8.0f} ms"
-                  f"{te / tf:>7.0f}x{diff:>12.4f}")
+            print(
+                f"{sc.name:<12}{tau:>5.1f}s{poses.cell.size:>7}{tf * 1000:>7.1f} ms{te * 1000:>8.0f} ms"
+                f"{te / tf:>7.0f}x{diff:>12.4f}"
+            )
     worst = max(rows, key=lambda r: r["fast_ms"])
-    print(f"slowest: {worst['fast_ms']:.1f} ms ({worst['scenario']}, tau {worst['tau_s']:g} s); "
-          f"largest difference from exact: {max(r['diff'] for r in rows):.4f}")
+    print(
+        f"slowest: {worst['fast_ms']:.1f} ms ({worst['scenario']}, tau {worst['tau_s']:g} s); "
+        f"largest difference from exact: {max(r['diff'] for r in rows):.4f}"
+    )
     return rows
 
 
@@ -147,17 +168,17 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2
 
+    from lavqa_sumo.scenario.load import draw_start_conditions
     from lavqa_sumo.sim.sumo import process_simulator
     from lavqa_sumo.study.reference import reference_for
-    from lavqa_sumo.study.trial import replay_commands, TrialConfig, run_trial, trial_seed
-    from lavqa_sumo.scenario.load import draw_start_conditions
+    from lavqa_sumo.study.trial import TrialConfig, replay_commands, run_trial, trial_seed
 
     sim = process_simulator()
     if args.licom:
         licom_benchmark(sim, scenarios, args.seed)
         return 0
-    wall = {m: [] for m in args.methods}
-    bare = {m: [] for m in args.methods}
+    wall: dict[str, list[float]] = {m: [] for m in args.methods}
+    bare: dict[str, list[float]] = {m: [] for m in args.methods}
     for sc in scenarios:
         for i in range(args.trials):
             seed = trial_seed(args.seed, sc.name, i)
@@ -165,22 +186,28 @@ def main(argv: list[str] | None = None) -> int:
             reference_for(sim, sc, start.ego_depart_pos_m, start.ego_depart_speed_mps)  # recorded once, cached
             for m in args.methods:
                 t0 = time.perf_counter()
-                r = run_trial(sim, sc, TrialConfig(method=m, latency_ms=args.latency_ms, trial=i, seed=seed, operator=operator))
+                r = run_trial(
+                    sim, sc, TrialConfig(method=m, latency_ms=args.latency_ms, trial=i, seed=seed, operator=operator)
+                )
                 wall[m].append(time.perf_counter() - t0)
                 t0 = time.perf_counter()
                 replay_commands(sim, sc, r, seed)  # the same trial's ego commands, bare SUMO
                 bare[m].append(time.perf_counter() - t0)
     n = len(bare[args.methods[0]])
-    print(f"machine: {_cpu_name()}, {os.cpu_count()} cpus, python {platform.python_version()}; "
-          f"{n} trials per method ({', '.join(s.name for s in scenarios)}), tau {args.latency_ms:g} ms, "
-          f"horizon {operator.horizon_s:g} s")
+    print(
+        f"machine: {_cpu_name()}, {os.cpu_count()} cpus, python {platform.python_version()}; "
+        f"{n} trials per method ({', '.join(s.name for s in scenarios)}), tau {args.latency_ms:g} ms, "
+        f"horizon {operator.horizon_s:g} s"
+    )
     print(f"{'method':<14}{'wall / trial':>14}{'bare SUMO / trial':>20}{'ratio':>8}")
     for m in args.methods:
         w, b = float(np.mean(wall[m])), float(np.mean(bare[m]))
         print(f"{m:<14}{w * 1000:>11.1f} ms{b * 1000:>17.1f} ms{w / b:>7.1f}x")
     eps, us = risk_throughput(int(round(operator.horizon_s / 0.01)))
-    print(f"collision probability (batched, 3 modes x {int(round(operator.horizon_s / 0.01))} steps): "
-          f"{eps:,.0f} evaluations/s ({us:.1f} us each)")
+    print(
+        f"collision probability (batched, 3 modes x {int(round(operator.horizon_s / 0.01))} steps): "
+        f"{eps:,.0f} evaluations/s ({us:.1f} us each)"
+    )
     return 0
 
 

@@ -28,28 +28,34 @@ def describe_rows(names: list[str]) -> list[dict]:
         sc = load_scenario(name)
         e, o = sc.spec.ego, sc.spec.obstacle
         ref = reference_for(sim, sc, e.depart_pos_m.mid, e.depart_speed_mps.mid)
-        rows.append({
-            "scenario": sc.name,
-            "question": sc.spec.maneuver.question,
-            "maneuver": sc.spec.maneuver.kind,
-            "ego route": " ".join(sc.ego_edges),
-            "obstacle route": " ".join(sc.obstacle_edges),
-            "ego start to conflict [m]": f"{ref.conflict_s_m:.1f}",
-            "straight [s]": f"{ref.maneuver_start_s:.2f}",
-            "maneuver [s]": f"{ref.maneuver_end_s - ref.maneuver_start_s:.2f}",
-            "after [s]": f"{ref.duration_s - ref.maneuver_end_s:.2f}",
-            "obstacle start [s]": f"{o.depart_time_s.low:g}-{o.depart_time_s.high:g}",
-            "obstacle start pos [m]": f"{o.depart_pos_m.low:g}-{o.depart_pos_m.high:g} on {sc.obstacle_edges[0]} "
-                                      f"({sc.edge_lengths_m[sc.obstacle_edges[0]]:.1f} m)",
-            "obstacle speed [m/s]": f"{o.speed_mps.low:g}-{o.speed_mps.high:g}",
-        })
+        rows.append(
+            {
+                "scenario": sc.name,
+                "question": sc.spec.maneuver.question,
+                "maneuver": sc.spec.maneuver.kind,
+                "ego route": " ".join(sc.ego_edges),
+                "obstacle route": " ".join(sc.obstacle_edges),
+                "ego start to conflict [m]": f"{ref.conflict_s_m:.1f}",
+                "straight [s]": f"{ref.maneuver_start_s:.2f}",
+                "maneuver [s]": f"{ref.maneuver_end_s - ref.maneuver_start_s:.2f}",
+                "after [s]": f"{ref.duration_s - ref.maneuver_end_s:.2f}",
+                "obstacle start [s]": f"{o.depart_time_s.low:g}-{o.depart_time_s.high:g}",
+                "obstacle start pos [m]": f"{o.depart_pos_m.low:g}-{o.depart_pos_m.high:g} on {sc.obstacle_edges[0]} "
+                f"({sc.edge_lengths_m[sc.obstacle_edges[0]]:.1f} m)",
+                "obstacle speed [m/s]": f"{o.speed_mps.low:g}-{o.speed_mps.high:g}",
+            }
+        )
     return rows
 
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m lavqa_sumo.describe", description=__doc__.splitlines()[0])
-    p.add_argument("scenario", nargs="*", default=list(BUILTIN_SCENARIOS),
-                   help="built-in names or scenario .toml files (default: the built-ins)")
+    p.add_argument(
+        "scenario",
+        nargs="*",
+        default=list(BUILTIN_SCENARIOS),
+        help="built-in names or scenario .toml files (default: the built-ins)",
+    )
     args = p.parse_args(argv)
     try:
         rows = describe_rows(args.scenario)

@@ -33,7 +33,10 @@ def latest_feasible_stop_s(reference, emergency_decel_mps2: float) -> float:
     conflict = reference.conflict_s_m
     last = 0
     for k in range(reference.maneuver_start_step + 1):
-        if required_deceleration(float(reference.s_m[k]), float(reference.speed_mps[k]), conflict) <= emergency_decel_mps2:
+        if (
+            required_deceleration(float(reference.s_m[k]), float(reference.speed_mps[k]), conflict)
+            <= emergency_decel_mps2
+        ):
             last = k
     return last * reference.step_s
 
@@ -42,13 +45,18 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m lavqa_sumo.lookahead", description=__doc__.splitlines()[0])
     p.add_argument("--trials", default="results/trials.csv", help="a sweep's trials.csv (default: results/)")
     p.add_argument("--horizons-s", nargs="+", type=float, default=[0.4, 1.0, 2.0, 4.0])
-    p.add_argument("--latency-ms", nargs="+", type=float, default=[200.0, 300.0, 400.0],
-                   help="for the second table: the latencies of the baseline's extra tau")
+    p.add_argument(
+        "--latency-ms",
+        nargs="+",
+        type=float,
+        default=[200.0, 300.0, 400.0],
+        help="for the second table: the latencies of the baseline's extra tau",
+    )
     args = p.parse_args(argv)
     prog = "python -m lavqa_sumo.lookahead"
     import pandas as pd
 
-    from lavqa_sumo.scenario.load import StartConditions, load_scenario
+    from lavqa_sumo.scenario.load import load_scenario
 
     try:
         path = Path(args.trials)
@@ -77,32 +85,45 @@ def main(argv: list[str] | None = None) -> int:
         sc = scenarios[t["scenario"]]
         ref = reference_for(sim, sc, float(t["ego_depart_pos_m"]), float(t["ego_depart_speed_mps"]))
         t_last = latest_feasible_stop_s(ref, sc.ego_type.emergency_decel_mps2)
-        rows.append({"scenario": sc.name, "needed_s": float(t["collision_time_s"]) - t_last,
-                     "after_entry_s": float(t["collision_time_s"]) - ref.maneuver_start_s})
+        rows.append(
+            {
+                "scenario": sc.name,
+                "needed_s": float(t["collision_time_s"]) - t_last,
+                "after_entry_s": float(t["collision_time_s"]) - ref.maneuver_start_s,
+            }
+        )
     df = pd.DataFrame(rows)
-    print(f"look-ahead a yield needed, per collision of `proceed` in {path} "
-          f"(t_collision - latest feasible stop; seconds)")
+    print(
+        f"look-ahead a yield needed, per collision of `proceed` in {path} (t_collision - latest feasible stop; seconds)"
+    )
     head = "| scenario | collisions | collision after conflict entry (median) | look-ahead needed: min / median / max |"
     head += "".join(f" seen with horizon {h:g} s |" for h in args.horizons_s)
     print(head)
     print("|---|---:|---:|---:|" + "---:|" * len(args.horizons_s))
     for sc, g in df.groupby("scenario", sort=False):
         n = len(g)
-        seen = "".join(f" {int((g['needed_s'] <= h).sum())} ({100 * (g['needed_s'] <= h).mean():.0f}%) |"
-                       for h in args.horizons_s)
-        print(f"| {sc} | {n} | {np.median(g['after_entry_s']):.2f} s | {g['needed_s'].min():.2f} / "
-              f"{np.median(g['needed_s']):.2f} / {g['needed_s'].max():.2f} s |{seen}")
+        seen = "".join(
+            f" {int((g['needed_s'] <= h).sum())} ({100 * (g['needed_s'] <= h).mean():.0f}%) |" for h in args.horizons_s
+        )
+        print(
+            f"| {sc} | {n} | {np.median(g['after_entry_s']):.2f} s | {g['needed_s'].min():.2f} / "
+            f"{np.median(g['needed_s']):.2f} / {g['needed_s'].max():.2f} s |{seen}"
+        )
     # LAVQA's risk at t covers [t + tau, t + tau + H]: it sees what needs <= H. The baseline's covers
     # [t, t + H] while its answer also takes effect at t + tau: it sees what needs <= H - tau.
     print()
-    print("collisions whose yield could be prompted in time: LAVQA (look-ahead needed <= horizon) / "
-          "baseline (<= horizon - tau)")
+    print(
+        "collisions whose yield could be prompted in time: LAVQA (look-ahead needed <= horizon) / "
+        "baseline (<= horizon - tau)"
+    )
     print("| scenario | horizon [s] | " + " | ".join(f"tau {t:g} ms" for t in args.latency_ms) + " |")
     print("|---|---:|" + "---:|" * len(args.latency_ms))
     for sc, g in df.groupby("scenario", sort=False):
         for h in args.horizons_s:
-            cells = [f"{int((g['needed_s'] <= h).sum())} / {int((g['needed_s'] <= h - t / 1000).sum())}"
-                     for t in args.latency_ms]
+            cells = [
+                f"{int((g['needed_s'] <= h).sum())} / {int((g['needed_s'] <= h - t / 1000).sum())}"
+                for t in args.latency_ms
+            ]
             print(f"| {sc} | {h:g} | " + " | ".join(cells) + " |")
     return 0
 

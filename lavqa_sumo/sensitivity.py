@@ -30,7 +30,7 @@ def main(argv: list[str] | None = None) -> int:
     extra: list[str] = []
     if "--" in argv:
         i = argv.index("--")
-        argv, extra = argv[:i], argv[i + 1:]
+        argv, extra = argv[:i], argv[i + 1 :]
     p = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
     p.add_argument("--horizons-s", nargs="+", type=float, default=[0.4, 1.0, 2.0])
     p.add_argument("--lambdas", nargs="+", type=float, default=[0.1, 0.3, 0.5])
@@ -48,12 +48,28 @@ def main(argv: list[str] | None = None) -> int:
         return 2
 
     def run(cfg):
-        cell_argv = ["--methods", *args.methods, "--horizon-s", f"{cfg.operator.horizon_s:g}", "--lambda",
-                     f"{cfg.operator.risk_threshold:g}", "--out", cfg.out, "--no-figures", *extra]
-        return run_sweep(cfg, cfg.out, opts.executor, dask_scheduler=opts.dask_scheduler, fresh=opts.fresh,
-                         figures=FigureOptions(study=False),
-                         on_notice=lambda text: print(text, file=sys.stderr),
-                         provenance={"argv": cell_argv, "config_file": opts.config_file})
+        cell_argv = [
+            "--methods",
+            *args.methods,
+            "--horizon-s",
+            f"{cfg.operator.horizon_s:g}",
+            "--lambda",
+            f"{cfg.operator.risk_threshold:g}",
+            "--out",
+            cfg.out,
+            "--no-figures",
+            *extra,
+        ]
+        return run_sweep(
+            cfg,
+            cfg.out,
+            opts.executor,
+            dask_scheduler=opts.dask_scheduler,
+            fresh=opts.fresh,
+            figures=FigureOptions(study=False),
+            on_notice=lambda text: print(text, file=sys.stderr),
+            provenance={"argv": cell_argv, "config_file": opts.config_file},
+        )
 
     try:
         table, results = run_sensitivity(opts.config, args.horizons_s, args.lambdas, tuple(args.methods), out, run)

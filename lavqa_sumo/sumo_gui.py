@@ -13,7 +13,6 @@ EKF, and the map is of its state at ``--time-s``.
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from pathlib import Path
 
@@ -34,8 +33,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--scenario", default="right_turn", help="built-in scenario name or scenario file")
     p.add_argument("--trial", type=int, default=0, help="trial index (default 0)")
     p.add_argument("--seed", type=int, default=2026, help="the sweep's base seed (default 2026)")
-    p.add_argument("--method", default="proceed", help="the method whose trial it is (default proceed); an "
-                   "operator method runs at --latency-s")
+    p.add_argument(
+        "--method",
+        default="proceed",
+        help="the method whose trial it is (default proceed); an operator method runs at --latency-s",
+    )
     p.add_argument("--time-s", type=float, required=True, help="the moment of the trial [s]")
     p.add_argument("--latency-s", type=float, default=1.0, help="tau of the map [s] (default 1.0)")
     p.add_argument("--out", default="sumo_gui", help="output folder (default sumo_gui)")
@@ -54,24 +56,35 @@ def main(argv: list[str] | None = None) -> int:
     except InputError as exc:
         print(f"{p.prog}: error: {exc}", file=sys.stderr)
         return 2
-    from lavqa_sumo.study.analysis import map_at, tracked_trial
     from lavqa_sumo.sim.sumo import process_simulator
+    from lavqa_sumo.study.analysis import map_at, tracked_trial
     from lavqa_sumo.study.trial import trial_seed
 
-    st = tracked_trial(process_simulator(), scenario, args.trial, trial_seed(args.seed, scenario.name, args.trial),
-                       args.method, args.latency_s * 1000.0)
+    st = tracked_trial(
+        process_simulator(),
+        scenario,
+        args.trial,
+        trial_seed(args.seed, scenario.name, args.trial),
+        args.method,
+        args.latency_s * 1000.0,
+    )
     k = int(round(args.time_s / 0.01))
     if not 0 <= k < len(st.result.ego_pose):
-        print(f"{p.prog}: error: --time-s: the trial lasts {(len(st.result.ego_pose) - 1) * 0.01:.2f} s, "
-              f"got {args.time_s:g}", file=sys.stderr)
+        print(
+            f"{p.prog}: error: --time-s: the trial lasts {(len(st.result.ego_pose) - 1) * 0.01:.2f} s, "
+            f"got {args.time_s:g}",
+            file=sys.stderr,
+        )
         return 2
     m = map_at(st, k, args.latency_s)
     name = f"{scenario.name}_{args.method}_t{k * 0.01:.2f}s_tau{args.latency_s:g}s"
     from lavqa_sumo import __version__
 
-    note = (f"lavqa_sumo {__version__}, python -m lavqa_sumo.sumo_gui: scenario {args.scenario}, trial {args.trial}, "
-            f"method {args.method}, "
-            f"seed {args.seed}, time_s {args.time_s:g}, latency_s {args.latency_s:g}")
+    note = (
+        f"lavqa_sumo {__version__}, python -m lavqa_sumo.sumo_gui: scenario {args.scenario}, trial {args.trial}, "
+        f"method {args.method}, "
+        f"seed {args.seed}, time_s {args.time_s:g}, latency_s {args.latency_s:g}"
+    )
     add, cfg = write_sumo_gui(m, scenario.network, Path(args.out), name, note)
     print(f"wrote {add} and {cfg}: sumo-gui -c {cfg}")
     return 0

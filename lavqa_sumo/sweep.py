@@ -36,46 +36,89 @@ class _Parser(argparse.ArgumentParser):
 def parser() -> argparse.ArgumentParser:
     d = SweepConfig()
     methods = method_names()
-    p = _Parser(prog="python -m lavqa_sumo.sweep",
-                description="Run scenarios x latencies x methods x trials on SUMO and write trials.csv, "
-                            "summary.csv and config.json.")
+    p = _Parser(
+        prog="python -m lavqa_sumo.sweep",
+        description="Run scenarios x latencies x methods x trials on SUMO and write trials.csv, "
+        "summary.csv and config.json.",
+    )
     g = p.add_argument_group("what to run")
-    g.add_argument("--config", metavar="TOML",
-                   help="sweep settings file (table [sweep], keys as below; default: experiments/paper.toml, "
-                        "the paper's study)")
-    g.add_argument("--scenario", nargs="+", metavar="NAME_OR_FILE",
-                   help=f"built-in scenario ({', '.join(BUILTIN_SCENARIOS)}) or scenario .toml file "
-                        f"(default: the three built-ins)")
-    g.add_argument("--latency-ms", nargs="+", type=float, metavar="MS",
-                   help=f"decision latencies tau in ms (default: {' '.join(f'{v:g}' for v in d.latency_ms)})")
-    g.add_argument("--methods", nargs="+", metavar="METHOD",
-                   help=f"methods, of: {', '.join(methods)} (default: {' '.join(d.methods)})")
+    g.add_argument(
+        "--config",
+        metavar="TOML",
+        help="sweep settings file (table [sweep], keys as below; default: experiments/paper.toml, the paper's study)",
+    )
+    g.add_argument(
+        "--scenario",
+        nargs="+",
+        metavar="NAME_OR_FILE",
+        help=f"built-in scenario ({', '.join(BUILTIN_SCENARIOS)}) or scenario .toml file "
+        f"(default: the three built-ins)",
+    )
+    g.add_argument(
+        "--latency-ms",
+        nargs="+",
+        type=float,
+        metavar="MS",
+        help=f"decision latencies tau in ms (default: {' '.join(f'{v:g}' for v in d.latency_ms)})",
+    )
+    g.add_argument(
+        "--methods",
+        nargs="+",
+        metavar="METHOD",
+        help=f"methods, of: {', '.join(methods)} (default: {' '.join(d.methods)})",
+    )
     g.add_argument("--trials", type=int, help=f"trials per scenario, latency and method (default: {d.trials})")
     g.add_argument("--seed", type=int, help=f"base seed (default: {d.seed})")
-    g.add_argument("--lambda", dest="risk_threshold", type=float, metavar="P",
-                   help=f"the operator's risk threshold lambda (default: {d.operator.risk_threshold:g})")
-    g.add_argument("--horizon-s", type=float, metavar="S",
-                   help=f"LICP planning horizon after the answer takes effect (default: {d.operator.horizon_s:g} s)")
-    g.add_argument("--no-obstacle", action="store_true",
-                   help="control run: every trial without its obstacle (nothing may collide)")
+    g.add_argument(
+        "--lambda",
+        dest="risk_threshold",
+        type=float,
+        metavar="P",
+        help=f"the operator's risk threshold lambda (default: {d.operator.risk_threshold:g})",
+    )
+    g.add_argument(
+        "--horizon-s",
+        type=float,
+        metavar="S",
+        help=f"LICP planning horizon after the answer takes effect (default: {d.operator.horizon_s:g} s)",
+    )
+    g.add_argument(
+        "--no-obstacle", action="store_true", help="control run: every trial without its obstacle (nothing may collide)"
+    )
     g = p.add_argument_group("how to run it")
     g.add_argument("--workers", type=int, help="worker processes, one libsumo each (default: one per CPU)")
     g.add_argument("--out", metavar="DIR", help=f"output folder (default: {d.out})")
     g.add_argument("--quiet", action="store_true", help="no progress bar and no summary on stdout")
-    g.add_argument("--fresh", action="store_true",
-                   help="discard the finished trials already in --out (default: resume them; a different "
-                        "configuration is refused)")
-    g.add_argument("--executor", choices=("processes", "dask"), default=None,
-                   help="where trials run: worker processes on this machine (default), or Dask (a LocalCluster "
-                        "of --workers processes unless --dask-scheduler is given)")
-    g.add_argument("--dask-scheduler", metavar="ADDRESS",
-                   help="run the trials on this Dask scheduler (tcp://HOST:PORT); implies --executor dask")
+    g.add_argument(
+        "--fresh",
+        action="store_true",
+        help="discard the finished trials already in --out (default: resume them; a different "
+        "configuration is refused)",
+    )
+    g.add_argument(
+        "--executor",
+        choices=("processes", "dask"),
+        default=None,
+        help="where trials run: worker processes on this machine (default), or Dask (a LocalCluster "
+        "of --workers processes unless --dask-scheduler is given)",
+    )
+    g.add_argument(
+        "--dask-scheduler",
+        metavar="ADDRESS",
+        help="run the trials on this Dask scheduler (tcp://HOST:PORT); implies --executor dask",
+    )
     g = p.add_argument_group("figures (written after the tables)")
-    g.add_argument("--no-figures", action="store_true",
-                   help="skip the LICOM and perceived-risk figures, detection_delays.csv and the sumo-gui export")
-    g.add_argument("--save-questions", action="store_true",
-                   help="also an image of every question of each scenario's representative trial, per operator "
-                        "method and latency (questions/)")
+    g.add_argument(
+        "--no-figures",
+        action="store_true",
+        help="skip the LICOM and perceived-risk figures, detection_delays.csv and the sumo-gui export",
+    )
+    g.add_argument(
+        "--save-questions",
+        action="store_true",
+        help="also an image of every question of each scenario's representative trial, per operator "
+        "method and latency (questions/)",
+    )
     g.add_argument("--gif", action="store_true", help="also an animation of each representative trial's LICOM")
     return p
 
@@ -117,19 +160,40 @@ def options_from_args(args: argparse.Namespace) -> SweepOptions:
             overrides["operator"] = dataclasses.replace(cfg.operator, **op)
         cfg = dataclasses.replace(cfg, **overrides)
     except FieldError as exc:
-        flag = {"latency_ms": "--latency-ms", "scenarios": "--scenario", "risk_threshold": "--lambda",
-                "horizon_s": "--horizon-s"}.get(exc.key, f"--{exc.key}")
+        flag = {
+            "latency_ms": "--latency-ms",
+            "scenarios": "--scenario",
+            "risk_threshold": "--lambda",
+            "horizon_s": "--horizon-s",
+        }.get(exc.key, f"--{exc.key}")
         raise InputError(f"{flag}: {exc.problem}") from None
     executor = "dask" if args.dask_scheduler else (args.executor or "processes")
     if args.dask_scheduler and args.executor == "processes":
         raise InputError("--dask-scheduler: runs on Dask; it cannot be combined with --executor processes")
-    return SweepOptions(cfg, config_file, executor, args.dask_scheduler, args.fresh, args.quiet,
-                        FigureOptions(study=not args.no_figures, save_questions=args.save_questions, gif=args.gif))
+    return SweepOptions(
+        cfg,
+        config_file,
+        executor,
+        args.dask_scheduler,
+        args.fresh,
+        args.quiet,
+        FigureOptions(study=not args.no_figures, save_questions=args.save_questions, gif=args.gif),
+    )
 
 
 def _print_summary(summary, stream) -> None:
-    cols = ["scenario", "latency_ms", "method", "trials", "collisions", "collision_rate", "ci_low", "ci_high",
-            "reduction_ratio", "completion_rate"]
+    cols = [
+        "scenario",
+        "latency_ms",
+        "method",
+        "trials",
+        "collisions",
+        "collision_rate",
+        "ci_low",
+        "ci_high",
+        "reduction_ratio",
+        "completion_rate",
+    ]
     table = summary[cols].copy()
     for c in ("collision_rate", "ci_low", "ci_high", "completion_rate"):
         table[c] = table[c].map(lambda v: f"{v:.1%}")
@@ -143,12 +207,17 @@ def main(argv: list[str] | None = None) -> int:
     try:
         opts = options_from_args(args)
         result = run_sweep(
-            opts.config, opts.config.out, opts.executor, dask_scheduler=opts.dask_scheduler, fresh=opts.fresh,
+            opts.config,
+            opts.config.out,
+            opts.executor,
+            dask_scheduler=opts.dask_scheduler,
+            fresh=opts.fresh,
             figures=opts.figures,
             on_start=lambda n: progress.append(Progress(n, enabled=not opts.quiet)),
             on_trial=lambda: progress[0].update(),
             on_notice=lambda text: print(text, file=sys.stderr),  # even with --quiet: a run that does less says so
-            provenance={"argv": list(sys.argv[1:] if argv is None else argv), "config_file": opts.config_file})
+            provenance={"argv": list(sys.argv[1:] if argv is None else argv), "config_file": opts.config_file},
+        )
     except InputError as exc:
         print(f"{PROG}: error: {exc}".replace("\n", " "), file=sys.stderr)
         return 2
@@ -160,17 +229,25 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{PROG}: interrupted before any trial finished; run the same command again to start", file=sys.stderr)
         return 130
     if result.interrupted == "trials":
-        print(f"{PROG}: interrupted: {result.runs_done} of {result.tasks} trial runs done and kept in "
-              f"{out / 'trials.jsonl'}; tables written for them; run the same command again to resume", file=sys.stderr)
+        print(
+            f"{PROG}: interrupted: {result.runs_done} of {result.tasks} trial runs done and kept in "
+            f"{out / 'trials.jsonl'}; tables written for them; run the same command again to resume",
+            file=sys.stderr,
+        )
         return 130
     if result.interrupted == "figures":
-        print(f"{PROG}: interrupted while drawing the figures; all {result.tasks} trial runs are done and the "
-              f"tables written; run the same command again for the figures", file=sys.stderr)
+        print(
+            f"{PROG}: interrupted while drawing the figures; all {result.tasks} trial runs are done and the "
+            f"tables written; run the same command again for the figures",
+            file=sys.stderr,
+        )
         return 130
     if not opts.quiet:
         _print_summary(result.summary, sys.stdout)
-        print(f"wrote {out / 'trials.csv'}, {out / 'summary.csv'}, {out / 'summary.md'}, collision_rate_vs_latency.png, "
-              f"{out / 'config.json'}" + (f" and {len(result.figures)} figure files" if result.figures else ""))
+        print(
+            f"wrote {out / 'trials.csv'}, {out / 'summary.csv'}, {out / 'summary.md'}, collision_rate_vs_latency.png, "
+            f"{out / 'config.json'}" + (f" and {len(result.figures)} figure files" if result.figures else "")
+        )
     rc = 0
     if result.figures_error:
         print(f"{PROG}: the figures failed: {result.figures_error}", file=sys.stderr)

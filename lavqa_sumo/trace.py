@@ -27,8 +27,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--scenario", default="left_turn", help="built-in name or scenario .toml (default: left_turn)")
     p.add_argument("--trial", type=int, default=0, help="trial index (default: 0)")
     p.add_argument("--seed", type=int, default=2026, help="base seed, as in the sweep (default: 2026)")
-    p.add_argument("--latency-ms", type=float, nargs="+", default=[0, 100, 200, 300, 400],
-                   help="latencies tau in ms (default: 0 100 200 300 400)")
+    p.add_argument(
+        "--latency-ms",
+        type=float,
+        nargs="+",
+        default=[0, 100, 200, 300, 400],
+        help="latencies tau in ms (default: 0 100 200 300 400)",
+    )
     p.add_argument("--every", type=int, default=1, help="evaluate LICP every N steps (default: 1)")
     p.add_argument("--threshold", type=float, default=0.3, help="lambda for the summary (default: 0.3)")
     p.add_argument("--out", default="trace.csv", help="CSV to write (default: trace.csv)")
@@ -50,37 +55,61 @@ def main(argv: list[str] | None = None) -> int:
 
     taus = tuple(v / 1000.0 for v in args.latency_ms)
     try:
-        r = run_trial(process_simulator(), scenario, TrialConfig(method="proceed", latency_ms=0.0, trial=args.trial,
-                      seed=trial_seed(args.seed, scenario.name, args.trial), risk_taus_s=taus,
-                      risk_every_steps=args.every))
+        r = run_trial(
+            process_simulator(),
+            scenario,
+            TrialConfig(
+                method="proceed",
+                latency_ms=0.0,
+                trial=args.trial,
+                seed=trial_seed(args.seed, scenario.name, args.trial),
+                risk_taus_s=taus,
+                risk_every_steps=args.every,
+            ),
+        )
     except SimulationError as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2
     import pandas as pd  # at the edge
 
     k = len(r.ego_pose)
-    table = pd.DataFrame({
-        "time_s": np.arange(k) * 0.01,
-        "ego_x_m": r.ego_pose[:, 0], "ego_y_m": r.ego_pose[:, 1], "ego_heading_rad": r.ego_pose[:, 2],
-        "obstacle_x_m": r.obstacle_pose[:, 0], "obstacle_y_m": r.obstacle_pose[:, 1],
-        "obstacle_heading_rad": r.obstacle_pose[:, 2],
-        "estimate_x_m": r.estimate[:, 0], "estimate_y_m": r.estimate[:, 1], "estimate_heading_rad": r.estimate[:, 2],
-        "estimate_speed_mps": r.estimate[:, 3],
-        "estimate_x_sd_m": np.sqrt(r.estimate_cov[:, 0, 0]), "estimate_y_sd_m": np.sqrt(r.estimate_cov[:, 1, 1]),
-        "estimate_heading_sd_rad": np.sqrt(r.estimate_cov[:, 2, 2]),
-        "overlap": r.overlap,
-    })
+    est, est_cov, licp = r.series("estimate"), r.series("estimate_cov"), r.series("licp")
+    table = pd.DataFrame(
+        {
+            "time_s": np.arange(k) * 0.01,
+            "ego_x_m": r.ego_pose[:, 0],
+            "ego_y_m": r.ego_pose[:, 1],
+            "ego_heading_rad": r.ego_pose[:, 2],
+            "obstacle_x_m": r.obstacle_pose[:, 0],
+            "obstacle_y_m": r.obstacle_pose[:, 1],
+            "obstacle_heading_rad": r.obstacle_pose[:, 2],
+            "estimate_x_m": est[:, 0],
+            "estimate_y_m": est[:, 1],
+            "estimate_heading_rad": est[:, 2],
+            "estimate_speed_mps": est[:, 3],
+            "estimate_x_sd_m": np.sqrt(est_cov[:, 0, 0]),
+            "estimate_y_sd_m": np.sqrt(est_cov[:, 1, 1]),
+            "estimate_heading_sd_rad": np.sqrt(est_cov[:, 2, 2]),
+            "overlap": r.overlap,
+        }
+    )
     for j, ms in enumerate(args.latency_ms):
-        table[f"licp_{ms:g}ms"] = r.licp[:, j]
+        table[f"licp_{ms:g}ms"] = licp[:, j]
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     table.to_csv(out, index=False)
     hit = r.row["collision_time_s"]
-    print(f"{scenario.name} trial {args.trial}: collision at {hit:.2f} s" if r.row["collided"]
-          else f"{scenario.name} trial {args.trial}: no collision")
-    print(f"{'latency [ms]':>12} {'LICP >= ' + format(args.threshold, 'g') + ' from [s]':>22} {'before the collision [s]':>25}")
+    print(
+        f"{scenario.name} trial {args.trial}: collision at {hit:.2f} s"
+        if r.row["collided"]
+        else f"{scenario.name} trial {args.trial}: no collision"
+    )
+    print(
+        f"{'latency [ms]':>12} {'LICP >= ' + format(args.threshold, 'g') + ' from [s]':>22} "
+        f"{'before the collision [s]':>25}"
+    )
     for j, ms in enumerate(args.latency_ms):
-        above = np.flatnonzero(np.nan_to_num(r.licp[:, j]) >= args.threshold)
+        above = np.flatnonzero(np.nan_to_num(licp[:, j]) >= args.threshold)
         first = above[0] * 0.01 if above.size else float("nan")
         lead = hit - first if r.row["collided"] and above.size else float("nan")
         print(f"{ms:>12g} {first:>22.2f} {lead:>25.2f}")

@@ -51,3 +51,23 @@ def scenario_dir(tmp_path, root):
     shutil.copy(root / "networks" / "merge.net.xml", tmp_path)
     shutil.copy(root / "routes" / "merge.rou.xml", tmp_path)
     return tmp_path
+
+
+SUMO_FILES = {
+    "test_sumo_trials.py",
+    "test_sumo_risk.py",
+    "test_sumo_operator.py",
+    "test_sweep.py",
+    "test_robust_sweeps.py",
+    "test_networks.py",
+}
+"""Test files that run SUMO throughout (sweeps, netconvert, libsumo trials)."""
+
+
+def pytest_collection_modifyitems(config, items):
+    """The ``sumo`` marker: every test of :data:`SUMO_FILES` and every test that uses the real simulator
+    (the ``simulator`` fixture, directly or through another fixture). ``pytest -m "not sumo"`` runs the
+    SUMO-free unit tests alone."""
+    for item in items:
+        if item.path.name in SUMO_FILES or "simulator" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.sumo)

@@ -15,7 +15,9 @@ from lavqa_sumo.risk.geometry import (
 )
 
 
-@pytest.mark.parametrize("angle, heading", [(0, np.pi / 2), (90, 0.0), (180, -np.pi / 2), (270, np.pi), (45, np.pi / 4)])
+@pytest.mark.parametrize(
+    "angle, heading", [(0, np.pi / 2), (90, 0.0), (180, -np.pi / 2), (270, np.pi), (45, np.pi / 4)]
+)
 def test_compass_to_heading_known_values(angle, heading):
     got = compass_to_heading(angle)
     assert np.isclose(np.cos(got), np.cos(heading)) and np.isclose(np.sin(got), np.sin(heading))

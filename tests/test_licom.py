@@ -8,11 +8,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from lavqa_sumo.study.analysis import moment_step, tracked_at, tracked_trial
 from lavqa_sumo.risk.licom import GridSpec, lane_poses, latency_induced_collision_map
 from lavqa_sumo.risk.licp import TrackedObstacle
-from lavqa_sumo.sim.network import lane_shapes
 from lavqa_sumo.risk.perceived import detection_times, ground_truth_risk, shift_steps
+from lavqa_sumo.sim.network import lane_shapes
+from lavqa_sumo.study.analysis import moment_step, tracked_at, tracked_trial
 from lavqa_sumo.study.trial import TrialConfig, run_trial, trial_seed
 
 ACCURACY = 0.03  # the issue's bound on |fast - exact| per cell
@@ -23,8 +23,13 @@ def scenes(simulator, scenarios):
     """Per scenario: the tracker's state 3 s before the first collision of a proceeding ego, and its grid."""
     out = {}
     for name, sc in scenarios.items():
-        i = next(i for i in range(30) if run_trial(simulator, sc, TrialConfig(method="proceed", latency_ms=0, trial=i,
-                                                  seed=trial_seed(2026, name, i))).row["collided"])
+        i = next(
+            i
+            for i in range(30)
+            if run_trial(
+                simulator, sc, TrialConfig(method="proceed", latency_ms=0, trial=i, seed=trial_seed(2026, name, i))
+            ).row["collided"]
+        )
         st = tracked_trial(simulator, sc, i, trial_seed(2026, name, i))
         k = moment_step(st)
         ego, obs = st.result.ego_pose[k], st.result.obstacle_pose[k]
@@ -65,7 +70,7 @@ def test_fast_map_is_within_0_03_of_exact_for_synthetic_obstacles(heading_sd, ob
     poses = lane_poses(_crossing_lanes(), grid)
     h = np.radians(obstacle_heading_deg)
     for pos_sd in (0.05, 0.4, 2.0):
-        cov5 = np.diag([pos_sd ** 2, (0.6 * pos_sd) ** 2, heading_sd ** 2, 0.1, 0.01])
+        cov5 = np.diag([pos_sd**2, (0.6 * pos_sd) ** 2, heading_sd**2, 0.1, 0.01])
         a = rng.normal(size=(2, 2)) * 0.3 * pos_sd
         cov5[:2, :2] += a @ a.T  # a tilted position covariance
         ob = TrackedObstacle(np.array([rng.uniform(-3, 3), rng.uniform(-3, 3), h, 0.0, 0.0]), cov5, (4.6, 1.9))
@@ -78,7 +83,7 @@ def test_fast_map_is_within_0_03_of_exact_for_synthetic_obstacles(heading_sd, ob
 def test_fast_map_conditions_the_position_on_the_heading_like_the_exact_one(rho):
     grid = GridSpec.centred(0.0, 0.0, 0.5, 120, 120)
     poses = lane_poses(_crossing_lanes(), grid)
-    cov5 = np.diag([0.6 ** 2, 0.3 ** 2, 0.15 ** 2, 0.1, 0.01])
+    cov5 = np.diag([0.6**2, 0.3**2, 0.15**2, 0.1, 0.01])
     cov5[0, 2] = cov5[2, 0] = rho * 0.6 * 0.15  # position and heading coupled, as a tracker's estimate is
     cov5[1, 2] = cov5[2, 1] = -0.5 * rho * 0.3 * 0.15
     ob = TrackedObstacle(np.array([1.0, -1.5, np.radians(20.0), 0.0, 0.0]), cov5, (4.6, 1.9))
@@ -100,7 +105,9 @@ def test_cells_take_the_headings_of_the_lanes_through_them_and_off_road_is_empty
     assert np.isnan(m.values[~road]).all() and not np.isnan(m.values[road]).any()
     assert m.values[20, 20] > 0.99 and m.values[20, 0] < 1e-3  # on the obstacle / 10 m away
     # a crossing lane adds its heading (mod 180 degrees) to the cells it shares
-    both = lane_poses([(np.array([[-20.0, 0.0], [20.0, 0.0]]), 3.0), (np.array([[0.0, 20.0], [0.0, -20.0]]), 3.0)], grid)
+    both = lane_poses(
+        [(np.array([[-20.0, 0.0], [20.0, 0.0]]), 3.0), (np.array([[0.0, 20.0], [0.0, -20.0]]), 3.0)], grid
+    )
     centre = both.heading_rad[both.cell == 20 * 40 + 20]
     assert np.allclose(np.sort(centre), [0.0, np.pi / 2])
 
@@ -114,7 +121,7 @@ def test_lambda_thresholding_keeps_only_the_dense_region():
     road = poses.road
     assert (cut.values[road] <= plain.values[road]).all()
     x, y = np.meshgrid(grid.x_m, grid.y_m)
-    d2 = x ** 2 / 1.0 + y ** 2 / 0.04  # squared Mahalanobis distance from the predicted centre
+    d2 = x**2 / 1.0 + y**2 / 0.04  # squared Mahalanobis distance from the predicted centre
     inside = road & (d2 <= -2 * np.log(0.3) * 0.99)
     assert inside.sum() >= 4
     assert np.allclose(cut.values[inside], plain.values[inside])
@@ -142,9 +149,11 @@ def test_sumo_accepts_the_exported_licom(scenes, tmp_path):
     m = latency_induced_collision_map(tracked_at(st, k), 1.0, poses, (sc.ego_type.length_m, sc.ego_type.width_m))
     add, cfg = write_sumo_gui(m, sc.network, tmp_path / "gui", "right_turn")
     polys = ET.parse(add).getroot().findall("poly")
-    area = sum((float(p.get("shape").split()[1].split(",")[0]) - float(p.get("shape").split()[0].split(",")[0]))
-               * grid.cell_m for p in polys)
-    assert len(polys) > 10 and area == pytest.approx(poses.road.sum() * grid.cell_m ** 2, rel=1e-6)
+    area = sum(
+        (float(p.get("shape").split()[1].split(",")[0]) - float(p.get("shape").split()[0].split(",")[0])) * grid.cell_m
+        for p in polys
+    )
+    assert len(polys) > 10 and area == pytest.approx(poses.road.sum() * grid.cell_m**2, rel=1e-6)
     import sumo
 
     # with SUMO_HOME set, SUMO validates both files against its own XML schemas
@@ -158,6 +167,7 @@ def test_sumo_accepts_the_exported_licom(scenes, tmp_path):
     assert bad.returncode != 0 and "thickness" in bad.stderr  # the check would catch a malformed file
 
 
+@pytest.mark.sumo
 def test_sumo_gui_command(tmp_path, capsys):
     from lavqa_sumo.sumo_gui import main
 
@@ -168,18 +178,55 @@ def test_sumo_gui_command(tmp_path, capsys):
     assert main(["--scenario", "merge", "--method", "fast", "--time-s", "1", "--out", str(tmp_path)]) == 2
     assert not list(tmp_path.iterdir())  # nothing written on bad input
     capsys.readouterr()
-    assert main(["--scenario", "left_turn", "--method", "lavqa", "--time-s", "3.0", "--latency-s", "0.3",
-                 "--out", str(tmp_path)]) == 0
+    assert (
+        main(
+            [
+                "--scenario",
+                "left_turn",
+                "--method",
+                "lavqa",
+                "--time-s",
+                "3.0",
+                "--latency-s",
+                "0.3",
+                "--out",
+                str(tmp_path),
+            ]
+        )
+        == 0
+    )
     cfg = tmp_path / "left_turn_lavqa_t3.00s_tau0.3s.sumocfg"
     assert cfg.is_file() and "method lavqa" in cfg.read_text()
 
 
+@pytest.mark.sumo
 def test_the_sweep_writes_the_figures_and_detection_delays(tmp_path):
     from lavqa_sumo.sweep import main
 
     out = tmp_path / "out"
-    assert main(["--scenario", "right_turn", "--latency-ms", "300", "--trials", "2", "--methods", "proceed",
-                 "lavqa", "--workers", "1", "--out", str(out), "--quiet", "--save-questions", "--gif"]) == 0
+    assert (
+        main(
+            [
+                "--scenario",
+                "right_turn",
+                "--latency-ms",
+                "300",
+                "--trials",
+                "2",
+                "--methods",
+                "proceed",
+                "lavqa",
+                "--workers",
+                "1",
+                "--out",
+                str(out),
+                "--quiet",
+                "--save-questions",
+                "--gif",
+            ]
+        )
+        == 0
+    )
     for name in ("licom_across_latencies.png", "perceived_collision_probability.png", "collision_rate_vs_latency.png"):
         assert (out / name).stat().st_size > 10_000
     d = pd.read_csv(out / "detection_delays.csv")

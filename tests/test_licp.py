@@ -4,12 +4,12 @@ import numpy as np
 import pytest
 
 from lavqa_sumo.ego.control import EgoPlan, EgoState, Limits
-from lavqa_sumo.risk.geometry import rectangles_overlap
-from lavqa_sumo.risk.licp import LICPSpec, TrackedObstacle, latency_induced_collision_probability, licp_from_poses
-from lavqa_sumo.sim.network import Path
-from lavqa_sumo.risk.prediction import PredictionSpec, predict_mixture
 from lavqa_sumo.ego.reference import ReferenceTrajectory
 from lavqa_sumo.risk.collision import collision_probability
+from lavqa_sumo.risk.geometry import rectangles_overlap
+from lavqa_sumo.risk.licp import LICPSpec, TrackedObstacle, latency_induced_collision_probability
+from lavqa_sumo.risk.prediction import PredictionSpec, predict_mixture
+from lavqa_sumo.sim.network import Path
 
 DT = 0.01
 EGO = (4.6, 1.9)
@@ -37,8 +37,12 @@ def licp(tau, obstacles, ref=None, state=EgoState(0.0, 10.0), spec=LICPSpec()):
 def test_zero_for_an_obstacle_far_away_or_moving_apart():
     far = oncoming(x=400.0)
     assert licp(0.4, [far]).value < 1e-9
-    ahead_fleeing = TrackedObstacle(np.array([30.0, -1.6, 0.0, 25.0, 0.0]), np.diag([0.3, 0.1, 0.003, 0.2, 0.01]),
-                                    OBS, (Path.from_points(["L"], [(-500.0, -1.6), (500.0, -1.6)]),))
+    ahead_fleeing = TrackedObstacle(
+        np.array([30.0, -1.6, 0.0, 25.0, 0.0]),
+        np.diag([0.3, 0.1, 0.003, 0.2, 0.01]),
+        OBS,
+        (Path.from_points(["L"], [(-500.0, -1.6), (500.0, -1.6)]),),
+    )
     assert all(licp(tau, [ahead_fleeing]).value < 1e-9 for tau in (0.0, 0.5, 1.0, 2.0))
 
 
@@ -75,14 +79,22 @@ def test_matches_a_brute_force_monte_carlo_of_the_same_definition():
     spec = PredictionSpec(accel_sd_mps2=1.0, lateral_sd_rate_mps=0.2, heading_sd_rate_radps=0.05)
     y_lane = 1.6
     path = Path.from_points(["L"], [(-500.0, y_lane), (500.0, y_lane)])  # the obstacle drives +x in y = 1.6
-    cov5 = np.array([[0.5, 0.05, 0.0, 0.1, 0.0], [0.05, 0.15, 0.0, 0.0, 0.0], [0.0, 0.0, 0.004, 0.0, 0.0],
-                     [0.1, 0.0, 0.0, 0.3, 0.0], [0.0, 0.0, 0.0, 0.0, 0.01]])
+    cov5 = np.array(
+        [
+            [0.5, 0.05, 0.0, 0.1, 0.0],
+            [0.05, 0.15, 0.0, 0.0, 0.0],
+            [0.0, 0.0, 0.004, 0.0, 0.0],
+            [0.1, 0.0, 0.0, 0.3, 0.0],
+            [0.0, 0.0, 0.0, 0.0, 0.01],
+        ]
+    )
     mean5 = np.array([-14.0, 1.2, 0.0, 14.0, 0.0])  # overtaking the ego while drifting right
     ob = TrackedObstacle(mean5, cov5, OBS, (path,))
     tau, H = 1.5, 40
     ref = reference(speed=8.0, y=-0.2)
-    r = latency_induced_collision_probability(tau, ref, EgoState(0.0, 8.0), EgoPlan.CONTINUE, LIMITS, EGO, [ob],
-                                              LICPSpec(horizon_steps=H), spec)
+    r = latency_induced_collision_probability(
+        tau, ref, EgoState(0.0, 8.0), EgoPlan.CONTINUE, LIMITS, EGO, [ob], LICPSpec(horizon_steps=H), spec
+    )
     rng = np.random.default_rng(99)
     n = 200_000
     x0 = rng.multivariate_normal(mean5, cov5, n, method="cholesky")
@@ -119,8 +131,9 @@ def test_the_plan_during_the_latency_moves_the_ego():
     ob = oncoming(x=45.0)
     ref = reference()
     go = latency_induced_collision_probability(1.0, ref, EgoState(0.0, 10.0), EgoPlan.CONTINUE, LIMITS, EGO, [ob])
-    braking = latency_induced_collision_probability(1.0, ref, EgoState(0.0, 10.0), EgoPlan.stop_before(12.0),
-                                                    LIMITS, EGO, [ob])
+    braking = latency_induced_collision_probability(
+        1.0, ref, EgoState(0.0, 10.0), EgoPlan.stop_before(12.0), LIMITS, EGO, [ob]
+    )
     assert braking.ego_poses[0, 0] < go.ego_poses[0, 0]
     assert go.ego_poses[0, 0] == pytest.approx(10.0, abs=0.11)
 
@@ -157,7 +170,14 @@ def test_reading_the_reference_gives_the_poses_stepping_gives():
         state = longitudinal_step(state, EgoPlan.CONTINUE, ref, limits, 0.01)
     # off the reference (braking) the loop runs; the result is the same by construction
     # a recording that breaks the limits (a jump in speed) is stepped, not read off
-    jump = ReferenceTrajectory(0.01, pose, np.where(np.arange(n) < 100, 0.0, 15.0), np.cumsum(np.where(np.arange(n) < 100, 0.0, 0.15)), 300, 600)
+    jump = ReferenceTrajectory(
+        0.01,
+        pose,
+        np.where(np.arange(n) < 100, 0.0, 15.0),
+        np.cumsum(np.where(np.arange(n) < 100, 0.0, 0.15)),
+        300,
+        600,
+    )
     st = EgoState(float(jump.s_m[99]), 0.0)
     got = ego_poses_after(jump, st, EgoPlan.CONTINUE, limits, 0.01, 0, 40)
     ref_backup, ref = ref, jump

@@ -5,9 +5,9 @@ import xml.etree.ElementTree as ET
 
 import pytest
 
+from lavqa_sumo.scenario.load import BUILTIN_SCENARIOS, load_scenario
 from lavqa_sumo.scenario.sumo_files import demo_routes_text, sumocfg_text
 from lavqa_sumo.sim.netbuild import build_network, is_current, normalise_net_xml, sumo_binary
-from lavqa_sumo.scenario.load import BUILTIN_SCENARIOS, load_scenario
 
 
 @pytest.mark.parametrize("name", BUILTIN_SCENARIOS)
@@ -38,9 +38,20 @@ def test_sumocfg_and_demo_routes_are_generated(name, root):
 @pytest.mark.parametrize("name", BUILTIN_SCENARIOS)
 def test_sumocfg_runs_in_the_sumo_binary(name, root, tmp_path):
     tripinfo = tmp_path / "tripinfo.xml"
-    proc = subprocess.run([sumo_binary("sumo"), "-c", str(root / "experiments" / f"{name}.sumocfg"),
-                           "--tripinfo-output", str(tripinfo), "--no-warnings", "true"],
-                          capture_output=True, text=True, timeout=120)
+    proc = subprocess.run(
+        [
+            sumo_binary("sumo"),
+            "-c",
+            str(root / "experiments" / f"{name}.sumocfg"),
+            "--tripinfo-output",
+            str(tripinfo),
+            "--no-warnings",
+            "true",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert proc.returncode == 0, proc.stderr
     trips = {t.get("id") for t in ET.parse(tripinfo).getroot().iter("tripinfo")}
     assert trips == {"ego", "obstacle"}  # both demo vehicles drove their routes to the end

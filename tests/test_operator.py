@@ -6,9 +6,9 @@ import math
 import numpy as np
 import pytest
 
-from lavqa_sumo.ego.control import EgoPlan, EgoState, Limits, longitudinal_step
 from lavqa_sumo.decision.methods import OperatorSpec, Scene, make_method
 from lavqa_sumo.decision.operator import RemoteOperator
+from lavqa_sumo.ego.control import EgoPlan, EgoState, Limits, longitudinal_step
 from lavqa_sumo.ego.reference import ReferenceTrajectory
 
 DT = 0.01
@@ -53,9 +53,17 @@ def drive(op, ref, script, steps, start_step=0):
 
 def operator(name="lavqa", latency_s=0.3, spec=OperatorSpec(), ref=None, respond=None):
     ref = ref or straight_reference()
-    return make_method(name, latency_s=latency_s, reference=ref, operator=spec, situation="right_turn",
-                       vehicle="red car", emergency_decel_mps2=LIMITS.emergency_decel_mps2, step_s=DT,
-                       respond=respond), ref
+    return make_method(
+        name,
+        latency_s=latency_s,
+        reference=ref,
+        operator=spec,
+        situation="right_turn",
+        vehicle="red car",
+        emergency_decel_mps2=LIMITS.emergency_decel_mps2,
+        step_s=DT,
+        respond=respond,
+    ), ref
 
 
 def test_the_answer_takes_effect_exactly_tau_after_the_question():
@@ -156,8 +164,17 @@ def test_an_operator_that_raises_is_recorded_not_raised():
     assert "network down" in op.log[0]["answer"] and op.log[0]["status"].startswith("parse error")
 
 
-@pytest.mark.parametrize("answer, kind", [("PROCEED", "go"), ("  Turn  ", "go"), ("Yes, go ahead", "go"),
-                                          ("Wait", "stop"), ("hold", "stop"), ("Yield!", "stop")])
+@pytest.mark.parametrize(
+    "answer, kind",
+    [
+        ("PROCEED", "go"),
+        ("  Turn  ", "go"),
+        ("Yes, go ahead", "go"),
+        ("Wait", "stop"),
+        ("hold", "stop"),
+        ("Yield!", "stop"),
+    ],
+)
 def test_the_words_of_table_i_and_synonyms_are_executed(answer, kind):
     op, ref = operator("lavqa", 0.2, respond=lambda q, p: answer)
     plans, _ = drive(op, ref, RiskScript(lambda k, tau: 0.9 if k >= 250 else 0.0), 300)
@@ -225,8 +242,17 @@ def test_proceed_has_the_same_columns_and_no_questions():
     assert set(rec) == set(op.record(DT)) and rec["questions"] == 0 and math.isnan(rec["first_question_s"])
 
 
-@pytest.mark.parametrize("key, value", [("risk_threshold", 0.0), ("risk_threshold", 1.0), ("horizon_s", 0.0),
-                                        ("horizon_s", 11.0), ("approach_s", -1.0), ("question_interval_s", 0.0)])
+@pytest.mark.parametrize(
+    "key, value",
+    [
+        ("risk_threshold", 0.0),
+        ("risk_threshold", 1.0),
+        ("horizon_s", 0.0),
+        ("horizon_s", 11.0),
+        ("approach_s", -1.0),
+        ("question_interval_s", 0.0),
+    ],
+)
 def test_operator_settings_out_of_range_are_refused(key, value):
     from lavqa_sumo.core.config import FieldError
 
@@ -247,14 +273,20 @@ def test_remote_operator_type():
 
 
 def test_the_latest_feasible_stop_is_where_the_planner_starts_rejecting_stops():
-    from lavqa_sumo.lookahead import latest_feasible_stop_s
     from lavqa_sumo.decision.vqa import Answer, check_answer
+    from lavqa_sumo.lookahead import latest_feasible_stop_s
 
     ref = straight_reference()  # 10 m/s, conflict at 50 m: a 9 m/s^2 stop needs 5.56 m, so the last is 44.4 m
     t_last = latest_feasible_stop_s(ref, 9.0)
     assert t_last == pytest.approx(4.44)
     k = int(round(t_last / DT))
     for kk, ok in ((k, True), (k + 1, False)):
-        reason = check_answer(Answer(1, "stop"), current_question_id=1, ego_s_m=float(ref.s_m[kk]), ego_v_mps=10.0,
-                              conflict_s_m=ref.conflict_s_m, emergency_decel_mps2=9.0)
+        reason = check_answer(
+            Answer(1, "stop"),
+            current_question_id=1,
+            ego_s_m=float(ref.s_m[kk]),
+            ego_v_mps=10.0,
+            conflict_s_m=ref.conflict_s_m,
+            emergency_decel_mps2=9.0,
+        )
         assert (reason is None) == ok

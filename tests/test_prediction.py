@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from lavqa_sumo.sim.network import Path, load_road_graph
 from lavqa_sumo.risk.prediction import PredictionSpec, predict_mixture
+from lavqa_sumo.sim.network import Path, load_road_graph
 
 
 def straight_path(y=0.0, length=300.0):
@@ -22,7 +22,7 @@ def test_straight_road_is_one_mode_moving_at_the_estimated_speed():
     assert np.allclose(m[:, 0], 50.0 + 12.0 * t)
     assert np.allclose(m[:, 1], 0.4)  # keeps its lateral offset
     assert np.allclose(m[:, 2], 0.0)  # heading along the road
-    assert np.allclose(c[:, 0, 0], 0.3 + t ** 2 * 0.25 + t ** 4 / 4)
+    assert np.allclose(c[:, 0, 0], 0.3 + t**2 * 0.25 + t**4 / 4)
     assert np.allclose(c[:, 1, 1], 0.2 + (0.2 * t) ** 2)
     assert np.allclose(c[:, 2, 2], 0.01 + (0.05 * t) ** 2)
     assert np.all(np.linalg.eigvalsh(c) >= 0)
@@ -32,10 +32,15 @@ def test_a_curve_turns_along_path_uncertainty_into_heading_uncertainty():
     r = 20.0
     a = np.linspace(0, np.pi / 2, 200)
     arc = Path.from_points(["arc"], np.column_stack([r * np.sin(a), r * (1 - np.cos(a))]))
-    mix = predict_mixture([0, 0, 0, 5.0, 0.25], np.diag([0.5, 0.1, 0.001, 0.1, 0.01]), [arc], [1.0],
-                          PredictionSpec(heading_sd_rate_radps=0.0))
+    mix = predict_mixture(
+        [0, 0, 0, 5.0, 0.25],
+        np.diag([0.5, 0.1, 0.001, 0.1, 0.01]),
+        [arc],
+        [1.0],
+        PredictionSpec(heading_sd_rate_radps=0.0),
+    )
     var_s = 0.5 + 0.1 + 1.0 / 4
-    assert mix.covs[0, 0, 2, 2] == pytest.approx(0.001 + var_s / r ** 2, rel=0.02)
+    assert mix.covs[0, 0, 2, 2] == pytest.approx(0.001 + var_s / r**2, rel=0.02)
     assert mix.means[0, 0, 2] == pytest.approx(5.0 / r, abs=0.01)  # 5 m along an arc of radius 20
 
 

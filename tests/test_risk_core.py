@@ -6,7 +6,6 @@ import shapely
 from scipy.stats import multivariate_normal
 
 import lavqa_sumo.risk.collision as risk
-from lavqa_sumo.risk.geometry import rectangle_corners
 from lavqa_sumo.risk.collision import (
     collision_probability,
     collision_probability_batch,
@@ -15,14 +14,16 @@ from lavqa_sumo.risk.collision import (
     minkowski_octagon,
     mixture_collision_probability,
 )
+from lavqa_sumo.risk.geometry import rectangle_corners
 
 
 @pytest.mark.parametrize("phi", [0.0, 0.3, np.pi / 2, 2.0, np.pi, -0.7, 4.0])
 def test_octagon_is_the_minkowski_sum(phi):
     ego, obs = (4.6, 1.9), (12.0, 2.55)
     v = minkowski_octagon(phi, ego, obs)
-    ref = shapely.MultiPoint([tuple(a + b) for a in rectangle_corners((0, 0, 0), ego)
-                              for b in rectangle_corners((0, 0, phi), obs)]).convex_hull
+    ref = shapely.MultiPoint(
+        [tuple(a + b) for a in rectangle_corners((0, 0, 0), ego) for b in rectangle_corners((0, 0, phi), obs)]
+    ).convex_hull
     assert shapely.Polygon(v).equals_exact(ref, 1e-9) or shapely.Polygon(v).symmetric_difference(ref).area < 1e-9
     area = 0.5 * np.sum(v[:, 0] * np.roll(v[:, 1], -1) - np.roll(v[:, 0], -1) * v[:, 1])
     assert area > 0  # counter-clockwise
@@ -36,7 +37,7 @@ def test_polygon_mass_matches_scipy_on_a_square():
     mean, sd = np.array([0.5, -0.3]), np.array([1.2, 0.7])
     expected = np.prod(norm.cdf((np.array([3.0, 1.0]) - mean) / sd) - norm.cdf((np.array([-1.0, -2.0]) - mean) / sd))
     # exact up to the 1e-10 m^2 jitter added to the variances
-    assert gaussian_polygon_mass(sq, mean, np.diag(sd ** 2)) == pytest.approx(expected, abs=1e-9)
+    assert gaussian_polygon_mass(sq, mean, np.diag(sd**2)) == pytest.approx(expected, abs=1e-9)
     # correlated: against scipy's bivariate cdf on the same box
     cov = np.array([[1.0, 0.6], [0.6, 0.8]])
     mvn = multivariate_normal(mean, cov)

@@ -203,48 +203,203 @@ def _hand(name, ego_pose, ego_size, rel, obstacle_size, alpha, gap, cov, seed, h
 
 def hand_cases():
     c = []
-    c.append(_hand("H01_car_follow_touch_rel0", (0, 0, 0), CAR, 0.0, CAR, 0.0, 0.0,
-                   make_cov(0.5, 0.3, 0.05), 1001))
-    c.append(_hand("H02_sedan_follow_gap1_ego1.1_rhoxy0.6", (10, -4, 1.1), SEDAN, 0.0, SEDAN, 0.0, 1.0,
-                   make_cov(0.8, 0.6, 0.1, rxy=0.6), 1002))
-    c.append(_hand("H03_bus_car_side_touch_relpi2_rhoxy0.9", (3, 2, 0.3), BUS, PI / 2, CAR, PI / 2, 0.0,
-                   make_cov(2.0, 2.0, 0.1, rxy=0.9), 1003))
-    c.append(_hand("H04_bus_bus_headon_relpi_gap1_sd3", (0, 0, -0.8), BUS, PI, BUS, 0.0, 1.0,
-                   make_cov(3.0, 3.0, 0.3), 1004))
-    c.append(_hand("H05_car_van_relpi2-1e-3_rhoxh0.9", (1, 1, 0.7), CAR, PI / 2 - 1e-3, VAN, 0.4, 0.5,
-                   make_cov(1.0, 1.0, 0.3, rxh=0.9), 1005))
-    c.append(_hand("H06_relpi+1e-4_hvar1e-8_touch", (-5, 3, 2.2), SEDAN, PI + 1e-4, TRUCK, 0.0, 0.0,
-                   make_cov(0.7, 0.7, 1e-4), 1006))
-    c.append(_case("H07_mean_on_ego_bus_car_sd3_sh0.3", (2, -1, 0.25), BUS, (2, -1, 0.65),
-                   make_cov(3.0, 3.0, 0.3), CAR, 1007))
-    c.append(_hand("H08_car_car_sd0.05_gap0.02", (0, 0, 0.5), CAR, 0.0, CAR, 0.0, 0.02,
-                   make_cov(0.05, 0.05, 0.01), 1008))
+    c.append(_hand("H01_car_follow_touch_rel0", (0, 0, 0), CAR, 0.0, CAR, 0.0, 0.0, make_cov(0.5, 0.3, 0.05), 1001))
+    c.append(
+        _hand(
+            "H02_sedan_follow_gap1_ego1.1_rhoxy0.6",
+            (10, -4, 1.1),
+            SEDAN,
+            0.0,
+            SEDAN,
+            0.0,
+            1.0,
+            make_cov(0.8, 0.6, 0.1, rxy=0.6),
+            1002,
+        )
+    )
+    c.append(
+        _hand(
+            "H03_bus_car_side_touch_relpi2_rhoxy0.9",
+            (3, 2, 0.3),
+            BUS,
+            PI / 2,
+            CAR,
+            PI / 2,
+            0.0,
+            make_cov(2.0, 2.0, 0.1, rxy=0.9),
+            1003,
+        )
+    )
+    c.append(
+        _hand("H04_bus_bus_headon_relpi_gap1_sd3", (0, 0, -0.8), BUS, PI, BUS, 0.0, 1.0, make_cov(3.0, 3.0, 0.3), 1004)
+    )
+    c.append(
+        _hand(
+            "H05_car_van_relpi2-1e-3_rhoxh0.9",
+            (1, 1, 0.7),
+            CAR,
+            PI / 2 - 1e-3,
+            VAN,
+            0.4,
+            0.5,
+            make_cov(1.0, 1.0, 0.3, rxh=0.9),
+            1005,
+        )
+    )
+    c.append(
+        _hand(
+            "H06_relpi+1e-4_hvar1e-8_touch",
+            (-5, 3, 2.2),
+            SEDAN,
+            PI + 1e-4,
+            TRUCK,
+            0.0,
+            0.0,
+            make_cov(0.7, 0.7, 1e-4),
+            1006,
+        )
+    )
+    c.append(
+        _case(
+            "H07_mean_on_ego_bus_car_sd3_sh0.3", (2, -1, 0.25), BUS, (2, -1, 0.65), make_cov(3.0, 3.0, 0.3), CAR, 1007
+        )
+    )
+    c.append(
+        _hand("H08_car_car_sd0.05_gap0.02", (0, 0, 0.5), CAR, 0.0, CAR, 0.0, 0.02, make_cov(0.05, 0.05, 0.01), 1008)
+    )
     ego = (0, 0, 1.3)
     alpha = math.atan2(CAR[1], CAR[0])  # towards the ego's front-left corner
-    c.append(_hand("H09_corner_diag_relpi4_sd0.05", ego, CAR, PI / 4, CAR, alpha, 0.0,
-                   make_cov(0.05, 0.05, 0.01, rxy=-0.5), 1009))
-    c.append(_case("H10_adjacent_lane_bus_car_rhoyh-0.9", (0, 0, 0), BUS, (1.0, 3.5, 0.0),
-                   make_cov(2.0, 1.0, 0.3, ryh=-0.9), CAR, 1010))
-    c.append(_hand("H11_ego-2.5_rel3pi2_near", (0, 0, -2.5), VAN, 1.5 * PI, BUS, -0.7, 0.8,
-                   make_cov(1.5, 0.9, 0.2, rxy=-0.4, ryh=0.5), 1011))
-    c.append(_hand("H12_rel-pi2+1e-6_touch", (4, 4, 2.9), TRUCK, -PI / 2 + 1e-6, SEDAN, 2.0, 0.0,
-                   make_cov(1.2, 0.4, 0.15, rxy=0.3), 1012))
-    c.append(_hand("H13_unwrapped_headings_ego4_obs-5", (0, 0, 4.0), SEDAN, None, VAN, 0.9, 0.3,
-                   make_cov(0.9, 1.1, 0.25, rxh=-0.5), 1013, heading=-5.0))
-    c.append(_hand("H14_tail_gap2sd_rel0", (0, 0, -1.9), CAR, 0.0, CAR, 0.0, 2.0,
-                   make_cov(1.0, 0.5, 0.05), 1014))
-    c.append(_hand("H15_aniso_sx3_sy0.3_rhoxy-0.9", (0, 0, 0.6), SEDAN, 0.35, BUS, -1.2, 1.0,
-                   make_cov(3.0, 0.3, 0.1, rxy=-0.9), 1015))
-    c.append(_hand("H16_all_corr_strong", (0, 0, -0.3), VAN, 2.0, TRUCK, 2.6, 1.0,
-                   make_cov(2.0, 2.0, 0.3, rxy=0.9, rxh=0.8, ryh=0.8), 1016))
-    c.append(_case("H17_bus_bus_overlap_offset_rel0", (0, 0, 0.0), BUS, (6.0, 1.5, 0.0),
-                   make_cov(2.5, 1.5, 0.2, rxy=0.5), BUS, 1017))
-    c.append(_hand("H18_parallel_bus_heading_dominant", (0, 0, 0.9), BUS, 0.0, BUS, PI / 2, 0.3,
-                   make_cov(0.05, 0.05, 0.3), 1018))
-    c.append(_hand("H19_ego_heading_pi_rel_pi2_exact", (0, 0, PI), CAR, PI / 2, BUS, 0.0, 0.3,
-                   make_cov(0.6, 1.8, 0.2, rxy=0.7, rxh=-0.6), 1019))
-    c.append(_hand("H20_ego-pi2_rel0_far_tail", (0, 0, -PI / 2), TRUCK, 0.0, CAR, 0.3, 6.0,
-                   make_cov(2.0, 2.0, 0.3), 1020))
+    c.append(
+        _hand(
+            "H09_corner_diag_relpi4_sd0.05",
+            ego,
+            CAR,
+            PI / 4,
+            CAR,
+            alpha,
+            0.0,
+            make_cov(0.05, 0.05, 0.01, rxy=-0.5),
+            1009,
+        )
+    )
+    c.append(
+        _case(
+            "H10_adjacent_lane_bus_car_rhoyh-0.9",
+            (0, 0, 0),
+            BUS,
+            (1.0, 3.5, 0.0),
+            make_cov(2.0, 1.0, 0.3, ryh=-0.9),
+            CAR,
+            1010,
+        )
+    )
+    c.append(
+        _hand(
+            "H11_ego-2.5_rel3pi2_near",
+            (0, 0, -2.5),
+            VAN,
+            1.5 * PI,
+            BUS,
+            -0.7,
+            0.8,
+            make_cov(1.5, 0.9, 0.2, rxy=-0.4, ryh=0.5),
+            1011,
+        )
+    )
+    c.append(
+        _hand(
+            "H12_rel-pi2+1e-6_touch",
+            (4, 4, 2.9),
+            TRUCK,
+            -PI / 2 + 1e-6,
+            SEDAN,
+            2.0,
+            0.0,
+            make_cov(1.2, 0.4, 0.15, rxy=0.3),
+            1012,
+        )
+    )
+    c.append(
+        _hand(
+            "H13_unwrapped_headings_ego4_obs-5",
+            (0, 0, 4.0),
+            SEDAN,
+            None,
+            VAN,
+            0.9,
+            0.3,
+            make_cov(0.9, 1.1, 0.25, rxh=-0.5),
+            1013,
+            heading=-5.0,
+        )
+    )
+    c.append(_hand("H14_tail_gap2sd_rel0", (0, 0, -1.9), CAR, 0.0, CAR, 0.0, 2.0, make_cov(1.0, 0.5, 0.05), 1014))
+    c.append(
+        _hand(
+            "H15_aniso_sx3_sy0.3_rhoxy-0.9",
+            (0, 0, 0.6),
+            SEDAN,
+            0.35,
+            BUS,
+            -1.2,
+            1.0,
+            make_cov(3.0, 0.3, 0.1, rxy=-0.9),
+            1015,
+        )
+    )
+    c.append(
+        _hand(
+            "H16_all_corr_strong",
+            (0, 0, -0.3),
+            VAN,
+            2.0,
+            TRUCK,
+            2.6,
+            1.0,
+            make_cov(2.0, 2.0, 0.3, rxy=0.9, rxh=0.8, ryh=0.8),
+            1016,
+        )
+    )
+    c.append(
+        _case(
+            "H17_bus_bus_overlap_offset_rel0",
+            (0, 0, 0.0),
+            BUS,
+            (6.0, 1.5, 0.0),
+            make_cov(2.5, 1.5, 0.2, rxy=0.5),
+            BUS,
+            1017,
+        )
+    )
+    c.append(
+        _hand(
+            "H18_parallel_bus_heading_dominant",
+            (0, 0, 0.9),
+            BUS,
+            0.0,
+            BUS,
+            PI / 2,
+            0.3,
+            make_cov(0.05, 0.05, 0.3),
+            1018,
+        )
+    )
+    c.append(
+        _hand(
+            "H19_ego_heading_pi_rel_pi2_exact",
+            (0, 0, PI),
+            CAR,
+            PI / 2,
+            BUS,
+            0.0,
+            0.3,
+            make_cov(0.6, 1.8, 0.2, rxy=0.7, rxh=-0.6),
+            1019,
+        )
+    )
+    c.append(
+        _hand("H20_ego-pi2_rel0_far_tail", (0, 0, -PI / 2), TRUCK, 0.0, CAR, 0.3, 6.0, make_cov(2.0, 2.0, 0.3), 1020)
+    )
     return c
 
 
@@ -306,8 +461,7 @@ def random_cases(n=48, seed=20240611):
             gap = float(rng.uniform(4.0, 6.0)) * spread
         x = ego_pose[0] + (t + gap) * math.cos(eh + alpha)
         y = ego_pose[1] + (t + gap) * math.sin(eh + alpha)
-        name = (f"R{i:02d}_{kind}_{ek}-{ok}_rel{rel_tag}_sx{sx:.2f}_sy{sy:.2f}_sh{sh:.0e}"
-                f"_rxy{rxy:+.1f}_rxh{rxh:+.1f}")
+        name = f"R{i:02d}_{kind}_{ek}-{ok}_rel{rel_tag}_sx{sx:.2f}_sy{sy:.2f}_sh{sh:.0e}_rxy{rxy:+.1f}_rxh{rxh:+.1f}"
         out.append(_case(name, ego_pose, es, (x, y, oh), cov, osz, 2000 + i))
     return out
 
@@ -362,7 +516,8 @@ def test_mc_reference_matches_closed_form_axis_aligned():
     sx, sy = 1.5, 0.8
     hx, hy = 0.5 * (es[0] + osz[0]), 0.5 * (es[1] + osz[1])
     exact = (phi((hx - mean[0]) / sx) - phi((-hx - mean[0]) / sx)) * (
-        phi((hy - mean[1]) / sy) - phi((-hy - mean[1]) / sy))
+        phi((hy - mean[1]) / sy) - phi((-hy - mean[1]) / sy)
+    )
     got = mc_collision_probability((0, 0, 0), es, mean, make_cov(sx, sy, 0.0), osz, seed=99)
     se = math.sqrt(exact * (1 - exact) / N_MC)
     assert abs(got - exact) < 4 * se, (got, exact)
@@ -407,8 +562,9 @@ def test_collision_probability_matches_monte_carlo(case):
 def test_far_away_is_negligible(ego_pose, obstacle_mean, sd, heading_sd):
     collision_probability, _ = _risk()
     cov = make_cov(sd, sd, heading_sd, rxy=0.5, rxh=0.3)
-    p = collision_probability(np.array(ego_pose, float), np.array(BUS), np.array(obstacle_mean, float),
-                              cov, np.array(BUS))
+    p = collision_probability(
+        np.array(ego_pose, float), np.array(BUS), np.array(obstacle_mean, float), cov, np.array(BUS)
+    )
     assert 0.0 <= p < 1e-6
 
 
@@ -431,13 +587,15 @@ def test_probabilities_stay_in_unit_interval_on_extreme_inputs():
         sx, sy = rng.choice([0.05, 0.5, 3.0], 2)
         sh = rng.choice([1e-4, 0.05, 0.3])
         cov = make_cov(sx, sy, sh, rxy=rng.choice([-0.9, 0.0, 0.9]), rxh=rng.choice([-0.3, 0.3]))
-        p = collision_probability(ego, np.array(BUS if rng.random() < 0.5 else CAR), mean, cov,
-                                  np.array(BUS if rng.random() < 0.5 else CAR))
+        p = collision_probability(
+            ego, np.array(BUS if rng.random() < 0.5 else CAR), mean, cov, np.array(BUS if rng.random() < 0.5 else CAR)
+        )
         assert math.isfinite(p) and 0.0 <= p <= 1.0
 
 
-@pytest.mark.parametrize("name", ["H01_car_follow_touch_rel0", "H03_bus_car_side_touch_relpi2_rhoxy0.9",
-                                  "H15_aniso_sx3_sy0.3_rhoxy-0.9"])
+@pytest.mark.parametrize(
+    "name", ["H01_car_follow_touch_rel0", "H03_bus_car_side_touch_relpi2_rhoxy0.9", "H15_aniso_sx3_sy0.3_rhoxy-0.9"]
+)
 def test_swapping_ego_and_obstacle_without_heading_uncertainty(name):
     """With (almost) no heading spread, only the centre offset d = o - e is random; the swapped
     problem has offset -d ~ the same law mirrored, and A-at-0 vs B-at-d overlaps iff B-at-0 vs
@@ -495,8 +653,9 @@ def test_batch_broadcasts_to_3_by_40():
     rng = np.random.default_rng(43)
     ego = np.column_stack([rng.uniform(-10, 10, 40), rng.uniform(-10, 10, 40), rng.uniform(-PI, PI, 40)])
     means = np.array([[0.0, 0.0, 0.0], [4.0, -2.0, PI / 2], [-3.0, 5.0, 2.5]])[:, None, :]  # (3,1,3)
-    covs = np.stack([make_cov(0.5, 0.5, 0.05), make_cov(3.0, 1.0, 0.3, rxy=0.9),
-                     make_cov(1.0, 2.0, 0.1, rxh=-0.8)])[:, None]  # (3,1,3,3)
+    covs = np.stack([make_cov(0.5, 0.5, 0.05), make_cov(3.0, 1.0, 0.3, rxy=0.9), make_cov(1.0, 2.0, 0.1, rxh=-0.8)])[
+        :, None
+    ]  # (3,1,3,3)
     osz = np.array([CAR, BUS, TRUCK])[:, None, :]  # (3,1,2)
     out = collision_probability_batch(ego, np.array(VAN), means, covs, osz)
     assert np.shape(out) == (3, 40)

@@ -10,15 +10,26 @@ import time
 
 import pandas as pd
 import pytest
-
 from conftest import MERGE_SCENARIO
 from fakes import work_or_die
+
 from lavqa_sumo.study.executor import run_isolated
 from lavqa_sumo.study.records import TrialRecords
 from lavqa_sumo.sweep import main
 
-SMALL = ["--scenario", "right_turn", "--latency-ms", "300", "--methods", "proceed", "baseline", "--seed", "21",
-         "--no-figures", "--quiet"]
+SMALL = [
+    "--scenario",
+    "right_turn",
+    "--latency-ms",
+    "300",
+    "--methods",
+    "proceed",
+    "baseline",
+    "--seed",
+    "21",
+    "--no-figures",
+    "--quiet",
+]
 
 
 def test_a_dying_worker_costs_only_its_item_and_is_replaced():
@@ -58,8 +69,18 @@ def test_a_crashed_trial_is_recorded_and_the_sweep_goes_on(tmp_path, capsys, mon
 
 
 def _sweep_cmd(out, trials, workers=2):
-    return [sys.executable, "-m", "lavqa_sumo.sweep", *SMALL, "--trials", str(trials), "--workers", str(workers),
-            "--out", str(out)]
+    return [
+        sys.executable,
+        "-m",
+        "lavqa_sumo.sweep",
+        *SMALL,
+        "--trials",
+        str(trials),
+        "--workers",
+        str(workers),
+        "--out",
+        str(out),
+    ]
 
 
 def _wait_for_records(out, n, proc, timeout_s=120):
@@ -88,8 +109,9 @@ def _same_results(a, b):
 def test_kill_9_twice_and_resume_ends_identical(uninterrupted, tmp_path):
     out = tmp_path / "out"
     for stop_at in (5, 14):
-        proc = subprocess.Popen(_sweep_cmd(out, 12), start_new_session=True, stdout=subprocess.DEVNULL,
-                                stderr=subprocess.DEVNULL)
+        proc = subprocess.Popen(
+            _sweep_cmd(out, 12), start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+        )
         _wait_for_records(out, stop_at, proc)
         os.killpg(proc.pid, signal.SIGKILL)  # the sweep and its workers, at once
         proc.wait()
@@ -107,8 +129,9 @@ def test_kill_9_twice_and_resume_ends_identical(uninterrupted, tmp_path):
 
 def test_ctrl_c_keeps_what_is_done_and_says_how_to_resume(uninterrupted, tmp_path):
     out = tmp_path / "out"
-    proc = subprocess.Popen(_sweep_cmd(out, 12), start_new_session=True, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        _sweep_cmd(out, 12), start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True
+    )
     _wait_for_records(out, 6, proc)
     os.killpg(proc.pid, signal.SIGINT)  # what a terminal's Ctrl-C does: the whole process group
     _, err = proc.communicate(timeout=120)
@@ -146,13 +169,28 @@ def test_dask_local_cluster_gives_the_process_pool_numbers(uninterrupted, tmp_pa
 
 
 def test_dask_scheduler_flag_rejects_a_contradiction(tmp_path, capsys):
-    assert main([*SMALL, "--trials", "1", "--dask-scheduler", "tcp://127.0.0.1:1", "--executor", "processes",
-                 "--out", str(tmp_path / "o")]) == 2
+    assert (
+        main(
+            [
+                *SMALL,
+                "--trials",
+                "1",
+                "--dask-scheduler",
+                "tcp://127.0.0.1:1",
+                "--executor",
+                "processes",
+                "--out",
+                str(tmp_path / "o"),
+            ]
+        )
+        == 2
+    )
     assert "--dask-scheduler" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
 
 
 # --- every input is checked before any simulation starts: one line, exit 2, nothing written -------------
+
 
 @pytest.fixture
 def own(scenario_dir):
@@ -162,8 +200,24 @@ def own(scenario_dir):
 
 def _bad_run(own, capsys, *extra):
     out = own / "out"
-    rc = main(["--scenario", str(own / "s.toml"), "--latency-ms", "300", "--trials", "1", "--methods", "proceed",
-               "--workers", "1", "--out", str(out), "--quiet", *extra])
+    rc = main(
+        [
+            "--scenario",
+            str(own / "s.toml"),
+            "--latency-ms",
+            "300",
+            "--trials",
+            "1",
+            "--methods",
+            "proceed",
+            "--workers",
+            "1",
+            "--out",
+            str(out),
+            "--quiet",
+            *extra,
+        ]
+    )
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 2 and len(err) == 1, err
     assert not out.exists()  # nothing started, nothing written
@@ -184,17 +238,23 @@ def test_a_truncated_network_that_sumo_refuses_is_caught_up_front(own, capsys):
 
 def test_a_route_file_with_an_edge_not_in_the_network(own, capsys):
     rou = own / "merge.rou.xml"
-    rou.write_text(rou.read_text().replace('<route id="obstacle" edges="EW"/>',
-                                           '<route id="obstacle" edges="EW"/>\n    <route id="spare" edges="XY"/>'))
+    rou.write_text(
+        rou.read_text().replace(
+            '<route id="obstacle" edges="EW"/>', '<route id="obstacle" edges="EW"/>\n    <route id="spare" edges="XY"/>'
+        )
+    )
     msg = _bad_run(own, capsys)
     assert "merge.rou.xml: route 'spare': edge 'XY' is not in network merge.net.xml" in msg
 
 
-@pytest.mark.parametrize("old, new, expected", [
-    ("[maneuver]", "[maneuver]\nspeed = 3", "maneuver.speed: unknown key"),
-    ('name = "my_merge"\n', "", "name: required key is missing"),
-    ("speed_mps = [11.0, 15.0]", "speed_mps = [11.0, -15.0]", "obstacle.speed_mps"),
-])
+@pytest.mark.parametrize(
+    "old, new, expected",
+    [
+        ("[maneuver]", "[maneuver]\nspeed = 3", "maneuver.speed: unknown key"),
+        ('name = "my_merge"\n', "", "name: required key is missing"),
+        ("speed_mps = [11.0, 15.0]", "speed_mps = [11.0, -15.0]", "obstacle.speed_mps"),
+    ],
+)
 def test_a_scenario_file_with_a_bad_key_or_value(own, capsys, old, new, expected):
     (own / "s.toml").write_text(MERGE_SCENARIO.replace(old, new))
     msg = _bad_run(own, capsys)
@@ -218,16 +278,30 @@ def test_an_empty_latency_grid(own, capsys):
 def test_an_existing_dask_scheduler_one_thread_per_worker(uninterrupted, tmp_path, capsys):
     from distributed import LocalCluster
 
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
-                      silence_logs=40) as cluster:
+    with LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=40
+    ) as cluster:
         out = tmp_path / "cluster"
         assert main([*SMALL, "--trials", "12", "--dask-scheduler", cluster.scheduler_address, "--out", str(out)]) == 0
         _same_results(uninterrupted, out)
-    with LocalCluster(n_workers=1, threads_per_worker=2, processes=True, dashboard_address=None,
-                      silence_logs=40) as cluster:
+    with LocalCluster(
+        n_workers=1, threads_per_worker=2, processes=True, dashboard_address=None, silence_logs=40
+    ) as cluster:
         capsys.readouterr()
-        assert main([*SMALL, "--trials", "1", "--dask-scheduler", cluster.scheduler_address,
-                     "--out", str(tmp_path / "threaded")]) == 2
+        assert (
+            main(
+                [
+                    *SMALL,
+                    "--trials",
+                    "1",
+                    "--dask-scheduler",
+                    cluster.scheduler_address,
+                    "--out",
+                    str(tmp_path / "threaded"),
+                ]
+            )
+            == 2
+        )
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and "--nthreads 1" in err[0]
 
@@ -242,14 +316,28 @@ def test_a_sumo_exception_comes_back_as_an_error_record_with_sumos_message(scena
     rou.write_text(rou.read_text().replace('edges="EW"', 'edges="EW QQ"'))
     got = []
     run_isolated([Task(sc, "proceed", 300.0, 0, 7, True, 0.01)], run_task, lambda i, r, e: got.append((r, e)))
-    (rows, error), = got
+    ((rows, error),) = got
     assert error is None and len(rows) == 1  # a plain record crossed the process boundary, not libsumo's exception
     assert rows[0]["error"].startswith("SimulationError: SUMO: The edge 'QQ' within the route 'obstacle' is not known")
 
 
 def test_an_edited_input_file_counts_as_another_configuration(own, capsys):
-    args = ["--scenario", str(own / "s.toml"), "--latency-ms", "300", "--trials", "1", "--methods", "proceed",
-            "--workers", "1", "--out", str(own / "out"), "--quiet", "--no-figures"]
+    args = [
+        "--scenario",
+        str(own / "s.toml"),
+        "--latency-ms",
+        "300",
+        "--trials",
+        "1",
+        "--methods",
+        "proceed",
+        "--workers",
+        "1",
+        "--out",
+        str(own / "out"),
+        "--quiet",
+        "--no-figures",
+    ]
     assert main(args) == 0
     with open(own / "merge.rou.xml", "a") as f:
         f.write("<!-- edited -->\n")

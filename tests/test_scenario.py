@@ -1,9 +1,9 @@
 """Scenario files: the built-ins load, and every kind of bad input is one clear InputError."""
 
 import pytest
+from conftest import MERGE_SCENARIO
 
 from lavqa_sumo.core.config import InputError
-from conftest import MERGE_SCENARIO
 from lavqa_sumo.scenario.load import BUILTIN_SCENARIOS, load_scenario
 
 MERGE = MERGE_SCENARIO
@@ -31,28 +31,46 @@ def test_user_file_with_relative_paths(scenario_dir):
     assert sc.spec.obstacle.depart_time_s.low == 0.0  # default kept
 
 
-@pytest.mark.parametrize("change, expected", [
-    (("[ego]", "[ego]\ncolour = 'red'"), "ego.colour: unknown key"),
-    (("name = \"my_merge\"", "name = \"my_merge\"\nlatency = 3"), "latency: unknown key"),
-    (("depart_speed_mps = [16.0, 16.67]", "depart_speed_mps = [16.67, 12.0]"), "ego.depart_speed_mps: low 16.67 > high 12.0"),
-    (("depart_speed_mps = [16.0, 16.67]", "depart_speed_mps = 'fast'"), "ego.depart_speed_mps: expected [low, high] or a number"),
-    (("depart_speed_mps = [16.0, 16.67]", "depart_speed_mps = [16.0, 40.0]"), "ego.depart_speed_mps: 40.0 is above the speed limit"),
-    (("speed_mps = [11.0, 15.0]", "speed_mps = [-1.0, 15.0]"), "obstacle.speed_mps: must be > 0"),
-    (("depart_pos_m = [95.0, 155.0]", "depart_pos_m = [95.0, 455.0]"), "obstacle.depart_pos_m: 455.0 is beyond the end of edge 'EW'"),
-    (("kind = \"lane_change\"", "kind = \"u_turn\""), "maneuver.kind: must be one of lane_change, turn"),
-    (("pos_m = 100.0", "pos_m = 900.0"), "maneuver.pos_m: 900.0 is beyond the end of edge 'WE'"),
-    (("edge = \"WE\"", "edge = \"EW\""), "maneuver.edge: 'EW' is not on the ego's route"),
-    (("[ego]", "[ego]\ntype = 'truck'"), "ego.type: vType 'truck' not in merge.rou.xml"),
-    (("[ego]", "[ego]\nroute = 'nowhere'"), "ego.route: route 'nowhere' not in merge.rou.xml"),
-    (("[ego]", "[ego]\nedges = ['WE', 'XX']"), "ego: edge 'XX' is not in network merge.net.xml"),
-    (("[ego]", "[ego]\nedges = ['WE', 'EW']"), "ego: edge 'EW' does not follow 'WE'"),
-    (("network = \"merge.net.xml\"", "network = \"missing.net.xml\""), "network: file not found"),
-    (("name = \"my_merge\"\n", ""), "name: required key is missing"),
-    (("[maneuver]", "[maneuver]\nduration_s = 0"), "maneuver.duration_s: must be in (0, 30]"),
-    (("[maneuver]", "[perception]\nposition_sd_m = -1.0\n[maneuver]"), "perception.position_sd_m: must be in (0, 10]"),
-    (("[maneuver]", "[tracking]\nyaw_accel_sd = 1.0\n[maneuver]"), "tracking.yaw_accel_sd: unknown key"),
-    (("[maneuver]", "[prediction]\nlookahead_s = 0\n[maneuver]"), "prediction.lookahead_s: must be in (0, 30]"),
-])
+@pytest.mark.parametrize(
+    "change, expected",
+    [
+        (("[ego]", "[ego]\ncolour = 'red'"), "ego.colour: unknown key"),
+        (('name = "my_merge"', 'name = "my_merge"\nlatency = 3'), "latency: unknown key"),
+        (
+            ("depart_speed_mps = [16.0, 16.67]", "depart_speed_mps = [16.67, 12.0]"),
+            "ego.depart_speed_mps: low 16.67 > high 12.0",
+        ),
+        (
+            ("depart_speed_mps = [16.0, 16.67]", "depart_speed_mps = 'fast'"),
+            "ego.depart_speed_mps: expected [low, high] or a number",
+        ),
+        (
+            ("depart_speed_mps = [16.0, 16.67]", "depart_speed_mps = [16.0, 40.0]"),
+            "ego.depart_speed_mps: 40.0 is above the speed limit",
+        ),
+        (("speed_mps = [11.0, 15.0]", "speed_mps = [-1.0, 15.0]"), "obstacle.speed_mps: must be > 0"),
+        (
+            ("depart_pos_m = [95.0, 155.0]", "depart_pos_m = [95.0, 455.0]"),
+            "obstacle.depart_pos_m: 455.0 is beyond the end of edge 'EW'",
+        ),
+        (('kind = "lane_change"', 'kind = "u_turn"'), "maneuver.kind: must be one of lane_change, turn"),
+        (("pos_m = 100.0", "pos_m = 900.0"), "maneuver.pos_m: 900.0 is beyond the end of edge 'WE'"),
+        (('edge = "WE"', 'edge = "EW"'), "maneuver.edge: 'EW' is not on the ego's route"),
+        (("[ego]", "[ego]\ntype = 'truck'"), "ego.type: vType 'truck' not in merge.rou.xml"),
+        (("[ego]", "[ego]\nroute = 'nowhere'"), "ego.route: route 'nowhere' not in merge.rou.xml"),
+        (("[ego]", "[ego]\nedges = ['WE', 'XX']"), "ego: edge 'XX' is not in network merge.net.xml"),
+        (("[ego]", "[ego]\nedges = ['WE', 'EW']"), "ego: edge 'EW' does not follow 'WE'"),
+        (('network = "merge.net.xml"', 'network = "missing.net.xml"'), "network: file not found"),
+        (('name = "my_merge"\n', ""), "name: required key is missing"),
+        (("[maneuver]", "[maneuver]\nduration_s = 0"), "maneuver.duration_s: must be in (0, 30]"),
+        (
+            ("[maneuver]", "[perception]\nposition_sd_m = -1.0\n[maneuver]"),
+            "perception.position_sd_m: must be in (0, 10]",
+        ),
+        (("[maneuver]", "[tracking]\nyaw_accel_sd = 1.0\n[maneuver]"), "tracking.yaw_accel_sd: unknown key"),
+        (("[maneuver]", "[prediction]\nlookahead_s = 0\n[maneuver]"), "prediction.lookahead_s: must be in (0, 30]"),
+    ],
+)
 def test_bad_scenario_is_one_clear_line(scenario_dir, change, expected):
     old, new = change
     assert old in MERGE

@@ -13,10 +13,28 @@ def tracked(simulator, scenarios):
     out = {}
     for name in ("merge", "left_turn"):
         sc = scenarios[name]
-        i = next(i for i in range(20) if run_trial(simulator, sc, TrialConfig(method="proceed", latency_ms=0, trial=i,
-                                                  seed=trial_seed(5, name, i))).row["collided"])
-        out[name] = (i, run_trial(simulator, sc, TrialConfig(method="proceed", latency_ms=0, trial=i, seed=trial_seed(5, name, i),
-                                  risk_taus_s=TAUS, risk_every_steps=5)))
+        i = next(
+            i
+            for i in range(20)
+            if run_trial(
+                simulator, sc, TrialConfig(method="proceed", latency_ms=0, trial=i, seed=trial_seed(5, name, i))
+            ).row["collided"]
+        )
+        out[name] = (
+            i,
+            run_trial(
+                simulator,
+                sc,
+                TrialConfig(
+                    method="proceed",
+                    latency_ms=0,
+                    trial=i,
+                    seed=trial_seed(5, name, i),
+                    risk_taus_s=TAUS,
+                    risk_every_steps=5,
+                ),
+            ),
+        )
     return out
 
 
@@ -48,11 +66,24 @@ def test_a_longer_latency_sees_the_danger_earlier(tracked, name):
 
 def test_tracking_does_not_change_the_trial(simulator, scenarios, tracked):
     i, r = tracked["left_turn"]
-    plain = run_trial(simulator, scenarios["left_turn"], TrialConfig(method="proceed", latency_ms=0, trial=i,
-                      seed=trial_seed(5, "left_turn", i)))
+    plain = run_trial(
+        simulator,
+        scenarios["left_turn"],
+        TrialConfig(method="proceed", latency_ms=0, trial=i, seed=trial_seed(5, "left_turn", i)),
+    )
     assert plain.row == r.row
-    again = run_trial(simulator, scenarios["left_turn"], TrialConfig(method="proceed", latency_ms=0, trial=i,
-                      seed=trial_seed(5, "left_turn", i), risk_taus_s=TAUS, risk_every_steps=5))
+    again = run_trial(
+        simulator,
+        scenarios["left_turn"],
+        TrialConfig(
+            method="proceed",
+            latency_ms=0,
+            trial=i,
+            seed=trial_seed(5, "left_turn", i),
+            risk_taus_s=TAUS,
+            risk_every_steps=5,
+        ),
+    )
     assert np.array_equal(again.licp, r.licp, equal_nan=True)  # seeded perception: reproducible
 
 
@@ -60,8 +91,12 @@ def test_trace_command_writes_the_steps(tmp_path, capsys):
     from lavqa_sumo.trace import main
 
     out = tmp_path / "t.csv"
-    assert main(["--scenario", "left_turn", "--trial", "1", "--latency-ms", "0", "400", "--every", "10",
-                 "--out", str(out)]) == 0
+    assert (
+        main(
+            ["--scenario", "left_turn", "--trial", "1", "--latency-ms", "0", "400", "--every", "10", "--out", str(out)]
+        )
+        == 0
+    )
     import pandas as pd
 
     t = pd.read_csv(out)

@@ -3,9 +3,8 @@
 import numpy as np
 import pytest
 
-from lavqa_sumo.study import reference as reference_mod
-from lavqa_sumo.study import trial as trial_mod
 from lavqa_sumo.scenario.load import BUILTIN_SCENARIOS, draw_start_conditions
+from lavqa_sumo.study import reference as reference_mod
 from lavqa_sumo.study.trial import TrialConfig, run_trial, trial_seed
 
 N_TRIALS = 30
@@ -14,9 +13,17 @@ SEED = 7
 
 @pytest.fixture(scope="module")
 def proceed_runs(simulator, scenarios):
-    return {name: [run_trial(simulator, scenarios[name], TrialConfig(method="proceed", latency_ms=200, trial=i,
-                             seed=trial_seed(SEED, name, i))) for i in range(N_TRIALS)]
-            for name in BUILTIN_SCENARIOS}
+    return {
+        name: [
+            run_trial(
+                simulator,
+                scenarios[name],
+                TrialConfig(method="proceed", latency_ms=200, trial=i, seed=trial_seed(SEED, name, i)),
+            )
+            for i in range(N_TRIALS)
+        ]
+        for name in BUILTIN_SCENARIOS
+    }
 
 
 # final heading of the ego and where it ends up, per scenario (networks: ../networks/*.nod.xml)
@@ -47,8 +54,11 @@ def test_reference_matches_the_papers_setup(simulator, scenarios, name):
 
 @pytest.mark.parametrize("name", BUILTIN_SCENARIOS)
 def test_commanded_ego_replays_its_reference_without_the_obstacle(simulator, scenarios, name):
-    r = run_trial(simulator, scenarios[name], TrialConfig(method="proceed", latency_ms=0, trial=0,
-                  seed=trial_seed(SEED, name, 0), with_obstacle=False))
+    r = run_trial(
+        simulator,
+        scenarios[name],
+        TrialConfig(method="proceed", latency_ms=0, trial=0, seed=trial_seed(SEED, name, 0), with_obstacle=False),
+    )
     ref = r.reference
     assert r.row["completed"] and not r.row["collided"] and not r.row["sumo_collision"]
     assert len(r.ego_pose) == ref.n_steps
@@ -61,8 +71,14 @@ def test_commanded_ego_replays_its_reference_without_the_obstacle(simulator, sce
 
 @pytest.mark.parametrize("name", BUILTIN_SCENARIOS)
 def test_without_the_obstacle_nothing_collides(simulator, scenarios, name):
-    rows = [run_trial(simulator, scenarios[name], TrialConfig(method="proceed", latency_ms=0, trial=i,
-                      seed=trial_seed(SEED, name, i), with_obstacle=False)).row for i in range(10)]
+    rows = [
+        run_trial(
+            simulator,
+            scenarios[name],
+            TrialConfig(method="proceed", latency_ms=0, trial=i, seed=trial_seed(SEED, name, i), with_obstacle=False),
+        ).row
+        for i in range(10)
+    ]
     assert not any(r["collided"] for r in rows)
     assert not any(r["sumo_collision"] for r in rows)
     assert all(r["completed"] for r in rows)
@@ -114,7 +130,9 @@ def test_a_trial_is_deterministic_for_its_seed(simulator, scenarios, monkeypatch
     monkeypatch.setattr(reference_mod, "_REFERENCE_CACHE", type(reference_mod._REFERENCE_CACHE)())
     b = run_trial(simulator, sc, TrialConfig(method="proceed", latency_ms=300, trial=3, seed=seed))
     assert a.reference is not b.reference  # recorded afresh
-    assert a.row == b.row or all((a.row[k] == b.row[k]) or (a.row[k] != a.row[k] and b.row[k] != b.row[k]) for k in a.row)
+    assert a.row == b.row or all(
+        (a.row[k] == b.row[k]) or (a.row[k] != a.row[k] and b.row[k] != b.row[k]) for k in a.row
+    )
     assert np.array_equal(a.ego_pose, b.ego_pose)
     assert np.array_equal(a.obstacle_pose, b.obstacle_pose, equal_nan=True)
 

@@ -9,15 +9,44 @@ import pytest
 
 from lavqa_sumo.sweep import main
 
-TRIAL_COLUMNS = ["scenario", "method", "latency_ms", "trial", "seed", "collided", "collision_time_s",
-                 "min_distance_m", "completed", "sumo_collision"]
+TRIAL_COLUMNS = [
+    "scenario",
+    "method",
+    "latency_ms",
+    "trial",
+    "seed",
+    "collided",
+    "collision_time_s",
+    "min_distance_m",
+    "completed",
+    "sumo_collision",
+]
 SUMMARY_COLUMNS = ["scenario", "latency_ms", "method", "trials", "collisions", "collision_rate", "ci_low", "ci_high"]
 
 
 def sweep(tmp_path, *extra, name="out"):
     out = tmp_path / name
-    rc = main(["--scenario", "right_turn", "left_turn", "--latency-ms", "200", "400", "--trials", "3",
-               "--seed", "11", "--methods", "proceed", "--out", str(out), "--quiet", "--no-figures", *extra])
+    rc = main(
+        [
+            "--scenario",
+            "right_turn",
+            "left_turn",
+            "--latency-ms",
+            "200",
+            "400",
+            "--trials",
+            "3",
+            "--seed",
+            "11",
+            "--methods",
+            "proceed",
+            "--out",
+            str(out),
+            "--quiet",
+            "--no-figures",
+            *extra,
+        ]
+    )
     return rc, out
 
 
@@ -64,36 +93,64 @@ def test_a_scenario_file_of_ones_own(tmp_path, root):
     path = tmp_path / "my_road.toml"
     path.write_text(text)
     out = tmp_path / "out"
-    assert main(["--scenario", str(path), "--latency-ms", "300", "--trials", "2", "--workers", "1",
-                 "--methods", "proceed", "lavqa", "--out", str(out), "--quiet", "--no-figures"]) == 0
+    assert (
+        main(
+            [
+                "--scenario",
+                str(path),
+                "--latency-ms",
+                "300",
+                "--trials",
+                "2",
+                "--workers",
+                "1",
+                "--methods",
+                "proceed",
+                "lavqa",
+                "--out",
+                str(out),
+                "--quiet",
+                "--no-figures",
+            ]
+        )
+        == 0
+    )
     assert set(pd.read_csv(out / "trials.csv").scenario) == {"my_road"}
 
 
 def test_config_file_sets_the_sweep_and_flags_override(tmp_path, root):
     cfg = tmp_path / "study.toml"
-    cfg.write_text('[sweep]\nscenarios = ["left_turn"]\nlatency_ms = [250]\ntrials = 5\nseed = 3\n'
-                   'methods = ["baseline"]\n')
+    cfg.write_text(
+        '[sweep]\nscenarios = ["left_turn"]\nlatency_ms = [250]\ntrials = 5\nseed = 3\nmethods = ["baseline"]\n'
+    )
     out = tmp_path / "out"
-    assert main(["--config", str(cfg), "--trials", "2", "--workers", "1", "--out", str(out), "--quiet", "--no-figures"]) == 0
+    assert (
+        main(["--config", str(cfg), "--trials", "2", "--workers", "1", "--out", str(out), "--quiet", "--no-figures"])
+        == 0
+    )
     trials = pd.read_csv(out / "trials.csv")
     assert len(trials) == 2 and set(trials.latency_ms) == {250.0} and set(trials.scenario) == {"left_turn"}
 
 
 def run_cli(*args, cwd):
-    return subprocess.run([sys.executable, "-m", "lavqa_sumo.sweep", *args], capture_output=True, text=True,
-                          cwd=cwd, timeout=120)
+    return subprocess.run(
+        [sys.executable, "-m", "lavqa_sumo.sweep", *args], capture_output=True, text=True, cwd=cwd, timeout=120
+    )
 
 
-@pytest.mark.parametrize("args, expected", [
-    (["--scenario", "roundabout"], "roundabout: unknown scenario"),
-    (["--scenario", "missing.toml"], "missing.toml: scenario file not found"),
-    (["--latency-ms", "-100"], "--latency-ms: must be in [0, 60000] ms, got -100"),
-    (["--trials", "0"], "--trials: must be in [1, 1000000], got 0"),
-    (["--methods", "teleport"], "--methods: unknown method 'teleport'"),
-    (["--trials", "many"], "argument --trials: invalid int value: 'many'"),
-    (["--config", "study.toml"], "study.toml: sweep.trails: unknown key"),
-    (["--config", "nothere.toml"], "nothere.toml: file not found"),
-])
+@pytest.mark.parametrize(
+    "args, expected",
+    [
+        (["--scenario", "roundabout"], "roundabout: unknown scenario"),
+        (["--scenario", "missing.toml"], "missing.toml: scenario file not found"),
+        (["--latency-ms", "-100"], "--latency-ms: must be in [0, 60000] ms, got -100"),
+        (["--trials", "0"], "--trials: must be in [1, 1000000], got 0"),
+        (["--methods", "teleport"], "--methods: unknown method 'teleport'"),
+        (["--trials", "many"], "argument --trials: invalid int value: 'many'"),
+        (["--config", "study.toml"], "study.toml: sweep.trails: unknown key"),
+        (["--config", "nothere.toml"], "nothere.toml: file not found"),
+    ],
+)
 def test_bad_input_is_one_line_exit_2_and_nothing_is_lost(tmp_path, args, expected):
     (tmp_path / "study.toml").write_text("[sweep]\ntrails = 5\n")
     out = tmp_path / "results"
@@ -116,15 +173,45 @@ def test_the_paper_study_file_is_the_default_sweep(root):
     assert from_mapping(SweepConfig, raw["sweep"], source="paper.toml", prefix="sweep") == SweepConfig()
 
 
-OPERATOR_COLUMNS = ["questions", "first_question_s", "first_question", "answers", "executed", "rejected",
-                    "rejections", "peak_perceived_risk", "braked", "brake_time_s", "question_log",
-                    "completed", "time_to_complete_s"]
+OPERATOR_COLUMNS = [
+    "questions",
+    "first_question_s",
+    "first_question",
+    "answers",
+    "executed",
+    "rejected",
+    "rejections",
+    "peak_perceived_risk",
+    "braked",
+    "brake_time_s",
+    "question_log",
+    "completed",
+    "time_to_complete_s",
+]
 
 
 def test_the_study_writes_the_papers_tables_and_plot(tmp_path):
     out = tmp_path / "study"
-    rc = main(["--scenario", "right_turn", "--latency-ms", "200", "400", "--trials", "2", "--seed", "5",
-               "--horizon-s", "2", "--workers", "1", "--out", str(out), "--quiet"])
+    rc = main(
+        [
+            "--scenario",
+            "right_turn",
+            "--latency-ms",
+            "200",
+            "400",
+            "--trials",
+            "2",
+            "--seed",
+            "5",
+            "--horizon-s",
+            "2",
+            "--workers",
+            "1",
+            "--out",
+            str(out),
+            "--quiet",
+        ]
+    )
     assert rc == 0
     trials = pd.read_csv(out / "trials.csv", keep_default_na=False, na_values=[""])
     summary = pd.read_csv(out / "summary.csv")
@@ -154,16 +241,19 @@ def test_the_study_writes_the_papers_tables_and_plot(tmp_path):
     assert config["sweep"]["operator"]["horizon_s"] == 2.0 and config["sweep"]["operator"]["risk_threshold"] == 0.3
 
 
-@pytest.mark.parametrize("args, expected", [
-    (["--lambda", "1.5"], "--lambda: lambda must be in (0, 1), got 1.5"),
-    (["--lambda", "0"], "--lambda: lambda must be in (0, 1), got 0"),
-    (["--horizon-s", "0"], "--horizon-s: must be in [0.01, 10] s, got 0"),
-    (["--horizon-s", "nan"], "--horizon-s: must be in [0.01, 10] s, got nan"),
-    (["--latency-ms"], "argument --latency-ms: expected at least one argument"),
-    (["--methods", "baseline", "oracle"], "--methods: unknown method 'oracle'"),
-    (["--config", "op.toml"], "op.toml: sweep.operator.risk_treshold: unknown key"),
-    (["--config", "op2.toml"], "op2.toml: sweep.operator.horizon_s: must be in [0.01, 10] s, got 20"),
-])
+@pytest.mark.parametrize(
+    "args, expected",
+    [
+        (["--lambda", "1.5"], "--lambda: lambda must be in (0, 1), got 1.5"),
+        (["--lambda", "0"], "--lambda: lambda must be in (0, 1), got 0"),
+        (["--horizon-s", "0"], "--horizon-s: must be in [0.01, 10] s, got 0"),
+        (["--horizon-s", "nan"], "--horizon-s: must be in [0.01, 10] s, got nan"),
+        (["--latency-ms"], "argument --latency-ms: expected at least one argument"),
+        (["--methods", "baseline", "oracle"], "--methods: unknown method 'oracle'"),
+        (["--config", "op.toml"], "op.toml: sweep.operator.risk_treshold: unknown key"),
+        (["--config", "op2.toml"], "op2.toml: sweep.operator.horizon_s: must be in [0.01, 10] s, got 20"),
+    ],
+)
 def test_bad_operator_input_is_one_line_exit_2(tmp_path, args, expected):
     (tmp_path / "op.toml").write_text("[sweep.operator]\nrisk_treshold = 0.3\n")
     (tmp_path / "op2.toml").write_text("[sweep.operator]\nhorizon_s = 20\n")
@@ -190,9 +280,31 @@ def test_latency_free_methods_run_once_and_equal_a_run_at_each_latency(tmp_path,
     from lavqa_sumo.study.trial import TrialConfig, run_trial
 
     out = tmp_path / "free"
-    assert main(["--scenario", "right_turn", "--latency-ms", "200", "400", "--trials", "2", "--seed", "7",
-                 "--methods", *LATENCY_FREE_METHODS, "--horizon-s", "2", "--workers", "1", "--out", str(out),
-                 "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "--scenario",
+                "right_turn",
+                "--latency-ms",
+                "200",
+                "400",
+                "--trials",
+                "2",
+                "--seed",
+                "7",
+                "--methods",
+                *LATENCY_FREE_METHODS,
+                "--horizon-s",
+                "2",
+                "--workers",
+                "1",
+                "--out",
+                str(out),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     config = json.loads((out / "config.json").read_text())
     assert config["sweep"]["tasks"] == 2 * len(LATENCY_FREE_METHODS)  # one run per trial, not per latency
     trials = pd.read_csv(out / "trials.csv", keep_default_na=False, na_values=[""])
@@ -200,10 +312,20 @@ def test_latency_free_methods_run_once_and_equal_a_run_at_each_latency(tmp_path,
     from lavqa_sumo.decision.methods import OperatorSpec
 
     for _, t in trials[trials.latency_ms == 400].iterrows():
-        direct = run_trial(simulator, scenarios["right_turn"], TrialConfig(method=t.method, latency_ms=400, trial=int(t.trial),
-                           seed=int(t.seed), operator=OperatorSpec(horizon_s=2.0))).row
-        again = pd.read_csv(pd.io.common.StringIO(pd.DataFrame([direct]).to_csv(index=False)),
-                            keep_default_na=False, na_values=[""]).iloc[0]
+        direct = run_trial(
+            simulator,
+            scenarios["right_turn"],
+            TrialConfig(
+                method=t.method,
+                latency_ms=400,
+                trial=int(t.trial),
+                seed=int(t.seed),
+                operator=OperatorSpec(horizon_s=2.0),
+            ),
+        ).row
+        again = pd.read_csv(
+            pd.io.common.StringIO(pd.DataFrame([direct]).to_csv(index=False)), keep_default_na=False, na_values=[""]
+        ).iloc[0]
         assert again.equals(t[again.index]) or again.fillna(-1).equals(t[again.index].fillna(-1))
         assert (t.method != "zero_latency") or t.questions > 0
 
@@ -212,8 +334,27 @@ def test_lookahead_reads_a_sweep_and_prints_its_table(tmp_path, capsys):
     from lavqa_sumo.lookahead import main as lookahead
 
     out = tmp_path / "p"
-    assert main(["--scenario", "left_turn", "--latency-ms", "200", "--trials", "4", "--methods", "proceed",
-                 "--workers", "1", "--out", str(out), "--quiet", "--no-figures"]) == 0
+    assert (
+        main(
+            [
+                "--scenario",
+                "left_turn",
+                "--latency-ms",
+                "200",
+                "--trials",
+                "4",
+                "--methods",
+                "proceed",
+                "--workers",
+                "1",
+                "--out",
+                str(out),
+                "--quiet",
+                "--no-figures",
+            ]
+        )
+        == 0
+    )
     hits = int(pd.read_csv(out / "trials.csv").collided.sum())
     assert hits > 0
     capsys.readouterr()
@@ -226,8 +367,27 @@ def test_lookahead_reads_a_sweep_and_prints_its_table(tmp_path, capsys):
 
 def test_without_config_the_sweep_reads_the_paper_study_file(tmp_path):
     out = tmp_path / "d"
-    assert main(["--scenario", "left_turn", "--latency-ms", "200", "--trials", "1", "--methods", "proceed",
-                 "--workers", "1", "--out", str(out), "--quiet", "--no-figures"]) == 0
+    assert (
+        main(
+            [
+                "--scenario",
+                "left_turn",
+                "--latency-ms",
+                "200",
+                "--trials",
+                "1",
+                "--methods",
+                "proceed",
+                "--workers",
+                "1",
+                "--out",
+                str(out),
+                "--quiet",
+                "--no-figures",
+            ]
+        )
+        == 0
+    )
     config = json.loads((out / "config.json").read_text())
     assert config["config_file"].endswith("experiments/paper.toml")
     assert config["sweep"]["operator"] == {**config["sweep"]["operator"], "risk_threshold": 0.3, "horizon_s": 0.4}

@@ -23,8 +23,9 @@ def test_jacobian_matches_finite_differences(w):
     x = np.array([3.0, -2.0, 0.7, 12.0, w])
     F = ctrv_jacobian(x, 0.05)
     eps = 1e-4  # central differences: O(eps^2) error, and clear of rounding near w = 0
-    num = np.column_stack([(ctrv_transition(x + eps * e, 0.05) - ctrv_transition(x - eps * e, 0.05)) / (2 * eps)
-                           for e in np.eye(5)])
+    num = np.column_stack(
+        [(ctrv_transition(x + eps * e, 0.05) - ctrv_transition(x - eps * e, 0.05)) / (2 * eps) for e in np.eye(5)]
+    )
     assert np.allclose(F, num, atol=1e-5)
 
 

@@ -2,12 +2,11 @@
 
 import numpy as np
 import pytest
+from fakes import LENGTH, FakeSimulator, fake_scenario
 
 from lavqa_sumo.decision import methods
 from lavqa_sumo.ego.control import EgoPlan
 from lavqa_sumo.study.trial import TrialConfig, run_trial
-
-from fakes import LENGTH, FakeSimulator, fake_scenario
 
 
 def test_reference_is_recorded_once_and_reused():
@@ -21,8 +20,11 @@ def test_reference_is_recorded_once_and_reused():
 
 def test_no_obstacle_completes_in_the_reference_time():
     sim = FakeSimulator()
-    r = run_trial(sim, fake_scenario(name="fake_free"), TrialConfig(method="proceed", latency_ms=0, trial=0, seed=1,
-                  with_obstacle=False))
+    r = run_trial(
+        sim,
+        fake_scenario(name="fake_free"),
+        TrialConfig(method="proceed", latency_ms=0, trial=0, seed=1, with_obstacle=False),
+    )
     ref = r.reference
     # junction from front x = 100 to 110 at 10 m/s from 10 m: maneuver 9.0 s .. 10.0 s, then 2 s more
     assert ref.maneuver_start_s == pytest.approx(9.0, abs=0.011)
@@ -71,9 +73,13 @@ class _StopAtConflict(methods.Proceed):
 
 def test_a_stopping_method_avoids_the_collision_and_does_not_complete(monkeypatch):
     # a method of the test's own, added in one place: the registry
-    monkeypatch.setitem(methods.REGISTRY, "stop_at_conflict",
-                        methods.MethodInfo("stop_at_conflict", "stops 1 m before the conflict",
-                                           lambda ctx: _StopAtConflict(ctx.reference)))
+    monkeypatch.setitem(
+        methods.REGISTRY,
+        "stop_at_conflict",
+        methods.MethodInfo(
+            "stop_at_conflict", "stops 1 m before the conflict", lambda ctx: _StopAtConflict(ctx.reference)
+        ),
+    )
     sim = FakeSimulator()
     sc = fake_scenario(obstacle_edge="S", obstacle_pos=(108.0, 108.0), name="fake_stop")  # inside the junction
     hit = run_trial(sim, sc, TrialConfig(method="proceed", latency_ms=0, trial=0, seed=1))

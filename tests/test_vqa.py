@@ -5,11 +5,18 @@ import pytest
 from lavqa_sumo.decision.vqa import Answer, ParseError, check_answer, describe_vehicle, make_question, parse_answer
 
 
-@pytest.mark.parametrize("vclass, color, expected", [
-    ("passenger", "220,30,30", "red car"), ("passenger", "0,110,255", "blue car"), ("bus", "yellow", "yellow bus"),
-    ("bicycle", "0.1,0.6,0.2", "green cyclist"), ("truck", None, "truck"), ("spaceship", "white", "white vehicle"),
-    ("passenger", "not a colour", "car"),
-])
+@pytest.mark.parametrize(
+    "vclass, color, expected",
+    [
+        ("passenger", "220,30,30", "red car"),
+        ("passenger", "0,110,255", "blue car"),
+        ("bus", "yellow", "yellow bus"),
+        ("bicycle", "0.1,0.6,0.2", "green cyclist"),
+        ("truck", None, "truck"),
+        ("spaceship", "white", "white vehicle"),
+        ("passenger", "not a colour", "car"),
+    ],
+)
 def test_vehicles_are_named_from_class_and_colour(vclass, color, expected):
     assert describe_vehicle(vclass, color) == expected
 
@@ -22,10 +29,21 @@ def test_questions_follow_the_papers_table():
     assert make_question("roundabout", "red car", 4, 0).text.endswith("before the red car?")
 
 
-@pytest.mark.parametrize("text, kind", [
-    ("Proceed", "go"), ("yield", "stop"), ("  WAIT. ", "stop"), ("Yes, go ahead", "go"), ("no", "stop"),
-    ("Hold", "stop"), ("turn", "go"), ("Merge now", "go"), ("stop!", "stop"), ("don't", "stop"),
-])
+@pytest.mark.parametrize(
+    "text, kind",
+    [
+        ("Proceed", "go"),
+        ("yield", "stop"),
+        ("  WAIT. ", "stop"),
+        ("Yes, go ahead", "go"),
+        ("no", "stop"),
+        ("Hold", "stop"),
+        ("turn", "go"),
+        ("Merge now", "go"),
+        ("stop!", "stop"),
+        ("don't", "stop"),
+    ],
+)
 def test_table_words_and_synonyms_parse_case_insensitively(text, kind):
     q = make_question("merge", "red car", 7, 0)
     a = parse_answer(text, q)
@@ -38,9 +56,16 @@ def test_waypoint_answers(text):
     assert a.kind == "waypoint" and a.waypoint == (12.5, -3.0)
 
 
-@pytest.mark.parametrize("text, reason", [
-    ("", "empty"), ("   ", "empty"), ("maybe later", "not an answer"), ("go, no wait", "ambiguous"), (None, "empty"),
-])
+@pytest.mark.parametrize(
+    "text, reason",
+    [
+        ("", "empty"),
+        ("   ", "empty"),
+        ("maybe later", "not an answer"),
+        ("go, no wait", "ambiguous"),
+        (None, "empty"),
+    ],
+)
 def test_anything_else_is_a_parse_error_not_a_crash(text, reason):
     with pytest.raises(ParseError, match=reason):
         parse_answer(text, make_question("left_turn", "red car", 1, 0))

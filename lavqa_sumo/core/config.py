@@ -97,8 +97,11 @@ def _convert(tp: Any, value: Any, key: str, source: str) -> Any:
             raise InputError(f"{source}: {key}: expected [low, high] or a number, got {_describe(value)}")
         if isinstance(value, (int, float)):
             value = [value, value]
-        if not (isinstance(value, list) and len(value) == 2
-                and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
+        if not (
+            isinstance(value, list)
+            and len(value) == 2
+            and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
+        ):
             raise InputError(f"{source}: {key}: expected [low, high] or a number, got {_describe(value)}")
         try:
             return Range(float(value[0]), float(value[1]))

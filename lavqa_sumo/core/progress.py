@@ -32,8 +32,7 @@ class Progress:
         eta = elapsed / frac * (1 - frac) if self.done else float("nan")
         bar = "#" * int(frac * 30)
         eta_txt = _clock(eta) if self.done else "?"
-        return (f"{self.label} {self.done}/{self.total} [{bar:<30}] {frac:4.0%} "
-                f"elapsed {_clock(elapsed)} ETA {eta_txt}")
+        return f"{self.label} {self.done}/{self.total} [{bar:<30}] {frac:4.0%} elapsed {_clock(elapsed)} ETA {eta_txt}"
 
     def update(self, n: int = 1) -> None:
         self.done += n

@@ -27,8 +27,21 @@ from lavqa_sumo.decision.vqa import Question
 from lavqa_sumo.ego.control import EgoPlan, EgoState
 from lavqa_sumo.ego.reference import ReferenceTrajectory
 
-__all__ = ["OperatorSpec", "Scene", "DecisionMethod", "MethodContext", "MethodInfo", "REGISTRY", "register",
-           "make_method", "method_names", "operator_methods", "latency_free_methods", "Proceed", "empty_record"]
+__all__ = [
+    "OperatorSpec",
+    "Scene",
+    "DecisionMethod",
+    "MethodContext",
+    "MethodInfo",
+    "REGISTRY",
+    "register",
+    "make_method",
+    "method_names",
+    "operator_methods",
+    "latency_free_methods",
+    "Proceed",
+    "empty_record",
+]
 
 
 @dataclass(frozen=True)
@@ -56,9 +69,16 @@ class OperatorSpec:
         check(0 <= self.approach_s <= 60, "approach_s", f"must be in [0, 60] s, got {self.approach_s:g}")
         check(0 <= self.rise_threshold < 1, "rise_threshold", f"must be in [0, 1), got {self.rise_threshold:g}")
         check(0 < self.uncertainty_m <= 100, "uncertainty_m", f"must be in (0, 100] m, got {self.uncertainty_m:g}")
-        check(0.01 <= self.monitor_every_s <= 10, "monitor_every_s", f"must be in [0.01, 10] s, got {self.monitor_every_s:g}")
-        check(0.01 <= self.question_interval_s <= 10, "question_interval_s",
-              f"must be in [0.01, 10] s, got {self.question_interval_s:g}")
+        check(
+            0.01 <= self.monitor_every_s <= 10,
+            "monitor_every_s",
+            f"must be in [0.01, 10] s, got {self.monitor_every_s:g}",
+        )
+        check(
+            0.01 <= self.question_interval_s <= 10,
+            "question_interval_s",
+            f"must be in [0.01, 10] s, got {self.question_interval_s:g}",
+        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -151,22 +171,51 @@ def latency_free_methods() -> tuple[str, ...]:
     return tuple(n for n, m in REGISTRY.items() if m.latency_free)
 
 
-def make_method(name: str, *, latency_s: float, reference, rng=None, operator: OperatorSpec | None = None,
-                situation: str = "generic", vehicle: str = "vehicle", emergency_decel_mps2: float = 9.0,
-                step_s: float = 0.01, respond=None) -> DecisionMethod:
+def make_method(
+    name: str,
+    *,
+    latency_s: float,
+    reference,
+    rng=None,
+    operator: OperatorSpec | None = None,
+    situation: str = "generic",
+    vehicle: str = "vehicle",
+    emergency_decel_mps2: float = 9.0,
+    step_s: float = 0.01,
+    respond=None,
+) -> DecisionMethod:
     """A fresh policy for one trial of the registered method ``name``; ``latency_s`` is tau [s]."""
     if name not in REGISTRY:
         raise ValueError(f"unknown method {name!r} (known: {', '.join(REGISTRY)})")
-    ctx = MethodContext(float(latency_s), reference, operator or OperatorSpec(), situation, vehicle,
-                        float(emergency_decel_mps2), float(step_s), rng, respond)
+    ctx = MethodContext(
+        float(latency_s),
+        reference,
+        operator or OperatorSpec(),
+        situation,
+        vehicle,
+        float(emergency_decel_mps2),
+        float(step_s),
+        rng,
+        respond,
+    )
     return REGISTRY[name].factory(ctx)
 
 
 def empty_record() -> dict:
     """The method columns of a trial without questions."""
-    return {"questions": 0, "first_question_s": math.nan, "first_question": "", "answers": "",
-            "executed": 0, "rejected": 0, "rejections": "", "peak_perceived_risk": math.nan,
-            "braked": False, "brake_time_s": math.nan, "question_log": "[]"}
+    return {
+        "questions": 0,
+        "first_question_s": math.nan,
+        "first_question": "",
+        "answers": "",
+        "executed": 0,
+        "rejected": 0,
+        "rejections": "",
+        "peak_perceived_risk": math.nan,
+        "braked": False,
+        "brake_time_s": math.nan,
+        "question_log": "[]",
+    }
 
 
 class Proceed:
@@ -183,4 +232,3 @@ class Proceed:
 
 
 register("proceed", "no operator: always carry out the maneuver", latency_free=True)(lambda ctx: Proceed())
-

@@ -62,8 +62,9 @@ class QuestionTrigger:
         self.last_monitor_step: int | None = None
         self.last_monitor_risk = math.nan
 
-    def reason(self, step: int, ego_state: EgoState, scene: Scene, pending_obstacle: str | None,
-               current: EgoPlan) -> str:
+    def reason(
+        self, step: int, ego_state: EgoState, scene: Scene, pending_obstacle: str | None, current: EgoPlan
+    ) -> str:
         """Why to ask now about ``scene.obstacle_ids[0]`` ("" for not now). ``pending_obstacle``: the
         obstacle of the question in flight (None if none); ``current``: the plan being executed."""
         if not scene.obstacle_ids or not (self.window_start_s_m <= ego_state.s_m < self.window_end_s_m):
@@ -81,8 +82,9 @@ class QuestionTrigger:
             return "uncertainty"
         if self.last_monitor_step is None or step - self.last_monitor_step >= self.monitor_steps:
             own = float(scene.risk(0.0, current))
-            rising = own >= self.spec.rise_threshold and (math.isnan(self.last_monitor_risk)
-                                                          or own > self.last_monitor_risk)
+            rising = own >= self.spec.rise_threshold and (
+                math.isnan(self.last_monitor_risk) or own > self.last_monitor_risk
+            )
             self.last_monitor_step, self.last_monitor_risk = step, own
             if rising:
                 return "rising risk"
@@ -127,19 +129,31 @@ class AnswerExecutor:
         waypoint_s = None
         if answer.kind == "waypoint":
             waypoint_s = self._waypoint_s(answer)
-        reason = check_answer(answer, current_question_id=self.current_question_id, ego_s_m=ego_state.s_m,
-                              ego_v_mps=ego_state.v_mps, conflict_s_m=self.conflict_s_m,
-                              emergency_decel_mps2=self.emergency_decel_mps2, waypoint_s_m=waypoint_s)
-        if reason is None and answer.kind == "waypoint":
-            reason = check_answer(Answer(answer.question_id, "stop"), current_question_id=self.current_question_id,
-                                  ego_s_m=ego_state.s_m, ego_v_mps=ego_state.v_mps, conflict_s_m=waypoint_s,
-                                  emergency_decel_mps2=self.emergency_decel_mps2)
+        reason = check_answer(
+            answer,
+            current_question_id=self.current_question_id,
+            ego_s_m=ego_state.s_m,
+            ego_v_mps=ego_state.v_mps,
+            conflict_s_m=self.conflict_s_m,
+            emergency_decel_mps2=self.emergency_decel_mps2,
+            waypoint_s_m=waypoint_s,
+        )
+        if reason is None and answer.kind == "waypoint" and waypoint_s is not None:
+            reason = check_answer(
+                Answer(answer.question_id, "stop"),
+                current_question_id=self.current_question_id,
+                ego_s_m=ego_state.s_m,
+                ego_v_mps=ego_state.v_mps,
+                conflict_s_m=waypoint_s,
+                emergency_decel_mps2=self.emergency_decel_mps2,
+            )
         if reason is not None:
             return f"rejected: {reason}"
         if answer.kind == "go":
             self.current = EgoPlan.CONTINUE
         else:
             stop_s = self.conflict_s_m if answer.kind == "stop" else waypoint_s
+            assert stop_s is not None  # check_answer refuses a waypoint off the path
             if not self.current.is_stop and self.brake_step is None:
                 self.brake_step = step
             self.current = EgoPlan.stop_before(stop_s)
@@ -147,6 +161,8 @@ class AnswerExecutor:
 
     def _waypoint_s(self, answer: Answer, max_lateral_m: float = 2.0) -> float | None:
         """The waypoint's arc length along the ego's path, or ``None`` if it is off the path."""
+        if answer.waypoint is None:
+            return None
         xy = self.reference.pose[:, :2]
         d = np.hypot(xy[:, 0] - answer.waypoint[0], xy[:, 1] - answer.waypoint[1])
         i = int(np.argmin(d))
@@ -162,13 +178,21 @@ class QuestionLog:
         self.entries: list[dict] = []
         self.peak_risk = math.nan
 
-    def add(self, question: Question, trigger: str, step: int, effect_step: int, perceived_risk: float,
-            answer_text: str) -> dict:
+    def add(
+        self, question: Question, trigger: str, step: int, effect_step: int, perceived_risk: float, answer_text: str
+    ) -> dict:
         self.peak_risk = perceived_risk if math.isnan(self.peak_risk) else max(self.peak_risk, perceived_risk)
-        entry = {"id": question.question_id, "text": question.text, "options": list(question.answers),
-                 "trigger": trigger, "asked_s": round(step * self.step_s, 6),
-                 "effect_s": round(effect_step * self.step_s, 6), "perceived_risk": round(perceived_risk, 6),
-                 "answer": answer_text, "status": "pending"}
+        entry = {
+            "id": question.question_id,
+            "text": question.text,
+            "options": list(question.answers),
+            "trigger": trigger,
+            "asked_s": round(step * self.step_s, 6),
+            "effect_s": round(effect_step * self.step_s, 6),
+            "perceived_risk": round(perceived_risk, 6),
+            "answer": answer_text,
+            "status": "pending",
+        }
         self.entries.append(entry)
         return entry
 
@@ -181,11 +205,16 @@ class QuestionLog:
         if log:
             refused = [e for e in log if e["status"] != "executed" and not e["status"].startswith("pending")]
             rec.update(
-                questions=len(log), first_question_s=log[0]["asked_s"], first_question=log[0]["text"],
+                questions=len(log),
+                first_question_s=log[0]["asked_s"],
+                first_question=log[0]["text"],
                 answers=";".join(e["answer"] for e in log),
                 executed=sum(e["status"] == "executed" for e in log),
-                rejected=len(refused), rejections=";".join(f"q{e['id']} {e['status']}" for e in refused),
-                peak_perceived_risk=self.peak_risk, question_log=json.dumps(log, separators=(",", ":")))
+                rejected=len(refused),
+                rejections=";".join(f"q{e['id']} {e['status']}" for e in refused),
+                peak_perceived_risk=self.peak_risk,
+                question_log=json.dumps(log, separators=(",", ":")),
+            )
         rec["braked"] = brake_step is not None
         rec["brake_time_s"] = brake_step * step_s if brake_step is not None else math.nan
         return rec
@@ -202,9 +231,20 @@ class RemoteOperator:
 
     needs_scene = True
 
-    def __init__(self, name: str, *, latency_s: float, perceived_tau_s: float, spec: OperatorSpec,
-                 reference: ReferenceTrajectory, situation: str, vehicle: str, emergency_decel_mps2: float,
-                 step_s: float, respond: Callable[[Question, float], str] | None = None):
+    def __init__(
+        self,
+        name: str,
+        *,
+        latency_s: float,
+        perceived_tau_s: float,
+        spec: OperatorSpec,
+        reference: ReferenceTrajectory,
+        situation: str,
+        vehicle: str,
+        emergency_decel_mps2: float,
+        step_s: float,
+        respond: Callable[[Question, float], str] | None = None,
+    ):
         self.name = name
         self.spec = spec
         self.situation = situation
@@ -263,17 +303,28 @@ class RemoteOperator:
 def _operator(name: str, tau_of: Callable[[float], float], perceived_of: Callable[[float], float]):
     def factory(ctx: MethodContext) -> RemoteOperator:
         tau = tau_of(ctx.latency_s)
-        return RemoteOperator(name, latency_s=tau, perceived_tau_s=perceived_of(tau), spec=ctx.operator,
-                              reference=ctx.reference, situation=ctx.situation, vehicle=ctx.vehicle,
-                              emergency_decel_mps2=ctx.emergency_decel_mps2, step_s=ctx.step_s,
-                              respond=ctx.respond)
+        return RemoteOperator(
+            name,
+            latency_s=tau,
+            perceived_tau_s=perceived_of(tau),
+            spec=ctx.operator,
+            reference=ctx.reference,
+            situation=ctx.situation,
+            vehicle=ctx.vehicle,
+            emergency_decel_mps2=ctx.emergency_decel_mps2,
+            step_s=ctx.step_s,
+            respond=ctx.respond,
+        )
 
     return factory
 
 
 register("baseline", "operator judges the current scene, LICP(t, 0)", asks_operator=True)(
-    _operator("baseline", float, lambda tau: 0.0))
+    _operator("baseline", float, lambda tau: 0.0)
+)
 register("lavqa", "operator sees the latency-induced risk, LICP(t, tau)", asks_operator=True)(
-    _operator("lavqa", float, float))
-register("zero_latency", "operator with no delay (tau = 0): an oracle for the latency", latency_free=True,
-         asks_operator=True)(_operator("zero_latency", lambda tau: 0.0, lambda tau: 0.0))
+    _operator("lavqa", float, float)
+)
+register(
+    "zero_latency", "operator with no delay (tau = 0): an oracle for the latency", latency_free=True, asks_operator=True
+)(_operator("zero_latency", lambda tau: 0.0, lambda tau: 0.0))

@@ -22,8 +22,18 @@ from dataclasses import dataclass
 
 from lavqa_sumo.ego.control import required_deceleration
 
-__all__ = ["TEMPLATES", "GO_WORDS", "STOP_WORDS", "Question", "Answer", "ParseError", "describe_vehicle",
-           "make_question", "parse_answer", "check_answer"]
+__all__ = [
+    "TEMPLATES",
+    "GO_WORDS",
+    "STOP_WORDS",
+    "Question",
+    "Answer",
+    "ParseError",
+    "describe_vehicle",
+    "make_question",
+    "parse_answer",
+    "check_answer",
+]
 
 # situation -> (template, (answer meaning go, answer meaning stop)), after the paper's Table I
 TEMPLATES = {
@@ -36,14 +46,32 @@ GO_WORDS = frozenset({"proceed", "go", "turn", "merge", "pass", "yes", "continue
 STOP_WORDS = frozenset({"yield", "stop", "wait", "hold", "no", "brake", "halt", "unsafe", "dont", "don't"})
 
 _NAMED_COLOURS = {
-    "red": (220, 30, 30), "blue": (0, 110, 255), "green": (0, 160, 60), "yellow": (240, 220, 0),
-    "white": (245, 245, 245), "black": (20, 20, 20), "grey": (128, 128, 128), "orange": (255, 140, 0),
-    "purple": (130, 40, 160), "cyan": (0, 200, 220),
+    "red": (220, 30, 30),
+    "blue": (0, 110, 255),
+    "green": (0, 160, 60),
+    "yellow": (240, 220, 0),
+    "white": (245, 245, 245),
+    "black": (20, 20, 20),
+    "grey": (128, 128, 128),
+    "orange": (255, 140, 0),
+    "purple": (130, 40, 160),
+    "cyan": (0, 200, 220),
 }
 _VEHICLE_NOUNS = {
-    "passenger": "car", "taxi": "taxi", "private": "car", "evehicle": "car", "truck": "truck",
-    "trailer": "truck", "delivery": "van", "bus": "bus", "coach": "bus", "tram": "tram",
-    "motorcycle": "motorcycle", "moped": "moped", "bicycle": "cyclist", "pedestrian": "pedestrian",
+    "passenger": "car",
+    "taxi": "taxi",
+    "private": "car",
+    "evehicle": "car",
+    "truck": "truck",
+    "trailer": "truck",
+    "delivery": "van",
+    "bus": "bus",
+    "coach": "bus",
+    "tram": "tram",
+    "motorcycle": "motorcycle",
+    "moped": "moped",
+    "bicycle": "cyclist",
+    "pedestrian": "pedestrian",
     "emergency": "emergency vehicle",
 }
 
@@ -102,7 +130,9 @@ def make_question(situation: str, vehicle: str, question_id: int, asked_step: in
 
 
 _NUMBER = r"[-+]?(?:\d+(?:\.\d*)?|\.\d+)"
-_WAYPOINT = re.compile(rf"^\s*(?:waypoint|wp|go to|goto)?\s*[(\[]?\s*({_NUMBER})\s*[, ]\s*({_NUMBER})\s*[)\]]?\s*$", re.I)
+_WAYPOINT = re.compile(
+    rf"^\s*(?:waypoint|wp|go to|goto)?\s*[(\[]?\s*({_NUMBER})\s*[, ]\s*({_NUMBER})\s*[)\]]?\s*$", re.I
+)
 
 
 def parse_answer(text: str, question: Question) -> Answer:
@@ -127,8 +157,16 @@ def parse_answer(text: str, question: Question) -> Answer:
     raise ParseError(f"not an answer to {question.answers[0]!r}/{question.answers[1]!r}: {text!r}")
 
 
-def check_answer(answer: Answer, *, current_question_id: int, ego_s_m: float, ego_v_mps: float,
-                 conflict_s_m: float, emergency_decel_mps2: float, waypoint_s_m: float | None = None) -> str | None:
+def check_answer(
+    answer: Answer,
+    *,
+    current_question_id: int,
+    ego_s_m: float,
+    ego_v_mps: float,
+    conflict_s_m: float,
+    emergency_decel_mps2: float,
+    waypoint_s_m: float | None = None,
+) -> str | None:
     """The planner's check before executing ``answer``: ``None`` if it may run, else the reason.
 
     ``waypoint_s_m`` is the waypoint's arc length along the ego's path (for waypoint answers).

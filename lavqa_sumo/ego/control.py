@@ -15,6 +15,7 @@ So the later operator's answers map to plans: "proceed" -> CONTINUE, "yield"/"st
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 __all__ = ["EgoPlan", "EgoState", "Limits", "required_deceleration", "longitudinal_step"]
 
@@ -24,6 +25,8 @@ class EgoPlan:
     """What the ego is executing: follow the reference (``stop_s_m is None``) or stop before ``stop_s_m``."""
 
     stop_s_m: float | None = None
+    CONTINUE: ClassVar["EgoPlan"]
+    """Follow the reference (set below the class)."""
 
     @staticmethod
     def stop_before(stop_s_m: float) -> "EgoPlan":

@@ -9,8 +9,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-
 __all__ = ["ReferenceTrajectory"]
+
 
 @dataclass(frozen=True, eq=False)
 class ReferenceTrajectory:
@@ -92,7 +92,7 @@ class ReferenceTrajectory:
         i = int(np.searchsorted(s, s_m, side="right")) - 1
         if i < 0 or abs(s[i] - s_m) > tol or abs(v[i] - v_mps) > tol:
             return None
-        ahead = s[i + 1:i + 1 + n_steps]
+        ahead = s[i + 1 : i + 1 + n_steps]
         if len(ahead) < n_steps:
             extra = n_steps - len(ahead)
             ahead = np.concatenate([ahead, s[-1] + v[-1] * self.step_s * np.arange(1, extra + 1)])

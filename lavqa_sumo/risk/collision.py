@@ -71,18 +71,30 @@ def minkowski_octagon(phi, ego_size, obstacle_size):
     ego_size = np.asarray(ego_size, dtype=float)
     obstacle_size = np.asarray(obstacle_size, dtype=float)
     shape = np.broadcast_shapes(phi.shape, ego_size.shape[:-1], obstacle_size.shape[:-1])
-    vx, vy = _octagon(np.broadcast_to(phi, shape).ravel(),
-                      np.broadcast_to(ego_size[..., 0], shape).ravel(), np.broadcast_to(ego_size[..., 1], shape).ravel(),
-                      np.broadcast_to(obstacle_size[..., 0], shape).ravel(),
-                      np.broadcast_to(obstacle_size[..., 1], shape).ravel())
+    vx, vy = _octagon(
+        np.broadcast_to(phi, shape).ravel(),
+        np.broadcast_to(ego_size[..., 0], shape).ravel(),
+        np.broadcast_to(ego_size[..., 1], shape).ravel(),
+        np.broadcast_to(obstacle_size[..., 0], shape).ravel(),
+        np.broadcast_to(obstacle_size[..., 1], shape).ravel(),
+    )
     return np.stack([vx, vy], axis=-1).reshape(shape + (8, 2))
 
 
 # vertex k of the octagon is (sum of the edges before k) - (half the first four edges): coefficients of
 # the first four edges e0..e3 (the other four are their negatives)
-_VERTEX_COEF = np.array([[-0.5, -0.5, -0.5, -0.5], [0.5, -0.5, -0.5, -0.5], [0.5, 0.5, -0.5, -0.5],
-                         [0.5, 0.5, 0.5, -0.5], [0.5, 0.5, 0.5, 0.5], [-0.5, 0.5, 0.5, 0.5],
-                         [-0.5, -0.5, 0.5, 0.5], [-0.5, -0.5, -0.5, 0.5]]).T  # (4, 8)
+_VERTEX_COEF = np.array(
+    [
+        [-0.5, -0.5, -0.5, -0.5],
+        [0.5, -0.5, -0.5, -0.5],
+        [0.5, 0.5, -0.5, -0.5],
+        [0.5, 0.5, 0.5, -0.5],
+        [0.5, 0.5, 0.5, 0.5],
+        [-0.5, 0.5, 0.5, 0.5],
+        [-0.5, -0.5, 0.5, 0.5],
+        [-0.5, -0.5, -0.5, 0.5],
+    ]
+).T  # (4, 8)
 
 
 def _octagon(phi, le, we, lo, wo):
@@ -179,8 +191,9 @@ def _integrate(mu_phi, sd, scale, mx, my, kx, ky, cxx, cxy, cyy, le, we, lo, wo)
 
     The heading (relative to the ego, mean ``mu_phi``, sd ``sd``) is integrated over mean +-
     ``HEADING_SPAN_SD`` sd, cut at the kinks (multiples of pi/2), each segment between them cut into
-    equal pieces no wider than ``PIECE_WIDTH_PER_SCALE * scale`` sd, where ``scale`` is how many heading sd change the integrand by about one conditional position
-    sd; each piece gets ``NODES_PER_PIECE`` Gauss-Legendre nodes in probability space ``u = Phi(z)``.
+    equal pieces no wider than ``PIECE_WIDTH_PER_SCALE * scale`` sd, where ``scale`` is how many heading sd
+    change the integrand by about one conditional position sd; each piece gets ``NODES_PER_PIECE``
+    Gauss-Legendre nodes in probability space ``u = Phi(z)``.
     Given a node's heading offset ``d`` the centre is N((mx + kx d, my + ky d), [[cxx, cxy], [cxy,
     cyy]]) and its mass on that heading's octagon is exact.
     """
@@ -274,18 +287,21 @@ def collision_probability_batch(ego_pose, ego_size, obstacle_mean, obstacle_cov,
     mean = np.asarray(obstacle_mean, dtype=float)
     cov = np.asarray(obstacle_cov, dtype=float)
     obstacle_size = np.asarray(obstacle_size, dtype=float)
-    shape = np.broadcast_shapes(ego_pose.shape[:-1], ego_size.shape[:-1], mean.shape[:-1],
-                                cov.shape[:-2], obstacle_size.shape[:-1])
+    shape = np.broadcast_shapes(
+        ego_pose.shape[:-1], ego_size.shape[:-1], mean.shape[:-1], cov.shape[:-2], obstacle_size.shape[:-1]
+    )
     b = int(np.prod(shape))
     ep = np.broadcast_to(ego_pose, shape + (3,)).reshape(b, 3)
     es = np.broadcast_to(ego_size, shape + (2,)).reshape(b, 2)
     m = np.broadcast_to(mean, shape + (3,)).reshape(b, 3)
     c = np.broadcast_to(cov, shape + (3, 3)).reshape(b, 9)
     os_ = np.broadcast_to(obstacle_size, shape + (2,)).reshape(b, 2)
-    mx, my, rxx, rxy, ryy, gx, gy, mu_phi = _ego_frame(ep[:, 0], ep[:, 1], ep[:, 2], m[:, 0], m[:, 1], m[:, 2],
-                                                       c[:, 0], c[:, 1], c[:, 4], c[:, 2], c[:, 5], xp=np)
-    sd, scale, kx, ky, cxx, cxy, cyy = _condition(rxx, rxy, ryy, gx, gy, c[:, 8], os_[:, 0], os_[:, 1],
-                                                  np.sqrt, np.where, np.maximum, np.hypot)
+    mx, my, rxx, rxy, ryy, gx, gy, mu_phi = _ego_frame(
+        ep[:, 0], ep[:, 1], ep[:, 2], m[:, 0], m[:, 1], m[:, 2], c[:, 0], c[:, 1], c[:, 4], c[:, 2], c[:, 5], xp=np
+    )
+    sd, scale, kx, ky, cxx, cxy, cyy = _condition(
+        rxx, rxy, ryy, gx, gy, c[:, 8], os_[:, 0], os_[:, 1], np.sqrt, np.where, np.maximum, np.hypot
+    )
     # An overlap needs the centres within the sum of the half-diagonals R; if the mean is farther than
     # R + 9 sd (the largest position sd), P <= Phi(-9) < 1e-18 and the element is skipped as 0.
     reach = 0.5 * (np.hypot(es[:, 0], es[:, 1]) + np.hypot(os_[:, 0], os_[:, 1]))
@@ -295,8 +311,22 @@ def collision_probability_batch(ego_pose, ego_size, obstacle_mean, obstacle_cov,
     p = np.zeros(b)
     if active.any():
         a = np.flatnonzero(active)
-        p[a] = _integrate(mu_phi[a], sd[a], scale[a], mx[a], my[a], kx[a], ky[a], cxx[a], cxy[a], cyy[a],
-                          es[a, 0], es[a, 1], os_[a, 0], os_[a, 1])
+        p[a] = _integrate(
+            mu_phi[a],
+            sd[a],
+            scale[a],
+            mx[a],
+            my[a],
+            kx[a],
+            ky[a],
+            cxx[a],
+            cxy[a],
+            cyy[a],
+            es[a, 0],
+            es[a, 1],
+            os_[a, 0],
+            os_[a, 1],
+        )
     return p.reshape(shape)
 
 
@@ -331,8 +361,9 @@ def mixture_collision_probability(ego_pose, ego_size, weights, means, covs, obst
     (...).
     """
     weights = np.asarray(weights, dtype=float)
-    p = collision_probability_batch(np.asarray(ego_pose)[None], np.asarray(ego_size), means, covs,
-                                    np.asarray(obstacle_size))
+    p = collision_probability_batch(
+        np.asarray(ego_pose)[None], np.asarray(ego_size), means, covs, np.asarray(obstacle_size)
+    )
     return np.tensordot(weights, p, axes=(0, 0))
 
 

@@ -71,12 +71,25 @@ import numpy as np
 from scipy.special import ndtr, ndtri
 
 from lavqa_sumo.core.config import check
+from lavqa_sumo.risk.collision import (
+    _condition,
+    _ego_frame,
+    _octagon,
+    _whitened_mass,
+    collision_probability_batch,
+    combine_obstacles,
+)
 from lavqa_sumo.risk.prediction import PredictionSpec, predict_mixture
-from lavqa_sumo.risk.collision import (_condition, _ego_frame, _octagon, _whitened_mass, collision_probability_batch,
-                                       combine_obstacles)
 
-__all__ = ["GridSpec", "EgoPoses", "LICOM", "lane_poses", "latency_induced_collision_map",
-           "HEADING_STEP_DEG", "TOLERANCE"]
+__all__ = [
+    "GridSpec",
+    "EgoPoses",
+    "LICOM",
+    "lane_poses",
+    "latency_induced_collision_map",
+    "HEADING_STEP_DEG",
+    "TOLERANCE",
+]
 
 HEADING_STEP_DEG = 5.0
 """Ego headings of a cell are rounded to multiples of this [deg]."""
@@ -188,12 +201,18 @@ def lane_poses(lanes, grid: GridSpec, heading_step_deg: float = HEADING_STEP_DEG
             continue
         u = d / length[:, None]
         bins = np.mod(np.round(np.degrees(np.arctan2(u[:, 1], u[:, 0])) / heading_step_deg), n_bins).astype(np.int64)
-        across = (np.arange(max(1, int(math.ceil(width_m / step)))) + 0.5) * (width_m / max(1, int(math.ceil(width_m / step)))) - 0.5 * width_m
+        across = (np.arange(max(1, int(math.ceil(width_m / step)))) + 0.5) * (
+            width_m / max(1, int(math.ceil(width_m / step)))
+        ) - 0.5 * width_m
         b = a + d
         pad = 0.5 * width_m + grid.cell_m
         x_hi, y_hi = grid.x_min_m + grid.nx * grid.cell_m, grid.y_min_m + grid.ny * grid.cell_m
-        near = ((np.maximum(a[:, 0], b[:, 0]) >= grid.x_min_m - pad) & (np.minimum(a[:, 0], b[:, 0]) <= x_hi + pad)
-                & (np.maximum(a[:, 1], b[:, 1]) >= grid.y_min_m - pad) & (np.minimum(a[:, 1], b[:, 1]) <= y_hi + pad))
+        near = (
+            (np.maximum(a[:, 0], b[:, 0]) >= grid.x_min_m - pad)
+            & (np.minimum(a[:, 0], b[:, 0]) <= x_hi + pad)
+            & (np.maximum(a[:, 1], b[:, 1]) >= grid.y_min_m - pad)
+            & (np.minimum(a[:, 1], b[:, 1]) <= y_hi + pad)
+        )
         for i in np.flatnonzero(near):  # segments away from the grid cannot cover its cells
             along = np.arange(0.0, length[i] + 1e-9, step)
             px = a[i, 0] + along[:, None] * u[i, 0] - across[None, :] * u[i, 1]
@@ -222,8 +241,7 @@ def _parallel_mass(vx, vy, mx, my, rxx, rxy, ryy):
         _POOL = ThreadPoolExecutor(workers, thread_name_prefix="licom")
     bounds = np.linspace(0, n, workers + 1).astype(int)
     parts = [slice(a, b) for a, b in zip(bounds[:-1], bounds[1:])]
-    out = _POOL.map(lambda s: _whitened_mass(vx[s], vy[s], mx[s], my[s], rxx[s], rxy[s], ryy[s], True, _H_RANGE),
-                    parts)
+    out = _POOL.map(lambda s: _whitened_mass(vx[s], vy[s], mx[s], my[s], rxx[s], rxy[s], ryy[s], True, _H_RANGE), parts)
     return np.concatenate(list(out))
 
 
@@ -299,17 +317,38 @@ def _mode_probability_fast(px, py, ph, mean, cov, weight, ego_size, obstacle_siz
     vx, vy = _octagon(phi, le * ones, we * ones, lo * ones, wo * ones)
     # the obstacle's Gaussian in each pose's ego frame, its position conditioned on the node's heading
     # (risk.py's own steps, so a position-heading covariance is treated as in the exact evaluation)
-    mx, my, rxx, rxy, ryy, gx, gy, _ = _ego_frame(px[act][rows], py[act][rows], ph[act][rows], mean[0], mean[1],
-                                                  mean[2], cov[0, 0], cov[0, 1], cov[1, 1], cov[0, 2], cov[1, 2], xp=np)
-    _, _, kx, ky, cxx, cxy, cyy = _condition(rxx, rxy, ryy, gx, gy, float(cov[2, 2]), lo, wo, np.sqrt, np.where,
-                                             np.maximum, np.hypot)
+    mx, my, rxx, rxy, ryy, gx, gy, _ = _ego_frame(
+        px[act][rows],
+        py[act][rows],
+        ph[act][rows],
+        mean[0],
+        mean[1],
+        mean[2],
+        cov[0, 0],
+        cov[0, 1],
+        cov[1, 1],
+        cov[0, 2],
+        cov[1, 2],
+        xp=np,
+    )
+    _, _, kx, ky, cxx, cxy, cyy = _condition(
+        rxx, rxy, ryy, gx, gy, float(cov[2, 2]), lo, wo, np.sqrt, np.where, np.maximum, np.hypot
+    )
     mass = _parallel_mass(vx, vy, mx + kx * off, my + ky * off, cxx, cxy, cyy)
     p[near[act]] = np.clip(np.bincount(rows, weights=w * mass, minlength=act.size), 0.0, 1.0)
     return p
 
 
-def _pose_probabilities(poses: EgoPoses, ego_size, obstacles, tau_s: float, prediction: PredictionSpec,
-                        exact: bool, tolerance: float, density_threshold):
+def _pose_probabilities(
+    poses: EgoPoses,
+    ego_size,
+    obstacles,
+    tau_s: float,
+    prediction: PredictionSpec,
+    exact: bool,
+    tolerance: float,
+    density_threshold,
+):
     px, py, ph = poses.x_m, poses.y_m, poses.heading_rad
 
     def per_obstacle(o):
@@ -320,8 +359,11 @@ def _pose_probabilities(poses: EgoPoses, ego_size, obstacles, tau_s: float, pred
             p = mix.weights @ collision_probability_batch(ep[None], ego_size, means[:, None], covs[:, None], o.size)
         else:
             j_tol = tolerance / max(1, len(mix.weights))
-            p = sum(_mode_probability_fast(px, py, ph, means[j], covs[j], mix.weights[j], ego_size, o.size, j_tol)
-                    * mix.weights[j] for j in range(len(mix.weights)))
+            p = sum(
+                _mode_probability_fast(px, py, ph, means[j], covs[j], mix.weights[j], ego_size, o.size, j_tol)
+                * mix.weights[j]
+                for j in range(len(mix.weights))
+            )
         if density_threshold is not None:
             considered = np.zeros(px.shape[0], dtype=bool)
             for j in range(len(mix.weights)):
@@ -335,9 +377,17 @@ def _pose_probabilities(poses: EgoPoses, ego_size, obstacles, tau_s: float, pred
     return np.broadcast_to(combine_obstacles(per_obstacle(o) for o in obstacles), px.shape)
 
 
-def latency_induced_collision_map(obstacles, tau_s: float, poses: EgoPoses, ego_size, *,
-                                  prediction: PredictionSpec = PredictionSpec(), exact: bool = False,
-                                  tolerance: float = TOLERANCE, density_threshold: float | None = None) -> LICOM:
+def latency_induced_collision_map(
+    obstacles,
+    tau_s: float,
+    poses: EgoPoses,
+    ego_size,
+    *,
+    prediction: PredictionSpec = PredictionSpec(),
+    exact: bool = False,
+    tolerance: float = TOLERANCE,
+    density_threshold: float | None = None,
+) -> LICOM:
     """``LICOM(g; tau)`` for every cell of ``poses.grid`` (paper, Definition "LICOM").
 
     Parameters
@@ -367,8 +417,9 @@ def latency_induced_collision_map(obstacles, tau_s: float, poses: EgoPoses, ego_
     grid = poses.grid
     flat = np.full(grid.nx * grid.ny, np.nan)
     if poses.cell.size:
-        p = _pose_probabilities(poses, ego_size, obstacles, float(tau_s), prediction, exact, tolerance,
-                                density_threshold)
+        p = _pose_probabilities(
+            poses, ego_size, obstacles, float(tau_s), prediction, exact, tolerance, density_threshold
+        )
         flat[np.unique(poses.cell)] = 0.0
         np.maximum.at(flat, poses.cell, p)
     return LICOM(flat.reshape(grid.ny, grid.nx), grid.x_m, grid.y_m, float(tau_s), grid)

@@ -31,11 +31,17 @@ import numpy as np
 
 from lavqa_sumo.core.config import check
 from lavqa_sumo.ego.control import EgoPlan, EgoState, longitudinal_step
-from lavqa_sumo.risk.prediction import PredictionSpec, predict_mixture
 from lavqa_sumo.risk.collision import collision_probability_batch, combine_obstacles
+from lavqa_sumo.risk.prediction import PredictionSpec, predict_mixture
 
-__all__ = ["LICPSpec", "TrackedObstacle", "LICPResult", "ego_poses_after", "licp_from_poses",
-           "latency_induced_collision_probability"]
+__all__ = [
+    "LICPSpec",
+    "TrackedObstacle",
+    "LICPResult",
+    "ego_poses_after",
+    "licp_from_poses",
+    "latency_induced_collision_probability",
+]
 
 
 @dataclass(frozen=True)
@@ -75,8 +81,9 @@ class LICPResult:
     """(H, 3) ego poses from t_d on."""
 
 
-def ego_poses_after(reference, state: EgoState, plan: EgoPlan, limits, step_s: float, delay_steps: int,
-                    horizon_steps: int) -> np.ndarray:
+def ego_poses_after(
+    reference, state: EgoState, plan: EgoPlan, limits, step_s: float, delay_steps: int, horizon_steps: int
+) -> np.ndarray:
     """Ego poses (H, 3) at ``t_d = t + delay_steps * dt`` and the ``horizon_steps - 1`` steps after it.
 
     Up to ``t_d`` the ego executes ``plan`` (what it is doing while the answer is on its way); from
@@ -90,8 +97,10 @@ def ego_poses_after(reference, state: EgoState, plan: EgoPlan, limits, step_s: f
         if ahead is not None:  # and the recording keeps within the limits the controller applies
             speeds = np.diff(np.concatenate([[state.s_m], ahead])) / step_s
             dv = np.diff(np.concatenate([[state.v_mps], speeds]))
-            if not (np.all(dv <= limits.accel_mps2 * step_s * (1 + 1e-6) + 1e-6)
-                    and np.all(dv >= -limits.emergency_decel_mps2 * step_s * (1 + 1e-6) - 1e-6)):
+            if not (
+                np.all(dv <= limits.accel_mps2 * step_s * (1 + 1e-6) + 1e-6)
+                and np.all(dv >= -limits.emergency_decel_mps2 * step_s * (1 + 1e-6) - 1e-6)
+            ):
                 ahead = None
         if ahead is not None:
             s_list = np.concatenate([[state.s_m], ahead])[delay_steps:]
@@ -105,8 +114,14 @@ def ego_poses_after(reference, state: EgoState, plan: EgoPlan, limits, step_s: f
     return reference.poses_at(s_list)
 
 
-def licp_from_poses(ego_poses, ego_size, obstacles, t0_s: float, spec: LICPSpec = LICPSpec(),
-                    prediction: PredictionSpec = PredictionSpec()) -> LICPResult:
+def licp_from_poses(
+    ego_poses,
+    ego_size,
+    obstacles,
+    t0_s: float,
+    spec: LICPSpec = LICPSpec(),
+    prediction: PredictionSpec = PredictionSpec(),
+) -> LICPResult:
     """LICP for given ego poses at ``t0_s, t0_s + dt, ...`` after the tracker's time (``t0_s = tau``)."""
     ego_poses = np.asarray(ego_poses, dtype=float)
     h = ego_poses.shape[0]
@@ -114,6 +129,7 @@ def licp_from_poses(ego_poses, ego_size, obstacles, t0_s: float, spec: LICPSpec 
     if spec.closest_only and len(obstacles) > 1:
         d = [np.hypot(o.mean5[0] - ego_poses[0, 0], o.mean5[1] - ego_poses[0, 1]) for o in obstacles]
         obstacles = [obstacles[int(np.argmin(d))]]
+
     def per_obstacle(o):
         mix = predict_mixture(o.mean5, o.cov5, o.paths, t, prediction)
         p = collision_probability_batch(ego_poses[None], ego_size, mix.means, mix.covs, o.size)  # (J, H)
@@ -123,9 +139,17 @@ def licp_from_poses(ego_poses, ego_size, obstacles, t0_s: float, spec: LICPSpec 
     return LICPResult(float(per_step.max()) if h else 0.0, per_step, ego_poses)
 
 
-def latency_induced_collision_probability(tau_s: float, reference, ego_state: EgoState, plan: EgoPlan, limits,
-                                          ego_size, obstacles, spec: LICPSpec = LICPSpec(),
-                                          prediction: PredictionSpec = PredictionSpec()) -> LICPResult:
+def latency_induced_collision_probability(
+    tau_s: float,
+    reference,
+    ego_state: EgoState,
+    plan: EgoPlan,
+    limits,
+    ego_size,
+    obstacles,
+    spec: LICPSpec = LICPSpec(),
+    prediction: PredictionSpec = PredictionSpec(),
+) -> LICPResult:
     """``LICP(t, tau)`` (paper, Definition "Latency-Induced Collision Probability").
 
     ``ego_state``/``plan``: the ego at time t and what it is executing; ``obstacles``: the tracker's

@@ -31,18 +31,20 @@ from lavqa_sumo.risk.collision import collision_probability_batch
 __all__ = ["ground_truth_risk", "perceived_baseline", "perceived_lavqa", "detection_times", "shift_steps"]
 
 
-def ground_truth_risk(ego_pose, ego_size, obstacle_pose, obstacle_size, position_sd_m: float,
-                      heading_sd_rad: float, horizon_steps: int) -> np.ndarray:
+def ground_truth_risk(
+    ego_pose, ego_size, obstacle_pose, obstacle_size, position_sd_m: float, heading_sd_rad: float, horizon_steps: int
+) -> np.ndarray:
     """``GT(t)`` per step (K,) from the true poses (K, 3) of a trial (obstacle NaN while absent)."""
     ego_pose = np.asarray(ego_pose, dtype=float)
     obstacle_pose = np.asarray(obstacle_pose, dtype=float)
     k = ego_pose.shape[0]
     present = ~np.isnan(obstacle_pose[:, 0])
-    cov = np.diag([position_sd_m ** 2, position_sd_m ** 2, heading_sd_rad ** 2])
+    cov = np.diag([position_sd_m**2, position_sd_m**2, heading_sd_rad**2])
     per_step = np.zeros(k)
     if present.any():
-        per_step[present] = collision_probability_batch(ego_pose[present], ego_size, obstacle_pose[present], cov,
-                                                        obstacle_size)
+        per_step[present] = collision_probability_batch(
+            ego_pose[present], ego_size, obstacle_pose[present], cov, obstacle_size
+        )
     # max over the horizon after each step (the window is cut at the end of the trial)
     gt = per_step.copy()
     for h in range(1, horizon_steps):

@@ -24,8 +24,16 @@ from filterpy.kalman import ExtendedKalmanFilter
 
 from lavqa_sumo.core.config import check
 
-__all__ = ["PerceptionSpec", "TrackingSpec", "observe", "ctrv_transition", "ctrv_jacobian",
-           "ctrv_process_noise", "CTRVTracker", "wrap_angle"]
+__all__ = [
+    "PerceptionSpec",
+    "TrackingSpec",
+    "observe",
+    "ctrv_transition",
+    "ctrv_jacobian",
+    "ctrv_process_noise",
+    "CTRVTracker",
+    "wrap_angle",
+]
 
 _EPS_YAW = 1e-6
 
@@ -68,8 +76,14 @@ def wrap_angle(a):
 def observe(x_m, y_m, heading_rad, speed_mps, spec: PerceptionSpec, rng) -> np.ndarray:
     """One noisy observation ``(x, y, heading, speed)`` of a true state; draws 4 normals from ``rng``."""
     n = rng.standard_normal(4)
-    return np.array([x_m + spec.position_sd_m * n[0], y_m + spec.position_sd_m * n[1],
-                     float(wrap_angle(heading_rad + spec.heading_sd_rad * n[2])), speed_mps + spec.speed_sd_mps * n[3]])
+    return np.array(
+        [
+            x_m + spec.position_sd_m * n[0],
+            y_m + spec.position_sd_m * n[1],
+            float(wrap_angle(heading_rad + spec.heading_sd_rad * n[2])),
+            speed_mps + spec.speed_sd_mps * n[3],
+        ]
+    )
 
 
 def ctrv_transition(x, dt_s):
@@ -77,8 +91,7 @@ def ctrv_transition(x, dt_s):
     px, py, th, v, w = x
     if abs(w) > _EPS_YAW:
         th2 = th + w * dt_s
-        return np.array([px + v / w * (np.sin(th2) - np.sin(th)), py + v / w * (np.cos(th) - np.cos(th2)),
-                         th2, v, w])
+        return np.array([px + v / w * (np.sin(th2) - np.sin(th)), py + v / w * (np.cos(th) - np.cos(th2)), th2, v, w])
     # small yaw rate: the arc to second order in w (continuous with the branch above)
     c, s, h = np.cos(th), np.sin(th), 0.5 * w * dt_s * dt_s
     return np.array([px + v * (c * dt_s - s * h), py + v * (s * dt_s + c * h), th + w * dt_s, v, w])
@@ -115,7 +128,7 @@ def ctrv_noise_gain(x, dt_s):
 def ctrv_process_noise(x, dt_s, accel_sd_mps2, yaw_accel_sd_radps2):
     """Process noise ``Q = G diag(sa^2, sw^2) G^T`` for accelerations constant over the step."""
     G = ctrv_noise_gain(x, dt_s)
-    return G @ np.diag([accel_sd_mps2 ** 2, yaw_accel_sd_radps2 ** 2]) @ G.T
+    return G @ np.diag([accel_sd_mps2**2, yaw_accel_sd_radps2**2]) @ G.T
 
 
 _H = np.hstack([np.eye(4), np.zeros((4, 1))])
@@ -136,11 +149,17 @@ class CTRVTracker(ExtendedKalmanFilter):
     def __init__(self, z0, perception: PerceptionSpec, tracking: TrackingSpec):
         super().__init__(dim_x=5, dim_z=4)
         self.tracking = tracking
-        self.R = np.diag([perception.position_sd_m ** 2, perception.position_sd_m ** 2,
-                          perception.heading_sd_rad ** 2, perception.speed_sd_mps ** 2])
+        self.R = np.diag(
+            [
+                perception.position_sd_m**2,
+                perception.position_sd_m**2,
+                perception.heading_sd_rad**2,
+                perception.speed_sd_mps**2,
+            ]
+        )
         self.x = np.array([z0[0], z0[1], z0[2], z0[3], 0.0])
-        self.P = np.diag([*np.diag(self.R), tracking.initial_yaw_rate_sd_radps ** 2])
-        self._dt = None
+        self.P = np.diag([*np.diag(self.R), tracking.initial_yaw_rate_sd_radps**2])
+        self._dt: float | None = None
 
     def predict_x(self, u=0):
         self.x = ctrv_transition(self.x, self._dt)

@@ -15,13 +15,36 @@ from pathlib import Path
 
 from lavqa_sumo.core.config import InputError, from_mapping, load_toml
 from lavqa_sumo.core.resources import BUILTIN_SCENARIOS, builtin_scenario_file
-from lavqa_sumo.scenario.schema import (EgoSpec, ManeuverSpec, ObstacleSpec, Scenario, ScenarioSpec, StartConditions,
-                                        TrialTiming, VehicleType, draw_start_conditions)
+from lavqa_sumo.scenario.schema import (
+    EgoSpec,
+    ManeuverSpec,
+    ObstacleSpec,
+    Scenario,
+    ScenarioSpec,
+    StartConditions,
+    TrialTiming,
+    VehicleType,
+    draw_start_conditions,
+)
 from lavqa_sumo.sim.network import network_topology, route_gap_m
 
-__all__ = ["BUILTIN_SCENARIOS", "MAX_ROUTE_GAP_M", "resolve_scenario", "load_scenario", "display_path",
-           "scenario_summary", "EgoSpec", "ManeuverSpec", "ObstacleSpec", "Scenario", "ScenarioSpec",
-           "StartConditions", "TrialTiming", "VehicleType", "draw_start_conditions"]
+__all__ = [
+    "BUILTIN_SCENARIOS",
+    "MAX_ROUTE_GAP_M",
+    "resolve_scenario",
+    "load_scenario",
+    "display_path",
+    "scenario_summary",
+    "EgoSpec",
+    "ManeuverSpec",
+    "ObstacleSpec",
+    "Scenario",
+    "ScenarioSpec",
+    "StartConditions",
+    "TrialTiming",
+    "VehicleType",
+    "draw_start_conditions",
+]
 
 
 def resolve_scenario(name_or_path: str) -> Path:
@@ -33,8 +56,10 @@ def resolve_scenario(name_or_path: str) -> Path:
         return path
     path = Path(name_or_path)
     if path.suffix != ".toml" and not path.exists():
-        raise InputError(f"{name_or_path}: unknown scenario (built-in: {', '.join(BUILTIN_SCENARIOS)}; "
-                         "or give the path of a scenario .toml file)")
+        raise InputError(
+            f"{name_or_path}: unknown scenario (built-in: {', '.join(BUILTIN_SCENARIOS)}; "
+            "or give the path of a scenario .toml file)"
+        )
     if not path.is_file():
         raise InputError(f"{path}: scenario file not found")
     return path
@@ -47,7 +72,9 @@ def _parse_xml(path: Path, what: str) -> ET.Element:
         return ET.parse(path).getroot()
     except ET.ParseError as exc:
         line, col = exc.position
-        raise InputError(f"{path}: line {line}, column {col}: malformed XML ({what}): {exc.msg if hasattr(exc, 'msg') else exc}") from None
+        raise InputError(
+            f"{path}: line {line}, column {col}: malformed XML ({what}): {exc.msg if hasattr(exc, 'msg') else exc}"
+        ) from None
 
 
 MAX_ROUTE_GAP_M = 30.0
@@ -72,7 +99,7 @@ def _vehicle_type(elem: ET.Element, path: Path) -> VehicleType:
     # SUMO's defaults for a passenger car
     decel = num("decel", 4.5)
     return VehicleType(
-        id=elem.get("id"),
+        id=str(elem.get("id")),
         length_m=num("length", 5.0),
         width_m=num("width", 1.8),
         accel_mps2=num("accel", 2.6),
@@ -103,21 +130,26 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     for r in root.iter("route"):
         for edge in r.get("edges", "").split():
             if edge not in lengths:
-                raise InputError(f"{routes}: route {r.get('id') or '(unnamed)'!r}: edge {edge!r} is not in network "
-                                 f"{network.name}")
+                raise InputError(
+                    f"{routes}: route {r.get('id') or '(unnamed)'!r}: edge {edge!r} is not in network {network.name}"
+                )
     vtypes = {e.get("id"): e for e in root.iter("vType")}
     route_edges = {r.get("id"): tuple(r.get("edges", "").split()) for r in root.iter("route") if r.get("id")}
 
     def resolve_vehicle(section: str, vspec) -> tuple[VehicleType, tuple[str, ...]]:
         if vspec.type not in vtypes:
-            raise InputError(f"{path}: {section}.type: vType {vspec.type!r} not in {routes.name} "
-                             f"(has: {', '.join(sorted(vtypes)) or 'none'})")
+            raise InputError(
+                f"{path}: {section}.type: vType {vspec.type!r} not in {routes.name} "
+                f"(has: {', '.join(sorted(str(v) for v in vtypes)) or 'none'})"
+            )
         vtype = _vehicle_type(vtypes[vspec.type], routes)
         if vspec.edges is None:
             route_id = vspec.route if vspec.route is not None else section
             if route_id not in route_edges:
-                raise InputError(f"{path}: {section}.route: route {route_id!r} not in {routes.name} "
-                                 f"(has: {', '.join(sorted(route_edges)) or 'none'})")
+                raise InputError(
+                    f"{path}: {section}.route: route {route_id!r} not in {routes.name} "
+                    f"(has: {', '.join(sorted(str(r) for r in route_edges)) or 'none'})"
+                )
             edges = route_edges[route_id]
         else:
             edges = vspec.edges
@@ -129,30 +161,38 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
                 raise InputError(f"{path}: {section}: edge {b!r} does not follow {a!r} in network {network.name}")
         first = lengths[edges[0]]
         if vspec.depart_pos_m.high > first:
-            raise InputError(f"{path}: {section}.depart_pos_m: {vspec.depart_pos_m.high} is beyond the end of "
-                             f"edge {edges[0]!r} ({first:.1f} m)")
-        speed_key, speed = (("depart_speed_mps", vspec.depart_speed_mps) if section == "ego"
-                            else ("speed_mps", vspec.speed_mps))
+            raise InputError(
+                f"{path}: {section}.depart_pos_m: {vspec.depart_pos_m.high} is beyond the end of "
+                f"edge {edges[0]!r} ({first:.1f} m)"
+            )
+        speed_key, speed = (
+            ("depart_speed_mps", vspec.depart_speed_mps) if section == "ego" else ("speed_mps", vspec.speed_mps)
+        )
         if speed.high > speeds[edges[0]] + 1e-9:
-            raise InputError(f"{path}: {section}.{speed_key}: {speed.high} is above the speed limit of edge "
-                             f"{edges[0]!r} ({speeds[edges[0]]:.2f} m/s), where SUMO inserts the vehicle")
+            raise InputError(
+                f"{path}: {section}.{speed_key}: {speed.high} is above the speed limit of edge "
+                f"{edges[0]!r} ({speeds[edges[0]]:.2f} m/s), where SUMO inserts the vehicle"
+            )
         return vtype, tuple(edges)
 
     ego_type, ego_edges = resolve_vehicle("ego", spec.ego)
     obstacle_type, obstacle_edges = resolve_vehicle("obstacle", spec.obstacle)
     gap = route_gap_m(topology, ego_edges, obstacle_edges)
     if gap is not None and gap > MAX_ROUTE_GAP_M:
-        raise InputError(f"{path}: obstacle: its route never comes within {MAX_ROUTE_GAP_M:g} m of the ego's "
-                         f"(closest lanes {gap:.0f} m apart): no conflict can arise")
+        raise InputError(
+            f"{path}: obstacle: its route never comes within {MAX_ROUTE_GAP_M:g} m of the ego's "
+            f"(closest lanes {gap:.0f} m apart): no conflict can arise"
+        )
     m = spec.maneuver
     if m.kind == "lane_change":
         if m.edge not in ego_edges:
             raise InputError(f"{path}: maneuver.edge: {m.edge!r} is not on the ego's route")
         if m.pos_m > lengths[m.edge]:
-            raise InputError(f"{path}: maneuver.pos_m: {m.pos_m} is beyond the end of edge {m.edge!r} "
-                             f"({lengths[m.edge]:.1f} m)")
+            raise InputError(
+                f"{path}: maneuver.pos_m: {m.pos_m} is beyond the end of edge {m.edge!r} ({lengths[m.edge]:.1f} m)"
+            )
     elif len(ego_edges) < 2:
-        raise InputError(f"{path}: maneuver.kind: \"turn\" needs an ego route through a junction (two edges or more)")
+        raise InputError(f'{path}: maneuver.kind: "turn" needs an ego route through a junction (two edges or more)')
     return Scenario(
         spec=spec,
         source=path,
@@ -177,8 +217,13 @@ def display_path(path: Path) -> str:
 def scenario_summary(scenario: Scenario) -> dict:
     """The effective scenario, as plain data for ``config.json``."""
     d = dataclasses.asdict(scenario.spec)
-    d.update(source=display_path(scenario.source), network=display_path(scenario.network),
-             routes=display_path(scenario.routes),
-             ego_edges=list(scenario.ego_edges), obstacle_edges=list(scenario.obstacle_edges),
-             ego_type=dataclasses.asdict(scenario.ego_type), obstacle_type=dataclasses.asdict(scenario.obstacle_type))
+    d.update(
+        source=display_path(scenario.source),
+        network=display_path(scenario.network),
+        routes=display_path(scenario.routes),
+        ego_edges=list(scenario.ego_edges),
+        obstacle_edges=list(scenario.obstacle_edges),
+        ego_type=dataclasses.asdict(scenario.ego_type),
+        obstacle_type=dataclasses.asdict(scenario.obstacle_type),
+    )
     return d

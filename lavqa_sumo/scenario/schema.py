@@ -13,8 +13,18 @@ from lavqa_sumo.decision.vqa import TEMPLATES
 from lavqa_sumo.risk.prediction import PredictionSpec
 from lavqa_sumo.risk.tracking import PerceptionSpec, TrackingSpec
 
-__all__ = ["MANEUVER_KINDS", "EgoSpec", "ObstacleSpec", "ManeuverSpec", "TrialTiming", "ScenarioSpec",
-           "VehicleType", "Scenario", "StartConditions", "draw_start_conditions"]
+__all__ = [
+    "MANEUVER_KINDS",
+    "EgoSpec",
+    "ObstacleSpec",
+    "ManeuverSpec",
+    "TrialTiming",
+    "ScenarioSpec",
+    "VehicleType",
+    "Scenario",
+    "StartConditions",
+    "draw_start_conditions",
+]
 
 MANEUVER_KINDS = ("lane_change", "turn")
 
@@ -100,15 +110,18 @@ class ManeuverSpec:
     def __post_init__(self):
         check(self.kind in MANEUVER_KINDS, "kind", f"must be one of {', '.join(MANEUVER_KINDS)}, got {self.kind!r}")
         if self.kind == "lane_change":
-            check(self.edge is not None, "edge", "required for kind = \"lane_change\"")
-            check(self.pos_m is not None, "pos_m", "required for kind = \"lane_change\"")
+            check(self.edge is not None, "edge", 'required for kind = "lane_change"')
+            check(self.pos_m is not None, "pos_m", 'required for kind = "lane_change"')
             check(self.pos_m is None or self.pos_m >= 0, "pos_m", "must be >= 0")
             check(self.lane_offset != 0, "lane_offset", "must not be 0")
         else:
-            check(self.edge is None and self.pos_m is None, "edge", "only for kind = \"lane_change\"")
+            check(self.edge is None and self.pos_m is None, "edge", 'only for kind = "lane_change"')
         check(0 < self.duration_s <= 30, "duration_s", "must be in (0, 30]")
-        check(self.situation == "" or self.situation in TEMPLATES, "situation",
-              f"must be one of {', '.join(TEMPLATES)} (or empty), got {self.situation!r}")
+        check(
+            self.situation == "" or self.situation in TEMPLATES,
+            "situation",
+            f"must be one of {', '.join(TEMPLATES)} (or empty), got {self.situation!r}",
+        )
         check(0 <= self.post_maneuver_s <= 60, "post_maneuver_s", "must be in [0, 60]")
 
 
@@ -140,8 +153,11 @@ class ScenarioSpec:
     prediction: PredictionSpec = PredictionSpec()
 
     def __post_init__(self):
-        check(bool(self.name) and all(c.isalnum() or c in "_-." for c in self.name), "name",
-              f"must be a non-empty word of letters, digits, '_', '-' or '.', got {self.name!r}")
+        check(
+            bool(self.name) and all(c.isalnum() or c in "_-." for c in self.name),
+            "name",
+            f"must be a non-empty word of letters, digits, '_', '-' or '.', got {self.name!r}",
+        )
 
 
 @dataclass(frozen=True)

@@ -158,5 +158,4 @@ class Simulation(Protocol):
 class Simulator(Protocol):
     """Starts trials."""
 
-    def start(self, setup: TrialSetup) -> Simulation:
-        ...
+    def start(self, setup: TrialSetup) -> Simulation: ...

@@ -29,8 +29,10 @@ def _xml_text(root) -> str:
 
 def _schema(xsd: str) -> dict:
     """The root attributes that name SUMO's schema (SUMO validates against its local copy of it)."""
-    return {"xmlns:xsi": "http://www.w3.org/2001/XMLSchema-instance",
-            "xsi:noNamespaceSchemaLocation": f"http://sumo.dlr.de/xsd/{xsd}"}
+    return {
+        "xmlns:xsi": "http://www.w3.org/2001/XMLSchema-instance",
+        "xsi:noNamespaceSchemaLocation": f"http://sumo.dlr.de/xsd/{xsd}",
+    }
 
 
 def _comment(text: str):
@@ -51,8 +53,12 @@ def licom_additional_xml(m, levels: int = 20, layer: float = 5.0, alpha: int = 1
     cmap = matplotlib.colormaps[CMAP]
     grid = m.grid
     root = ET.Element("additional", _schema("additional_file.xsd"))
-    root.append(_comment(f" LICOM for tau = {m.tau_s:g} s: {grid.nx} x {grid.ny} cells of {grid.cell_m:g} m; colour = "
-                           f"collision probability in {levels} steps (green 0 .. red 1){'; ' + note if note else ''} "))
+    root.append(
+        _comment(
+            f" LICOM for tau = {m.tau_s:g} s: {grid.nx} x {grid.ny} cells of {grid.cell_m:g} m; colour = "
+            f"collision probability in {levels} steps (green 0 .. red 1){'; ' + note if note else ''} "
+        )
+    )
     level = np.where(np.isnan(m.values), -1, np.minimum((np.nan_to_num(m.values) * levels).astype(int), levels - 1))
     n = 0
     for iy in range(grid.ny):
@@ -67,9 +73,16 @@ def licom_additional_xml(m, levels: int = 20, layer: float = 5.0, alpha: int = 1
             y0 = grid.y_min_m + iy * grid.cell_m
             y1 = y0 + grid.cell_m
             r, g, bl, _ = cmap((lv + 0.5) / levels)
-            ET.SubElement(root, "poly", id=f"licom_{n}", type="licom",
-                          color=f"{int(r * 255)},{int(g * 255)},{int(bl * 255)},{alpha}", fill="1", layer=f"{layer:g}",
-                          shape=f"{x0:.2f},{y0:.2f} {x1:.2f},{y0:.2f} {x1:.2f},{y1:.2f} {x0:.2f},{y1:.2f} {x0:.2f},{y0:.2f}")
+            ET.SubElement(
+                root,
+                "poly",
+                id=f"licom_{n}",
+                type="licom",
+                color=f"{int(r * 255)},{int(g * 255)},{int(bl * 255)},{alpha}",
+                fill="1",
+                layer=f"{layer:g}",
+                shape=f"{x0:.2f},{y0:.2f} {x1:.2f},{y0:.2f} {x1:.2f},{y1:.2f} {x0:.2f},{y1:.2f} {x0:.2f},{y0:.2f}",
+            )
             n += 1
     return _xml_text(root)
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 
-from lavqa_sumo.sim.boundary import EGO_ID, PlaceEgo, SumoCollision, TrialSetup, VehicleState, World
+from lavqa_sumo.sim.boundary import EGO_ID, PlaceEgo, TrialSetup, VehicleState, World
 
 __all__ = ["KinematicSimulator", "KinematicSimulation", "LENGTH", "WIDTH"]
 
@@ -29,8 +29,8 @@ class KinematicSimulation:
         self.k = 0
         self.ego_front = setup.ego.depart_pos_m
         self.ego_speed = setup.ego.depart_speed_mps
-        self.ego_pose_cmd = None
-        self.commands = []
+        self.ego_pose_cmd: tuple[float, float, float] | None = None
+        self.commands: list = []
         self._world = self._make_world()
 
     def _obstacle_states(self):
@@ -43,8 +43,20 @@ class KinematicSimulation:
             heading = math.pi if direction < 0 else 0.0
             x_front = o.depart_pos_m + direction * o.depart_speed_mps * t
             cx = x_front - 0.5 * LENGTH["obstacle"] * math.cos(heading)
-            out.append(VehicleState(o.vehicle_id, cx, 0.0, heading, abs(direction) * o.depart_speed_mps,
-                                    LENGTH["obstacle"], WIDTH, o.edges[0], 0.0, 0.0))
+            out.append(
+                VehicleState(
+                    o.vehicle_id,
+                    cx,
+                    0.0,
+                    heading,
+                    abs(direction) * o.depart_speed_mps,
+                    LENGTH["obstacle"],
+                    WIDTH,
+                    o.edges[0],
+                    0.0,
+                    0.0,
+                )
+            )
         return tuple(out)
 
     def _make_world(self):

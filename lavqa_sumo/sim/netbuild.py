@@ -11,8 +11,15 @@ from pathlib import Path
 
 from lavqa_sumo.core.config import InputError
 
-__all__ = ["NETCONVERT_OPTIONS", "sumo_binary", "plain_files", "netconvert_args", "build_network",
-           "normalise_net_xml", "is_current"]
+__all__ = [
+    "NETCONVERT_OPTIONS",
+    "sumo_binary",
+    "plain_files",
+    "netconvert_args",
+    "build_network",
+    "normalise_net_xml",
+    "is_current",
+]
 
 NETCONVERT_OPTIONS = ("--no-turnarounds", "true", "--offset.disable-normalization", "true")
 """Options every built-in network is built with (no U-turn connections; coordinates as in the plain XML)."""
@@ -33,8 +40,11 @@ def sumo_binary(name: str) -> str:
 
 def plain_files(network_dir: Path, name: str) -> dict[str, Path]:
     """The plain-XML inputs of network ``name`` that exist: node, edge and (optional) connection files."""
-    files = {"-n": network_dir / f"{name}.nod.xml", "-e": network_dir / f"{name}.edg.xml",
-             "-x": network_dir / f"{name}.con.xml"}
+    files = {
+        "-n": network_dir / f"{name}.nod.xml",
+        "-e": network_dir / f"{name}.edg.xml",
+        "-x": network_dir / f"{name}.con.xml",
+    }
     return {flag: p for flag, p in files.items() if p.is_file()}
 
 
@@ -58,8 +68,9 @@ def build_network(network_dir: Path, name: str, output: Path) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         for p in files.values():
             shutil.copy(p, Path(tmp) / p.name)
-        proc = subprocess.run(netconvert_args(network_dir, name, f"{name}.net.xml"), cwd=tmp,
-                              capture_output=True, text=True)
+        proc = subprocess.run(
+            netconvert_args(network_dir, name, f"{name}.net.xml"), cwd=tmp, capture_output=True, text=True
+        )
         if proc.returncode != 0:
             msg = (proc.stderr.strip().splitlines() or ["netconvert failed"])[-1]
             raise InputError(f"{network_dir / name}: netconvert: {msg}")

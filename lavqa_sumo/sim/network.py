@@ -21,8 +21,17 @@ import numpy as np
 
 from lavqa_sumo.core.config import InputError
 
-__all__ = ["Path", "RoadGraph", "NetworkTopology", "read_net", "network_topology", "route_gap_m",
-           "load_road_graph", "lane_shapes", "MIN_PATH_LENGTH_M"]
+__all__ = [
+    "Path",
+    "RoadGraph",
+    "NetworkTopology",
+    "read_net",
+    "network_topology",
+    "route_gap_m",
+    "load_road_graph",
+    "lane_shapes",
+    "MIN_PATH_LENGTH_M",
+]
 
 MIN_PATH_LENGTH_M = 200.0
 """Paths are extended along the network to at least this length [m] (then straight on)."""
@@ -128,23 +137,23 @@ def _chain_to_normal(net, conn):
 
 
 def _extend(net, lanes):
-    total = sum(l.getLength() for l in lanes)
+    total = sum(ln.getLength() for ln in lanes)
     while total < MIN_PATH_LENGTH_M:
         out = lanes[-1].getOutgoing()
         if not out:
             break
         conn = next((c for c in out if c.getDirection() == "s"), out[0])
         nxt = _chain_to_normal(net, conn)
-        if any(l in lanes for l in nxt):
+        if any(ln in lanes for ln in nxt):
             break
         lanes += nxt
-        total += sum(l.getLength() for l in nxt)
+        total += sum(ln.getLength() for ln in nxt)
     return lanes
 
 
 def _path(lanes) -> Path:
     pts = [p for lane in lanes for p in lane.getShape()]
-    return Path.from_points([l.getID() for l in lanes], pts)
+    return Path.from_points([ln.getID() for ln in lanes], pts)
 
 
 @lru_cache(maxsize=16)
@@ -156,8 +165,10 @@ def _read_net(path: str, mtime_ns: int):
     try:
         return sumolib.net.readNet(path, withInternal=True)
     except xml.sax.SAXParseException as exc:
-        raise InputError(f"{path}: line {exc.getLineNumber()}, column {exc.getColumnNumber()}: malformed XML "
-                         f"(network file): {exc.getMessage()}") from None
+        raise InputError(
+            f"{path}: line {exc.getLineNumber()}, column {exc.getColumnNumber()}: malformed XML "
+            f"(network file): {exc.getMessage()}"
+        ) from None
     except (ValueError, KeyError, TypeError, AttributeError) as exc:
         raise InputError(f"{path}: not a readable SUMO network: {type(exc).__name__}: {exc}") from None
 
@@ -191,7 +202,10 @@ def _topology(path: str, mtime_ns: int) -> NetworkTopology:
     edges = [e for e in net.getEdges(withInternal=False)]
     if not edges:
         raise InputError(f"{path}: not a SUMO network (no edges)")
-    lengths, speeds, lanes, conns = {}, {}, {}, set()
+    lengths: dict[str, float] = {}
+    speeds: dict[str, float] = {}
+    lanes: dict[str, tuple] = {}
+    conns: set[tuple[str, str]] = set()
     for e in edges:
         if not e.getLanes():
             raise InputError(f"{path}: edge {e.getID()!r} has no lanes")
@@ -227,7 +241,7 @@ def route_gap_m(topology: NetworkTopology, edges_a, edges_b) -> float | None:
 @lru_cache(maxsize=16)
 def _load(path: str, mtime_ns: int) -> RoadGraph:
     net = _read_net(path, mtime_ns)
-    lanes = [l for e in net.getEdges(withInternal=True) for l in e.getLanes()]
+    lanes = [ln for e in net.getEdges(withInternal=True) for ln in e.getLanes()]
     paths_from = {}
     for lane in lanes:
         if lane.getID().startswith(":"):
@@ -237,7 +251,7 @@ def _load(path: str, mtime_ns: int) -> RoadGraph:
             out = lane.getOutgoing()
             chains = [[lane] + _chain_to_normal(net, c) for c in out] or [[lane]]
         paths_from[lane.getID()] = tuple(_path(_extend(net, c)) for c in chains)
-    ids = tuple(l.getID() for l in lanes)
+    ids = tuple(ln.getID() for ln in lanes)
     a, d, owner = [], [], []
     for i, lane in enumerate(lanes):
         pts = np.asarray(lane.getShape(), dtype=float)
@@ -258,9 +272,12 @@ def load_road_graph(net_path) -> RoadGraph:
 @lru_cache(maxsize=16)
 def _lane_shapes(path: str, mtime_ns: int, vclass: str) -> tuple:
     net = _read_net(path, mtime_ns)
-    return tuple((np.asarray(lane.getShape(), dtype=float), float(lane.getWidth()))
-                 for edge in net.getEdges(withInternal=True) for lane in edge.getLanes()
-                 if lane.allows(vclass) and len(lane.getShape()) >= 2)
+    return tuple(
+        (np.asarray(lane.getShape(), dtype=float), float(lane.getWidth()))
+        for edge in net.getEdges(withInternal=True)
+        for lane in edge.getLanes()
+        if lane.allows(vclass) and len(lane.getShape()) >= 2
+    )
 
 
 def lane_shapes(net_path, vclass: str = "passenger") -> tuple:

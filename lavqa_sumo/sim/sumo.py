@@ -36,14 +36,22 @@ KEEP_ROUTE_EXACT = 2
 def sumo_options(step_s: float, seed: int, lane_change_duration_s: float) -> list[str]:
     """SUMO options of every trial (also written into each scenario's ``.sumocfg``)."""
     return [
-        "--step-length", f"{step_s:g}",
-        "--seed", str(int(seed)),
-        "--lanechange.duration", f"{lane_change_duration_s:g}",
-        "--collision.check-junctions", "true",
-        "--collision.action", "warn",
-        "--collision.mingap-factor", "0",
-        "--time-to-teleport", "-1",
-        "--no-step-log", "true",
+        "--step-length",
+        f"{step_s:g}",
+        "--seed",
+        str(int(seed)),
+        "--lanechange.duration",
+        f"{lane_change_duration_s:g}",
+        "--collision.check-junctions",
+        "true",
+        "--collision.action",
+        "warn",
+        "--collision.mingap-factor",
+        "0",
+        "--time-to-teleport",
+        "-1",
+        "--no-step-log",
+        "true",
     ]
 
 
@@ -71,18 +79,34 @@ class SumoSimulation:
         self._pending_obstacles = {o.vehicle_id: o for o in setup.obstacles}
         fd, self._error_log = tempfile.mkstemp(prefix="lavqa_sumo_", suffix=".log")
         os.close(fd)
-        args = ["sumo", "-n", str(setup.network), "-r", str(setup.routes),
-                *sumo_options(setup.step_s, setup.seed, setup.lane_change_duration_s),
-                "--no-warnings", "true", "--error-log", self._error_log]
+        args = [
+            "sumo",
+            "-n",
+            str(setup.network),
+            "-r",
+            str(setup.routes),
+            *sumo_options(setup.step_s, setup.seed, setup.lane_change_duration_s),
+            "--no-warnings",
+            "true",
+            "--error-log",
+            self._error_log,
+        ]
         self._guard(self._ls.start, args)
         self._running = True
         try:
             for spawn in (setup.ego, *setup.obstacles):
                 route_id = f"route_{spawn.vehicle_id}"
                 self._guard(self._ls.route.add, route_id, list(spawn.edges))
-                self._guard(self._ls.vehicle.add, spawn.vehicle_id, route_id, typeID=spawn.type_id,
-                            depart=f"{spawn.depart_time_s:.6f}", departLane="first",
-                            departPos=f"{spawn.depart_pos_m:.6f}", departSpeed=f"{spawn.depart_speed_mps:.6f}")
+                self._guard(
+                    self._ls.vehicle.add,
+                    spawn.vehicle_id,
+                    route_id,
+                    typeID=spawn.type_id,
+                    depart=f"{spawn.depart_time_s:.6f}",
+                    departLane="first",
+                    departPos=f"{spawn.depart_pos_m:.6f}",
+                    departSpeed=f"{spawn.depart_speed_mps:.6f}",
+                )
             self._world = self._advance(first=True)
             if self._world.ego is None:
                 raise SimulationError(f"ego was not inserted at {setup.ego.edges[0]} pos {setup.ego.depart_pos_m:.2f}")
@@ -95,10 +119,10 @@ class SumoSimulation:
     def _sumo_message(self) -> str:
         try:
             with open(self._error_log, encoding="utf-8", errors="replace") as fh:
-                lines = [l.strip() for l in fh if l.strip()]
+                lines = [ln.strip() for ln in fh if ln.strip()]
         except OSError:
             return ""
-        errors = [l for l in lines if l.startswith("Error")]
+        errors = [ln for ln in lines if ln.startswith("Error")]
         return (errors or lines or [""])[-1]
 
     def _guard(self, fn, *args, **kwargs):
@@ -118,8 +142,18 @@ class SumoSimulation:
         xf, yf = v.getPosition(vid)
         heading = float(compass_to_heading(v.getAngle(vid)))
         x, y = front_to_centre(xf, yf, heading, length)
-        return VehicleState(vid, float(x), float(y), heading, v.getSpeed(vid), length, width,
-                            v.getRoadID(vid), v.getLanePosition(vid), v.getDistance(vid))
+        return VehicleState(
+            vid,
+            float(x),
+            float(y),
+            heading,
+            v.getSpeed(vid),
+            length,
+            width,
+            v.getRoadID(vid),
+            v.getLanePosition(vid),
+            v.getDistance(vid),
+        )
 
     def _advance(self, first: bool = False) -> World:
         ls = self._ls
@@ -128,15 +162,18 @@ class SumoSimulation:
             self._step += 1
         for vid in ls.simulation.getDepartedIDList():
             self._sizes[vid] = (ls.vehicle.getLength(vid), ls.vehicle.getWidth(vid))
-            ls.vehicle.setSpeedMode(vid, SPEED_MODE_IGNORE_ALL if (vid != EGO_ID or not self._setup.ego_autopilot) else 31)
+            ls.vehicle.setSpeedMode(
+                vid, SPEED_MODE_IGNORE_ALL if (vid != EGO_ID or not self._setup.ego_autopilot) else 31
+            )
             ls.vehicle.setLaneChangeMode(vid, LANE_CHANGE_MODE_TRACI_ONLY)
             if vid in self._pending_obstacles:
                 ls.vehicle.setSpeed(vid, self._pending_obstacles.pop(vid).depart_speed_mps)
         ids = ls.vehicle.getIDList()
         ego = self._state(EGO_ID) if EGO_ID in ids else None
         obstacles = tuple(self._state(vid) for vid in ids if vid != EGO_ID)
-        collisions = tuple(SumoCollision(self._step, c.collider, c.victim, c.type, c.lane)
-                           for c in ls.simulation.getCollisions())
+        collisions = tuple(
+            SumoCollision(self._step, c.collider, c.victim, c.type, c.lane) for c in ls.simulation.getCollisions()
+        )
         return World(self._step, ego, obstacles, collisions)
 
     # -- the boundary ----------------------------------------------------------------------------
@@ -151,8 +188,16 @@ class SumoSimulation:
                 raise SimulationError("PlaceEgo is for a commanded ego, not the autopilot")
             length = self._sizes[EGO_ID][0]
             xf, yf = centre_to_front(command.x_m, command.y_m, command.heading_rad, length)
-            self._guard(v.moveToXY, EGO_ID, "", -1, float(xf), float(yf),
-                        float(heading_to_compass(command.heading_rad)), KEEP_ROUTE_EXACT)
+            self._guard(
+                v.moveToXY,
+                EGO_ID,
+                "",
+                -1,
+                float(xf),
+                float(yf),
+                float(heading_to_compass(command.heading_rad)),
+                KEEP_ROUTE_EXACT,
+            )
             self._guard(v.setSpeed, EGO_ID, max(0.0, float(command.speed_mps)))
         elif isinstance(command, ChangeLane):
             if not self._setup.ego_autopilot:

@@ -15,13 +15,26 @@ import numpy as np
 from lavqa_sumo.risk.licom import LICOM, GridSpec, lane_poses, latency_induced_collision_map
 from lavqa_sumo.risk.licp import LICPSpec, TrackedObstacle
 from lavqa_sumo.risk.perceived import detection_times, ground_truth_risk, perceived_baseline, perceived_lavqa
-from lavqa_sumo.sim.network import lane_shapes, load_road_graph
+from lavqa_sumo.scenario.schema import Scenario
 from lavqa_sumo.sim.boundary import STEP_S
+from lavqa_sumo.sim.network import lane_shapes, load_road_graph
 from lavqa_sumo.study.trial import TrialConfig, TrialResult, run_trial
 
-__all__ = ["LICOM_LATENCIES_S", "PERCEIVED_LATENCIES_MS", "StudyTrial", "representative_trial", "study_trial",
-           "tracked_trial", "tracked_at", "grid_for", "map_at", "moment_step", "perceived_curves",
-           "detection_table", "ego_size"]
+__all__ = [
+    "LICOM_LATENCIES_S",
+    "PERCEIVED_LATENCIES_MS",
+    "StudyTrial",
+    "representative_trial",
+    "study_trial",
+    "tracked_trial",
+    "tracked_at",
+    "grid_for",
+    "map_at",
+    "moment_step",
+    "perceived_curves",
+    "detection_table",
+    "ego_size",
+]
 
 LICOM_LATENCIES_S = (0.5, 1.0, 1.5, 2.0, 2.5)
 """The columns of the LICOM figure (the paper's)."""
@@ -29,9 +42,11 @@ PERCEIVED_LATENCIES_MS = (0, 100, 200, 300, 400)
 """The perceived-risk curves (the paper's)."""
 MOMENT_BEFORE_COLLISION_S = 3.0
 """The LICOM figure shows the scene this long before the representative trial's collision."""
+
+
 @dataclass
 class StudyTrial:
-    scenario: object
+    scenario: Scenario
     trial: int
     seed: int
     result: TrialResult
@@ -60,11 +75,15 @@ def representative_trial(trials, scenario_name: str) -> int:
     return int(g["trial"].min()) if len(g) else 0
 
 
-def tracked_trial(simulator, scenario, trial: int, seed: int, method: str = "proceed", latency_ms: float = 0.0,
-                  operator=None) -> StudyTrial:
+def tracked_trial(
+    simulator, scenario, trial: int, seed: int, method: str = "proceed", latency_ms: float = 0.0, operator=None
+) -> StudyTrial:
     """Rerun a trial with the EKF's estimate recorded every step (no LICP): enough for maps."""
-    r = run_trial(simulator, scenario, TrialConfig(method=method, latency_ms=latency_ms, trial=trial, seed=seed, track=True,
-                  operator=operator))
+    r = run_trial(
+        simulator,
+        scenario,
+        TrialConfig(method=method, latency_ms=latency_ms, trial=trial, seed=seed, track=True, operator=operator),
+    )
     return StudyTrial(scenario, trial, seed, r, (), 0)
 
 
@@ -73,8 +92,19 @@ def study_trial(simulator, scenario, trial: int, seed: int, operator) -> StudyTr
     (over the operator's horizon)."""
     h = max(1, int(round(operator.horizon_s / STEP_S)))
     taus = tuple(ms / 1000.0 for ms in PERCEIVED_LATENCIES_MS)
-    r = run_trial(simulator, scenario, TrialConfig(method="proceed", latency_ms=0.0, trial=trial, seed=seed, track=True,
-                  risk_taus_s=taus, licp_spec=LICPSpec(horizon_steps=h, step_s=STEP_S)))
+    r = run_trial(
+        simulator,
+        scenario,
+        TrialConfig(
+            method="proceed",
+            latency_ms=0.0,
+            trial=trial,
+            seed=seed,
+            track=True,
+            risk_taus_s=taus,
+            licp_spec=LICPSpec(horizon_steps=h, step_s=STEP_S),
+        ),
+    )
     return StudyTrial(scenario, trial, seed, r, taus, h)
 
 
@@ -86,8 +116,14 @@ def tracked_at(st: StudyTrial, k: int) -> list[TrackedObstacle]:
     graph = load_road_graph(st.scenario.network)
     lane = graph.match(*est[k, :3])
     ot = st.scenario.obstacle_type
-    return [TrackedObstacle(est[k].copy(), st.result.estimate_cov[k].copy(), (ot.length_m, ot.width_m),
-                            graph.paths(lane) if lane else ())]
+    return [
+        TrackedObstacle(
+            est[k].copy(),
+            st.result.series("estimate_cov")[k].copy(),
+            (ot.length_m, ot.width_m),
+            graph.paths(lane) if lane else (),
+        )
+    ]
 
 
 def ego_size(scenario):
@@ -108,25 +144,28 @@ def grid_for(st: StudyTrial, k, cell_m: float = 0.5) -> GridSpec:
     pts = pts[~np.isnan(pts[:, 0])]
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     cx, cy = 0.5 * (lo + hi)
-    nx, ny = (int(min(max(FIGURE_CELLS, math.ceil((float(span) + 2 * _FIGURE_MARGIN_M) / cell_m)), 400))
-              for span in hi - lo)
-    return GridSpec.centred(round(cx / cell_m) * cell_m, round(cy / cell_m) * cell_m, cell_m, nx + nx % 2,
-                            ny + ny % 2)
+    nx, ny = (
+        int(min(max(FIGURE_CELLS, math.ceil((float(span) + 2 * _FIGURE_MARGIN_M) / cell_m)), 400)) for span in hi - lo
+    )
+    return GridSpec.centred(round(cx / cell_m) * cell_m, round(cy / cell_m) * cell_m, cell_m, nx + nx % 2, ny + ny % 2)
 
 
 def map_at(st: StudyTrial, k: int, tau_s: float, grid: GridSpec | None = None, poses=None) -> LICOM:
     """The LICOM of step ``k`` for latency ``tau_s``."""
     grid = grid or grid_for(st, k)
     poses = poses or lane_poses(lane_shapes(st.scenario.network, st.scenario.ego_type.vclass), grid)
-    return latency_induced_collision_map(tracked_at(st, k), tau_s, poses, ego_size(st.scenario),
-                                         prediction=st.scenario.spec.prediction)
+    return latency_induced_collision_map(
+        tracked_at(st, k), tau_s, poses, ego_size(st.scenario), prediction=st.scenario.spec.prediction
+    )
 
 
 def moment_step(st: StudyTrial) -> int:
     """The step the LICOM figure shows: 3 s before the collision (or mid-trial), after the obstacle is seen."""
     k_hit = st.collision_step
-    k = (k_hit if k_hit is not None else len(st.result.ego_pose) // 2) - int(round(MOMENT_BEFORE_COLLISION_S / st.step_s))
-    seen = np.flatnonzero(~np.isnan(st.result.estimate[:, 0]))
+    k = (k_hit if k_hit is not None else len(st.result.ego_pose) // 2) - int(
+        round(MOMENT_BEFORE_COLLISION_S / st.step_s)
+    )
+    seen = np.flatnonzero(~np.isnan(st.result.series("estimate")[:, 0]))
     first = int(seen[0]) + 10 if seen.size else 0
     return int(min(max(k, first), len(st.result.ego_pose) - 1))
 
@@ -136,14 +175,22 @@ def perceived_curves(st: StudyTrial):
     r, sc = st.result, st.scenario
     p = sc.spec.perception
     ot = sc.obstacle_type
-    gt = ground_truth_risk(r.ego_pose, ego_size(sc), r.obstacle_pose, (ot.length_m, ot.width_m),
-                           p.position_sd_m, p.heading_sd_rad, st.horizon_steps)
-    now = r.licp[:, 0]
+    gt = ground_truth_risk(
+        r.ego_pose,
+        ego_size(sc),
+        r.obstacle_pose,
+        (ot.length_m, ot.width_m),
+        p.position_sd_m,
+        p.heading_sd_rad,
+        st.horizon_steps,
+    )
+    licp = r.series("licp")
+    now = licp[:, 0]
     base, lav = {}, {}
     for j, ms in enumerate(PERCEIVED_LATENCIES_MS):
         steps = int(round(ms / 1000.0 / st.step_s))
         base[ms] = perceived_baseline(now, steps)
-        lav[ms] = perceived_lavqa(r.licp[:, j], steps)
+        lav[ms] = perceived_lavqa(licp[:, j], steps)
     return np.arange(len(gt)) * st.step_s, gt, base, lav
 
 
@@ -158,13 +205,21 @@ def detection_table(studies: list[StudyTrial], rise: float, lam: float):
         for method, curves in (("baseline", base), ("lavqa", lav)):
             for ms, curve in curves.items():
                 t_rise, t_cross = detection_times(curve, st.step_s, (rise, lam), k_hit)
-                rows.append({
-                    "scenario": st.scenario.name, "trial": st.trial, "method": method, "latency_ms": float(ms),
-                    "collision_time_s": k_hit * st.step_s if k_hit is not None else math.nan,
-                    "gt_rise_s": round(gt_rise, 2), "gt_cross_s": round(gt_cross, 2), "rise_s": round(t_rise, 2),
-                    "cross_s": round(t_cross, 2),
-                    "rise_delay_s": round(t_rise - gt_rise, 2), "cross_delay_s": round(t_cross - gt_cross, 2),
-                    "missed_rise": math.isnan(t_rise), "missed_cross": math.isnan(t_cross)})
+                rows.append(
+                    {
+                        "scenario": st.scenario.name,
+                        "trial": st.trial,
+                        "method": method,
+                        "latency_ms": float(ms),
+                        "collision_time_s": k_hit * st.step_s if k_hit is not None else math.nan,
+                        "gt_rise_s": round(gt_rise, 2),
+                        "gt_cross_s": round(gt_cross, 2),
+                        "rise_s": round(t_rise, 2),
+                        "cross_s": round(t_cross, 2),
+                        "rise_delay_s": round(t_rise - gt_rise, 2),
+                        "cross_delay_s": round(t_cross - gt_cross, 2),
+                        "missed_rise": math.isnan(t_rise),
+                        "missed_cross": math.isnan(t_cross),
+                    }
+                )
     return rows
-
-

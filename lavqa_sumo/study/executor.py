@@ -28,8 +28,13 @@ from lavqa_sumo.core.config import InputError
 
 __all__ = ["run_isolated", "run_dask", "ONE_THREAD_ENV"]
 
-ONE_THREAD_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
-                  "NUMEXPR_NUM_THREADS": "1", "LAVQA_SUMO_THREADS": "1"}
+ONE_THREAD_ENV = {
+    "OMP_NUM_THREADS": "1",
+    "OPENBLAS_NUM_THREADS": "1",
+    "MKL_NUM_THREADS": "1",
+    "NUMEXPR_NUM_THREADS": "1",
+    "LAVQA_SUMO_THREADS": "1",
+}
 """Set in every worker's environment: one thread each (numeric libraries and the LICOM's pool)."""
 
 
@@ -124,6 +129,7 @@ def run_isolated(items, work, on_done, workers: int = 1) -> None:
     next_item = 0
     running = 0
     try:
+
         def assign(w: _Worker) -> None:
             nonlocal next_item, running
             if next_item < len(items):
@@ -144,8 +150,10 @@ def run_isolated(items, work, on_done, workers: int = 1) -> None:
         for w in pool:
             assign(w)
         while running:
-            ready = wait([w.conn for w in pool if w.index is not None]
-                         + [w.process.sentinel for w in pool if w.index is not None])
+            ready = wait(
+                [w.conn for w in pool if w.index is not None]
+                + [w.process.sentinel for w in pool if w.index is not None]
+            )
             for w in list(pool):
                 if w.index is None:
                     continue
@@ -202,17 +210,20 @@ def run_dask(items, work, on_done, *, scheduler: str | None = None, workers: int
     cluster = None
     if scheduler is None:
         with _one_thread_env():  # the nanny restarts a dead worker with this environment too
-            cluster = LocalCluster(n_workers=max(1, workers), threads_per_worker=1, processes=True,
-                                   dashboard_address=None, silence_logs=40)
+            cluster = LocalCluster(
+                n_workers=max(1, workers), threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=40
+            )
     client = Client(cluster if cluster is not None else scheduler, timeout="30s")
     try:
         # libsumo is not thread-safe: two trials in one process give wrong results (../shared/notes/sumo.md)
         info = client.scheduler_info().get("workers", {})
         threaded = sorted(addr for addr, w in info.items() if w.get("nthreads", 1) > 1)
         if threaded:
-            raise InputError(f"--dask-scheduler {scheduler}: worker {threaded[0]} runs "
-                             f"{info[threaded[0]]['nthreads']} threads; start the workers with --nthreads 1 "
-                             "(libsumo allows one simulation per process)")
+            raise InputError(
+                f"--dask-scheduler {scheduler}: worker {threaded[0]} runs "
+                f"{info[threaded[0]]['nthreads']} threads; start the workers with --nthreads 1 "
+                "(libsumo allows one simulation per process)"
+            )
         futures = client.map(work, items, key=list(keys) if keys is not None else None, pure=False)
         index = {f.key: i for i, f in enumerate(futures)}
         for fut in as_completed(futures):

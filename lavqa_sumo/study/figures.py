@@ -19,28 +19,40 @@ the rerun is the trial of ``trials.csv``.
 
 from __future__ import annotations
 
-import math
-import os
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from lavqa_sumo.core.files import atomic_path, atomic_write_text
+from lavqa_sumo.decision.methods import operator_methods
 from lavqa_sumo.risk.geometry import rectangle_corners
 from lavqa_sumo.risk.licom import LICOM, lane_poses
-from lavqa_sumo.decision.methods import operator_methods
 from lavqa_sumo.sim.gui_export import CMAP, write_sumo_gui
-from lavqa_sumo.sim.sumo import process_simulator
 from lavqa_sumo.sim.network import lane_shapes
-from lavqa_sumo.study.analysis import (LICOM_LATENCIES_S, StudyTrial, detection_table, ego_size, grid_for, map_at,
-                                       moment_step, perceived_curves, representative_trial, study_trial,
-                                       tracked_trial)
+from lavqa_sumo.sim.sumo import process_simulator
+from lavqa_sumo.study.analysis import (
+    LICOM_LATENCIES_S,
+    StudyTrial,
+    detection_table,
+    ego_size,
+    grid_for,
+    map_at,
+    moment_step,
+    perceived_curves,
+    representative_trial,
+    study_trial,
+    tracked_trial,
+)
 from lavqa_sumo.study.trial import trial_seed
 
-__all__ = ["plot_licom_grid", "plot_perceived", "question_image", "write_animation", "write_study_figures",
-           "save_question_images"]
-
+__all__ = [
+    "plot_licom_grid",
+    "plot_perceived",
+    "question_image",
+    "write_animation",
+    "write_study_figures",
+    "save_question_images",
+]
 
 
 def _plt():
@@ -63,25 +75,36 @@ def _draw_scene(ax, st: StudyTrial, k: int, m: LICOM, *, tau_s: float, lanes=Non
         poly = LineString(shape).buffer(0.5 * width, cap_style="flat")
         if poly.geom_type == "Polygon" and not poly.is_empty:
             ax.add_patch(Polygon(np.asarray(poly.exterior.coords), closed=True, fc="#d9d9d9", ec="none", zorder=0))
-    ax.imshow(m.values, origin="lower", extent=m.grid.extent, cmap=CMAP, vmin=0.0, vmax=1.0, alpha=0.85,
-              interpolation="nearest", zorder=1)
+    ax.imshow(
+        m.values,
+        origin="lower",
+        extent=m.grid.extent,
+        cmap=CMAP,
+        vmin=0.0,
+        vmax=1.0,
+        alpha=0.85,
+        interpolation="nearest",
+        zorder=1,
+    )
     ref = st.result.reference
     ego = st.result.ego_pose[k]
     d = np.hypot(ref.pose[:, 0] - ego[0], ref.pose[:, 1] - ego[1])
     i0 = int(np.argmin(d))  # the ego's place on its reference
     ahead = ref.pose[i0:]
     ax.plot(ahead[:, 0], ahead[:, 1], ls="--", color="#1f3a93", lw=1.0, zorder=3, label="ego's planned path")
-    ego_size = ego_size(sc)
-    ax.add_patch(Polygon(rectangle_corners(ego, ego_size), closed=True, fc="#1f3a93", ec="k", lw=0.6, zorder=4))
+    size = ego_size(sc)
+    ax.add_patch(Polygon(rectangle_corners(ego, size), closed=True, fc="#1f3a93", ec="k", lw=0.6, zorder=4))
     # where the ego will be when an answer given now takes effect (if it carries on)
     k_tau = min(i0 + int(round(tau_s / ref.step_s)), ref.n_steps - 1)
-    ax.add_patch(Polygon(rectangle_corners(ref.pose[k_tau], ego_size), closed=True, fc="none", ec="#1f3a93", lw=1.0,
-                         ls="-", zorder=4))
+    ax.add_patch(
+        Polygon(
+            rectangle_corners(ref.pose[k_tau], size), closed=True, fc="none", ec="#1f3a93", lw=1.0, ls="-", zorder=4
+        )
+    )
     obs = st.result.obstacle_pose[k]
     if not np.isnan(obs[0]):
         ot = sc.obstacle_type
-        ax.add_patch(Polygon(rectangle_corners(obs, (ot.length_m, ot.width_m)), closed=True, fc="k", ec="k",
-                             zorder=4))
+        ax.add_patch(Polygon(rectangle_corners(obs, (ot.length_m, ot.width_m)), closed=True, fc="k", ec="k", zorder=4))
     ax.set_xlim(m.grid.extent[0], m.grid.extent[1])
     ax.set_ylim(m.grid.extent[2], m.grid.extent[3])
     ax.set_aspect("equal")
@@ -95,9 +118,10 @@ def plot_licom_grid(studies: list[StudyTrial], path: Path, latencies_s=LICOM_LAT
     """``licom_across_latencies.png``; returns {scenario: (step, {tau: LICOM})} for reuse."""
     plt = _plt()
     rows, cols = len(studies), len(latencies_s)
-    fig, axes = plt.subplots(rows, cols, figsize=(2.5 * cols + 1.0, 2.5 * rows + 0.5), squeeze=False,
-                             layout="constrained")
-    maps = {}
+    fig, axes = plt.subplots(
+        rows, cols, figsize=(2.5 * cols + 1.0, 2.5 * rows + 0.5), squeeze=False, layout="constrained"
+    )
+    maps: dict = {}
     image = None
     for r, st in enumerate(studies):
         k = moment_step(st)
@@ -108,12 +132,12 @@ def plot_licom_grid(studies: list[StudyTrial], path: Path, latencies_s=LICOM_LAT
         for c, tau in enumerate(latencies_s):
             m = map_at(st, k, tau, grid, poses)
             maps[st.scenario.name][1][tau] = m
-            _draw_scene(axes[r, c], st, k, m, tau_s=tau, lanes=lanes,
-                        title=f"tau = {tau:g} s" if r == 0 else None)
+            _draw_scene(axes[r, c], st, k, m, tau_s=tau, lanes=lanes, title=f"tau = {tau:g} s" if r == 0 else None)
             image = axes[r, c].images[-1]
         axes[r, 0].set_ylabel(f"{st.scenario.name}\ntrial {st.trial}, t = {k * st.step_s:.2f} s", fontsize=9)
-    fig.suptitle("LICOM: collision probability if the ego is in a cell when the answer takes effect (t + tau)",
-                 fontsize=10)
+    fig.suptitle(
+        "LICOM: collision probability if the ego is in a cell when the answer takes effect (t + tau)", fontsize=10
+    )
     if image is not None:
         cb = fig.colorbar(image, ax=axes, shrink=0.6, pad=0.01)
         cb.set_label("LICOM (max LICP over the cell's lane headings)", fontsize=8)
@@ -149,8 +173,9 @@ def plot_perceived(studies: list[StudyTrial], path: Path, lam: float) -> None:
     plt.close(fig)
 
 
-def question_image(st: StudyTrial, k: int, tau_s: float, question: str, options, answer: str | None,
-                   path: Path, poses=None) -> None:
+def question_image(
+    st: StudyTrial, k: int, tau_s: float, question: str, options, answer: str | None, path: Path, poses=None
+) -> None:
     """The operator's view of a question asked at step ``k``: the bird's-eye view with the LICOM for
     ``tau_s``, the question and its answer options (and the answer given)."""
     plt = _plt()
@@ -174,7 +199,7 @@ def write_animation(st: StudyTrial, tau_s: float, path: Path, every_s: float = 0
     from matplotlib.animation import FuncAnimation, PillowWriter
 
     k_end = st.collision_step if st.collision_step is not None else len(st.result.ego_pose) - 1
-    seen = np.flatnonzero(~np.isnan(st.result.estimate[:, 0]))
+    seen = np.flatnonzero(~np.isnan(st.result.series("estimate")[:, 0]))
     k0 = max(int(seen[0]) + 10 if seen.size else 0, k_end - 400)
     frames = list(range(k0, k_end + 1, max(1, int(round(every_s / st.step_s)))))
     grid = grid_for(st, frames)
@@ -184,8 +209,15 @@ def write_animation(st: StudyTrial, tau_s: float, path: Path, every_s: float = 0
 
     def draw(k):
         ax.clear()
-        _draw_scene(ax, st, k, map_at(st, k, tau_s, grid, poses), tau_s=tau_s, lanes=lanes,
-                    title=f"{st.scenario.name}: t = {k * st.step_s:.1f} s, tau = {tau_s:g} s")
+        _draw_scene(
+            ax,
+            st,
+            k,
+            map_at(st, k, tau_s, grid, poses),
+            tau_s=tau_s,
+            lanes=lanes,
+            title=f"{st.scenario.name}: t = {k * st.step_s:.1f} s, tau = {tau_s:g} s",
+        )
         return []
 
     anim = FuncAnimation(fig, draw, frames=frames, blit=False)
@@ -194,8 +226,9 @@ def write_animation(st: StudyTrial, tau_s: float, path: Path, every_s: float = 0
     return len(frames)
 
 
-def write_study_figures(out: Path, scenarios, trials, base_seed: int, operator, simulator=None,
-                        gif: bool = False) -> list[Path]:
+def write_study_figures(
+    out: Path, scenarios, trials, base_seed: int, operator, simulator=None, gif: bool = False
+) -> list[Path]:
     """The study's figures into ``out``: the LICOM figure, the perceived-risk figure,
     ``detection_delays.csv``, a sumo-gui export of each scenario's map at tau = 1 s (``sumo_gui/``), and
     with ``gif`` an animation per scenario. Returns the paths written."""
@@ -221,11 +254,20 @@ def write_study_figures(out: Path, scenarios, trials, base_seed: int, operator, 
         k, by_tau = maps[st.scenario.name]
         tau = 1.0 if 1.0 in by_tau else next(iter(by_tau))
         t_s = k * st.step_s
-        note = (f"{st.scenario.name}, trial {st.trial} (seed {st.seed}), t = {t_s:.2f} s, tau = {tau:g} s; "
-                f"python -m lavqa_sumo.sumo_gui with scenario {st.scenario.name}, trial {st.trial}, seed {base_seed}, "
-                f"time_s {t_s:.2f}, latency_s {tau:g} writes the same")
-        written.extend(write_sumo_gui(by_tau[tau], st.scenario.network, out / "sumo_gui",
-                                      f"{st.scenario.name}_trial{st.trial}_t{t_s:.2f}s_tau{tau:g}s", note))
+        note = (
+            f"{st.scenario.name}, trial {st.trial} (seed {st.seed}), t = {t_s:.2f} s, tau = {tau:g} s; "
+            f"python -m lavqa_sumo.sumo_gui with scenario {st.scenario.name}, trial {st.trial}, seed {base_seed}, "
+            f"time_s {t_s:.2f}, latency_s {tau:g} writes the same"
+        )
+        written.extend(
+            write_sumo_gui(
+                by_tau[tau],
+                st.scenario.network,
+                out / "sumo_gui",
+                f"{st.scenario.name}_trial{st.trial}_t{t_s:.2f}s_tau{tau:g}s",
+                note,
+            )
+        )
         if gif:
             path = out / f"licom_{st.scenario.name}.gif"
             with atomic_path(path) as tmp:
@@ -238,8 +280,9 @@ MAX_QUESTION_IMAGES = 40
 """At most this many question images per trial (the first ones)."""
 
 
-def save_question_images(out: Path, scenarios, trials, base_seed: int, operator, methods, latencies_ms,
-                         simulator=None) -> list[Path]:
+def save_question_images(
+    out: Path, scenarios, trials, base_seed: int, operator, methods, latencies_ms, simulator=None
+) -> list[Path]:
     """``questions/<scenario>/<method>_<latency>ms_trial<k>/q<id>.png``: for the representative trial of
     each scenario, every question each operator method asked (up to :data:`MAX_QUESTION_IMAGES`), as
     the operator saw it: the LICOM for the latency that method perceives (baseline and zero-latency: 0;
@@ -253,7 +296,7 @@ def save_question_images(out: Path, scenarios, trials, base_seed: int, operator,
         i = representative_trial(trials, sc.name)
         seed = trial_seed(base_seed, sc.name, i)
         for method in (m for m in methods if m in asks):
-            for lat in (latencies_ms if method != "zero_latency" else latencies_ms[:1]):
+            for lat in latencies_ms if method != "zero_latency" else latencies_ms[:1]:
                 st = tracked_trial(simulator, sc, i, seed, method, lat, operator)
                 tau = lat / 1000.0 if method == "lavqa" else 0.0
                 folder = out / "questions" / sc.name / f"{method}_{lat:g}ms_trial{i}"

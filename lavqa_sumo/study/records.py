@@ -19,8 +19,8 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import os
 from pathlib import Path
+from typing import BinaryIO
 
 from lavqa_sumo.core.files import atomic_write_text
 
@@ -48,7 +48,7 @@ class TrialRecords:
 
     def __init__(self, folder: Path):
         self.path = Path(folder) / RECORDS_FILE
-        self._file = None
+        self._file: BinaryIO | None = None
 
     def load(self) -> dict[str, list[dict]]:
         """Finished trials by key; a torn last line is dropped and cut off the file."""
@@ -80,8 +80,11 @@ class TrialRecords:
         if self._file is None:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self._file = open(self.path, "ab")
-        line = json.dumps({"key": key, "rows": [{k: _jsonable(v) for k, v in r.items()} for r in rows]},
-                          separators=(",", ":"), allow_nan=True)
+        line = json.dumps(
+            {"key": key, "rows": [{k: _jsonable(v) for k, v in r.items()} for r in rows]},
+            separators=(",", ":"),
+            allow_nan=True,
+        )
         self._file.write(line.encode("utf-8") + b"\n")
         self._file.flush()
 

@@ -23,8 +23,9 @@ _REFERENCE_CACHE: "OrderedDict[tuple, ReferenceTrajectory]" = OrderedDict()
 _REFERENCE_CACHE_SIZE = 64
 
 
-def record_reference(simulator: Simulator, scenario: Scenario, ego_depart_pos_m: float, ego_depart_speed_mps: float,
-                     step_s: float) -> ReferenceTrajectory:
+def record_reference(
+    simulator: Simulator, scenario: Scenario, ego_depart_pos_m: float, ego_depart_speed_mps: float, step_s: float
+) -> ReferenceTrajectory:
     """Run ``scenario`` without its obstacle and record the ego's trajectory.
 
     The recording ends ``maneuver.post_maneuver_s`` after the maneuver ends (or when the ego leaves the
@@ -32,11 +33,16 @@ def record_reference(simulator: Simulator, scenario: Scenario, ego_depart_pos_m:
     """
     m = scenario.spec.maneuver
     setup = TrialSetup(
-        network=scenario.network, routes=scenario.routes, seed=0, step_s=step_s,
-        ego=VehicleSpawn(EGO_ID, scenario.ego_type.id, scenario.ego_edges, 0.0, ego_depart_pos_m,
-                         ego_depart_speed_mps),
-        obstacles=(), ego_autopilot=True, lane_change_duration_s=m.duration_s,
+        network=scenario.network,
+        routes=scenario.routes,
+        seed=0,
+        step_s=step_s,
+        ego=VehicleSpawn(EGO_ID, scenario.ego_type.id, scenario.ego_edges, 0.0, ego_depart_pos_m, ego_depart_speed_mps),
+        obstacles=(),
+        ego_autopilot=True,
+        lane_change_duration_s=m.duration_s,
     )
+    change_at_m = m.pos_m if m.pos_m is not None else 0.0  # lane_change: pos_m is required
     post_steps = int(round(m.post_maneuver_s / step_s))
     lc_steps = int(round(m.duration_s / step_s))
     max_steps = int(round(MAX_REFERENCE_S / step_s))
@@ -51,7 +57,7 @@ def record_reference(simulator: Simulator, scenario: Scenario, ego_depart_pos_m:
                 break
             rows.append((ego.x_m, ego.y_m, ego.heading_rad, ego.speed_mps))
             if m.kind == "lane_change":
-                if start is None and ego.edge_id == m.edge and ego.lane_pos_m >= m.pos_m:
+                if start is None and ego.edge_id == m.edge and ego.lane_pos_m >= change_at_m:
                     start, end = k, k + lc_steps
                     sim.command_ego(ChangeLane(m.lane_offset))
             else:
@@ -67,8 +73,10 @@ def record_reference(simulator: Simulator, scenario: Scenario, ego_depart_pos_m:
         sim.close()
     if start is None or end is None or len(rows) <= end:
         where = f"edge {m.edge!r} pos {m.pos_m}" if m.kind == "lane_change" else "a junction"
-        raise SimulationError(f"{scenario.source}: the ego never completed its maneuver at {where} "
-                              f"(recorded {len(rows) * step_s:.1f} s without the obstacle)")
+        raise SimulationError(
+            f"{scenario.source}: the ego never completed its maneuver at {where} "
+            f"(recorded {len(rows) * step_s:.1f} s without the obstacle)"
+        )
     a = np.asarray(rows, dtype=float)
     pose = a[:, :3].copy()
     pose[:, 2] = np.unwrap(pose[:, 2])
@@ -78,8 +86,13 @@ def record_reference(simulator: Simulator, scenario: Scenario, ego_depart_pos_m:
     return ReferenceTrajectory(step_s, pose, a[:, 3].copy(), s, start, end)
 
 
-def reference_for(simulator: Simulator, scenario: Scenario, ego_depart_pos_m: float,
-                  ego_depart_speed_mps: float, step_s: float = STEP_S) -> ReferenceTrajectory:
+def reference_for(
+    simulator: Simulator,
+    scenario: Scenario,
+    ego_depart_pos_m: float,
+    ego_depart_speed_mps: float,
+    step_s: float = STEP_S,
+) -> ReferenceTrajectory:
     """The reference for a scenario and ego start condition, recorded once per process and cached."""
     key = (str(scenario.source), scenario.spec, ego_depart_pos_m, ego_depart_speed_mps, step_s)
     ref = _REFERENCE_CACHE.get(key)

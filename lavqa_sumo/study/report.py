@@ -13,26 +13,48 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-__all__ = ["PAPER_COLLISION_RATES", "PAPER_TABLES", "add_reduction_ratio", "summary_markdown",
-           "plot_collision_rates", "format_ratio"]
+__all__ = [
+    "PAPER_COLLISION_RATES",
+    "PAPER_TABLES",
+    "add_reduction_ratio",
+    "summary_markdown",
+    "plot_collision_rates",
+    "format_ratio",
+]
 
 PAPER_COLLISION_RATES = {
     # (scenario, latency_ms, method) -> collision rate; the paper, Tables II (merge), III (right turn)
     # and IV (left turn), CARLA Town03, 100 trials each
-    ("merge", 200, "baseline"): 1.00, ("merge", 200, "lavqa"): 0.160,
-    ("merge", 300, "baseline"): 1.00, ("merge", 300, "lavqa"): 0.370,
-    ("merge", 400, "baseline"): 1.00, ("merge", 400, "lavqa"): 0.660,
-    ("right_turn", 200, "baseline"): 0.808, ("right_turn", 200, "lavqa"): 0.090,
-    ("right_turn", 300, "baseline"): 0.828, ("right_turn", 300, "lavqa"): 0.340,
-    ("right_turn", 400, "baseline"): 0.973, ("right_turn", 400, "lavqa"): 0.728,
-    ("left_turn", 200, "baseline"): 0.460, ("left_turn", 200, "lavqa"): 0.120,
-    ("left_turn", 300, "baseline"): 0.490, ("left_turn", 300, "lavqa"): 0.163,
-    ("left_turn", 400, "baseline"): 0.538, ("left_turn", 400, "lavqa"): 0.371,
+    ("merge", 200, "baseline"): 1.00,
+    ("merge", 200, "lavqa"): 0.160,
+    ("merge", 300, "baseline"): 1.00,
+    ("merge", 300, "lavqa"): 0.370,
+    ("merge", 400, "baseline"): 1.00,
+    ("merge", 400, "lavqa"): 0.660,
+    ("right_turn", 200, "baseline"): 0.808,
+    ("right_turn", 200, "lavqa"): 0.090,
+    ("right_turn", 300, "baseline"): 0.828,
+    ("right_turn", 300, "lavqa"): 0.340,
+    ("right_turn", 400, "baseline"): 0.973,
+    ("right_turn", 400, "lavqa"): 0.728,
+    ("left_turn", 200, "baseline"): 0.460,
+    ("left_turn", 200, "lavqa"): 0.120,
+    ("left_turn", 300, "baseline"): 0.490,
+    ("left_turn", 300, "lavqa"): 0.163,
+    ("left_turn", 400, "baseline"): 0.538,
+    ("left_turn", 400, "lavqa"): 0.371,
 }
-PAPER_TABLES = {"merge": "Table II (opposite-direction merge)", "right_turn": "Table III (right turn)",
-                "left_turn": "Table IV (left turn)"}
-METHOD_LABELS = {"proceed": "Proceed (no operator)", "baseline": "Baseline VQA", "lavqa": "LAVQA",
-                 "zero_latency": "Zero latency (oracle)"}
+PAPER_TABLES = {
+    "merge": "Table II (opposite-direction merge)",
+    "right_turn": "Table III (right turn)",
+    "left_turn": "Table IV (left turn)",
+}
+METHOD_LABELS = {
+    "proceed": "Proceed (no operator)",
+    "baseline": "Baseline VQA",
+    "lavqa": "LAVQA",
+    "zero_latency": "Zero latency (oracle)",
+}
 
 
 def format_ratio(r: float) -> str:
@@ -53,8 +75,11 @@ def add_reduction_ratio(summary):
     summary = summary.copy()
     ratios = []
     for _, row in summary.iterrows():
-        base = summary[(summary["scenario"] == row["scenario"]) & (summary["latency_ms"] == row["latency_ms"])
-                       & (summary["method"] == "baseline")]
+        base = summary[
+            (summary["scenario"] == row["scenario"])
+            & (summary["latency_ms"] == row["latency_ms"])
+            & (summary["method"] == "baseline")
+        ]
         if base.empty:
             ratios.append(math.nan)
             continue
@@ -77,18 +102,25 @@ def summary_markdown(summary, title: str = "Collision rates by latency and metho
     """``summary.md``: per scenario a table like the paper's Tables II-IV, with the paper's numbers beside."""
     if "reduction_ratio" not in summary:
         summary = add_reduction_ratio(summary)
-    lines = [f"# {title}", "",
-             "Collision rate over the trials of each row with its Wilson 95% interval; reduction ratio = "
-             "baseline rate / method rate (the paper's column); completed = reached the end of the reference "
-             "without a collision. `zero_latency` ignores the latency of its row (tau = 0). Paper: the "
-             "paper's Tables II-IV (CARLA).", ""]
+    lines = [
+        f"# {title}",
+        "",
+        "Collision rate over the trials of each row with its Wilson 95% interval; reduction ratio = "
+        "baseline rate / method rate (the paper's column); completed = reached the end of the reference "
+        "without a collision. `zero_latency` ignores the latency of its row (tau = 0). Paper: the "
+        "paper's Tables II-IV (CARLA).",
+        "",
+    ]
     order = {m: i for i, m in enumerate(dict.fromkeys(summary["method"]))}
     for sc, g in summary.groupby("scenario", sort=False):
         g = g.assign(_m=g["method"].map(order)).sort_values(["latency_ms", "_m"], kind="stable")
-        lines += [f"## {sc}" + (f" (paper: {PAPER_TABLES[sc]})" if sc in PAPER_TABLES else ""), "",
-                  "| Latency (ms) | Method | Collision rate | 95% CI | Reduction ratio | Completed | "
-                  "Mean time to complete | Paper |",
-                  "|---:|---|---:|---:|---:|---:|---:|---:|"]
+        lines += [
+            f"## {sc}" + (f" (paper: {PAPER_TABLES[sc]})" if sc in PAPER_TABLES else ""),
+            "",
+            "| Latency (ms) | Method | Collision rate | 95% CI | Reduction ratio | Completed | "
+            "Mean time to complete | Paper |",
+            "|---:|---|---:|---:|---:|---:|---:|---:|",
+        ]
         for _, r in g.iterrows():
             paper = PAPER_COLLISION_RATES.get((sc, int(r["latency_ms"]), r["method"]))
             t = r["mean_time_to_complete_s"]
@@ -97,7 +129,8 @@ def summary_markdown(summary, title: str = "Collision rates by latency and metho
                 f"{_pct(r['collision_rate'])} ({int(r['collisions'])}/{int(r['trials'])}) | "
                 f"{_pct(r['ci_low'])}-{_pct(r['ci_high'])} | {format_ratio(r['reduction_ratio'])} | "
                 f"{_pct(r['completion_rate'])} | {'-' if math.isnan(t) else f'{t:.2f} s'} | "
-                f"{_pct(paper) if paper is not None else ''} |")
+                f"{_pct(paper) if paper is not None else ''} |"
+            )
         lines.append("")
     return "\n".join(lines)
 
@@ -117,15 +150,21 @@ def plot_collision_rates(summary, path: Path) -> None:
         for m, gm in g.groupby("method", sort=False):
             gm = gm.sort_values("latency_ms")
             c = colours.get(m)
-            ax.plot(gm["latency_ms"], 100 * gm["collision_rate"], marker="o", color=c,
-                    label=METHOD_LABELS.get(m, m))
+            ax.plot(gm["latency_ms"], 100 * gm["collision_rate"], marker="o", color=c, label=METHOD_LABELS.get(m, m))
             ax.fill_between(gm["latency_ms"], 100 * gm["ci_low"], 100 * gm["ci_high"], color=c, alpha=0.15, lw=0)
         paper = [(lat, m, v) for (s, lat, m), v in PAPER_COLLISION_RATES.items() if s == sc]
         for m in ("baseline", "lavqa"):
             pts = sorted((lat, v) for lat, mm, v in paper if mm == m)
             if pts:
-                ax.plot([p[0] for p in pts], [100 * p[1] for p in pts], ls=":", marker="x", color=colours[m],
-                        alpha=0.8, label=f"paper: {METHOD_LABELS[m]}")
+                ax.plot(
+                    [p[0] for p in pts],
+                    [100 * p[1] for p in pts],
+                    ls=":",
+                    marker="x",
+                    color=colours[m],
+                    alpha=0.8,
+                    label=f"paper: {METHOD_LABELS[m]}",
+                )
         ax.set_title(sc)
         ax.set_xlabel("decision latency tau [ms]")
         ax.set_ylim(-2, 102)

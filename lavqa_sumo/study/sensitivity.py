@@ -20,14 +20,21 @@ def cell_name(horizon_s: float, lam: float) -> str:
 
 def sensitivity_markdown(table) -> str:
     """Per scenario: rows latency, columns (horizon, lambda): ``baseline% -> lavqa% (ratio)``."""
-    lines = ["# Sensitivity of the study to the LICP horizon and lambda", "",
-             "Each cell: baseline collision rate -> LAVQA collision rate (reduction ratio); zero-latency "
-             "operator in brackets. Same trials (seeds) in every cell.", ""]
+    lines = [
+        "# Sensitivity of the study to the LICP horizon and lambda",
+        "",
+        "Each cell: baseline collision rate -> LAVQA collision rate (reduction ratio); zero-latency "
+        "operator in brackets. Same trials (seeds) in every cell.",
+        "",
+    ]
     cells = list(dict.fromkeys(zip(table["horizon_s"], table["risk_threshold"])))
     for sc, g in table.groupby("scenario", sort=False):
-        lines += [f"## {sc}", "",
-                  "| Latency (ms) | " + " | ".join(f"H {h:g} s, lambda {lam:g}" for h, lam in cells) + " |",
-                  "|---:|" + "---:|" * len(cells)]
+        lines += [
+            f"## {sc}",
+            "",
+            "| Latency (ms) | " + " | ".join(f"H {h:g} s, lambda {lam:g}" for h, lam in cells) + " |",
+            "|---:|" + "---:|" * len(cells),
+        ]
         for lat, gl in g.groupby("latency_ms", sort=True):
             out = []
             for h, lam in cells:
@@ -39,8 +46,8 @@ def sensitivity_markdown(table) -> str:
 
                 ratio = c.loc[c["method"] == "lavqa", "reduction_ratio"]
                 b, lv, z = rate("baseline"), rate("lavqa"), rate("zero_latency")
-                out.append(f"{100 * b:.0f}% -> {100 * lv:.0f}% ({format_ratio(float(ratio.iloc[0]) if len(ratio) else math.nan)})"
-                           + ("" if math.isnan(z) else f" [{100 * z:.0f}%]"))
+                r = format_ratio(float(ratio.iloc[0]) if len(ratio) else math.nan)
+                out.append(f"{100 * b:.0f}% -> {100 * lv:.0f}% ({r})" + ("" if math.isnan(z) else f" [{100 * z:.0f}%]"))
             lines.append(f"| {lat:g} | " + " | ".join(out) + " |")
         lines.append("")
     return "\n".join(lines)
@@ -49,11 +56,19 @@ def sensitivity_markdown(table) -> str:
 def cell_config(base: SweepConfig, horizon_s: float, lam: float, methods: tuple[str, ...], out: Path) -> SweepConfig:
     """The sweep of one cell: ``base`` with the cell's horizon, lambda, methods and output folder."""
     operator = dataclasses.replace(base.operator, horizon_s=horizon_s, risk_threshold=lam)
-    return dataclasses.replace(base, methods=tuple(methods), operator=operator, out=str(out / cell_name(horizon_s, lam)))
+    return dataclasses.replace(
+        base, methods=tuple(methods), operator=operator, out=str(out / cell_name(horizon_s, lam))
+    )
 
 
-def run_sensitivity(base: SweepConfig, horizons_s, lambdas, methods: tuple[str, ...], out: Path,
-                    run: Callable[[SweepConfig], SweepResult] | None = None):
+def run_sensitivity(
+    base: SweepConfig,
+    horizons_s,
+    lambdas,
+    methods: tuple[str, ...],
+    out: Path,
+    run: Callable[[SweepConfig], SweepResult] | None = None,
+):
     """Run every cell (``run(config)``, default :func:`run_sweep` without figures) and return
     ``(table, results)``: the cells' summary rows with their horizon and lambda (pandas DataFrame, None
     if a cell was interrupted) and each cell's :class:`SweepResult`. Stops at an interrupted cell."""

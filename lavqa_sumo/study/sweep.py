@@ -34,8 +34,7 @@ from lavqa_sumo.study.records import RECORDS_FILE, TrialRecords, differences, fi
 from lavqa_sumo.study.stats import wilson_interval
 from lavqa_sumo.study.tasks import Task, build_tasks, failure_rows, run_task, task_key_of
 
-__all__ = ["SweepConfig", "SweepResult", "FigureOptions", "run_sweep", "load_sweep_file", "summarise",
-           "load_scenarios"]
+__all__ = ["SweepConfig", "SweepResult", "FigureOptions", "run_sweep", "load_sweep_file", "summarise", "load_scenarios"]
 
 
 @dataclass(frozen=True)
@@ -126,8 +125,9 @@ def load_sweep_file(path: Path) -> dict:
     cfg_dir = Path(path).parent
     # scenario paths in a sweep file are relative to it, like the paths in a scenario file
     if isinstance(base.get("scenarios"), list):
-        base["scenarios"] = [s if (not isinstance(s, str) or s in BUILTIN_SCENARIOS) else str(cfg_dir / s)
-                             for s in base["scenarios"]]
+        base["scenarios"] = [
+            s if (not isinstance(s, str) or s in BUILTIN_SCENARIOS) else str(cfg_dir / s) for s in base["scenarios"]
+        ]
     return base
 
 
@@ -143,7 +143,9 @@ def load_scenarios(config: SweepConfig) -> list[Scenario]:
     scenarios = [load_scenario(s) for s in config.scenarios]
     names = [s.name for s in scenarios]
     if len(set(names)) != len(names):
-        raise InputError(f"--scenario: two scenarios share the name {sorted(n for n in names if names.count(n) > 1)[0]!r}")
+        raise InputError(
+            f"--scenario: two scenarios share the name {sorted(n for n in names if names.count(n) > 1)[0]!r}"
+        )
     return scenarios
 
 
@@ -160,16 +162,26 @@ def summarise(trials):
         n = len(good)
         k = int(good["collided"].astype(bool).sum())
         lo, hi = wilson_interval(k, n)
-        rows.append({
-            "scenario": sc, "latency_ms": lat, "method": m, "trials": n, "failed": len(g) - n,
-            "collisions": k, "collision_rate": k / n if n else float("nan"), "ci_low": lo, "ci_high": hi,
-            "sumo_collisions": int(good["sumo_collision"].astype(bool).sum()),
-            "sumo_agreement": float((good["sumo_collision"].astype(bool) == good["collided"].astype(bool)).mean())
-            if n else float("nan"),
-            "completion_rate": float(good["completed"].astype(bool).mean()) if n else float("nan"),
-            "mean_time_to_complete_s": float(good["time_to_complete_s"].mean()) if n else float("nan"),
-            "mean_min_distance_m": float(good["min_distance_m"].mean()) if n else float("nan"),
-        })
+        rows.append(
+            {
+                "scenario": sc,
+                "latency_ms": lat,
+                "method": m,
+                "trials": n,
+                "failed": len(g) - n,
+                "collisions": k,
+                "collision_rate": k / n if n else float("nan"),
+                "ci_low": lo,
+                "ci_high": hi,
+                "sumo_collisions": int(good["sumo_collision"].astype(bool).sum()),
+                "sumo_agreement": float((good["sumo_collision"].astype(bool) == good["collided"].astype(bool)).mean())
+                if n
+                else float("nan"),
+                "completion_rate": float(good["completed"].astype(bool).mean()) if n else float("nan"),
+                "mean_time_to_complete_s": float(good["time_to_complete_s"].mean()) if n else float("nan"),
+                "mean_min_distance_m": float(good["min_distance_m"].mean()) if n else float("nan"),
+            }
+        )
     return add_reduction_ratio(pd.DataFrame(rows))
 
 
@@ -197,9 +209,11 @@ def _trials_frame(rows: list[dict], names: list[str], methods: tuple[str, ...]):
             trials[c] = trials[c].astype("Int64")
     order = {n: i for i, n in enumerate(names)}
     morder = {m: i for i, m in enumerate(methods)}
-    return trials.sort_values(["scenario", "method", "latency_ms", "trial"],
-                              key=lambda c: c.map(order) if c.name == "scenario" else
-                              (c.map(morder) if c.name == "method" else c), kind="stable").reset_index(drop=True)
+    return trials.sort_values(
+        ["scenario", "method", "latency_ms", "trial"],
+        key=lambda c: c.map(order) if c.name == "scenario" else (c.map(morder) if c.name == "method" else c),
+        kind="stable",
+    ).reset_index(drop=True)
 
 
 def _figures_job(job: dict) -> list[str]:
@@ -207,19 +221,27 @@ def _figures_job(job: dict) -> list[str]:
     from lavqa_sumo.study.figures import save_question_images, write_study_figures
 
     opts: FigureOptions = job["options"]
-    paths = write_study_figures(job["out"], job["scenarios"], job["trials"], job["seed"], job["operator"],
-                                gif=opts.gif)
+    paths = write_study_figures(job["out"], job["scenarios"], job["trials"], job["seed"], job["operator"], gif=opts.gif)
     if opts.save_questions:
-        paths += save_question_images(job["out"], job["scenarios"], job["trials"], job["seed"], job["operator"],
-                                      job["methods"], job["latency_ms"])
+        paths += save_question_images(
+            job["out"], job["scenarios"], job["trials"], job["seed"], job["operator"], job["methods"], job["latency_ms"]
+        )
     return [str(p) for p in paths]
 
 
-def run_sweep(config: SweepConfig, out_dir: Path | str | None = None, executor: str = "processes", *,
-              dask_scheduler: str | None = None, fresh: bool = False, figures: FigureOptions | None = None,
-              on_start: Callable[[int], None] | None = None, on_trial: Callable[[], None] | None = None,
-              on_notice: Callable[[str], None] | None = None,
-              provenance: dict | None = None) -> SweepResult:
+def run_sweep(
+    config: SweepConfig,
+    out_dir: Path | str | None = None,
+    executor: str = "processes",
+    *,
+    dask_scheduler: str | None = None,
+    fresh: bool = False,
+    figures: FigureOptions | None = None,
+    on_start: Callable[[int], None] | None = None,
+    on_trial: Callable[[], None] | None = None,
+    on_notice: Callable[[str], None] | None = None,
+    provenance: dict | None = None,
+) -> SweepResult:
     """Run the sweep ``config`` and return its tables.
 
     ``out_dir``: where the tables, records and figures go (None: nothing is written, no figures; the
@@ -238,7 +260,7 @@ def run_sweep(config: SweepConfig, out_dir: Path | str | None = None, executor: 
         try:
             import distributed  # noqa: F401
         except ImportError:
-            raise InputError("--executor dask: Dask is not installed (pip install \"lavqa_sumo[dask]\")") from None
+            raise InputError('--executor dask: Dask is not installed (pip install "lavqa_sumo[dask]")') from None
     scenarios = load_scenarios(config)  # every input checked before any simulation
     names = [s.name for s in scenarios]
     scratch = None
@@ -255,17 +277,43 @@ def run_sweep(config: SweepConfig, out_dir: Path | str | None = None, executor: 
         old = read_run(out)
         if old is not None and old != fp and not fresh:
             what = "; ".join(differences(old, fp))
-            raise InputError(f"{out}: holds a sweep with another configuration ({what}); rerun with --fresh to "
-                             f"discard its trials, or choose another --out")
-        return _run(config, scenarios, names, out, executor, dask_scheduler, fresh, figures, fp,
-                    (on_start, on_trial, on_notice), provenance or {}, keep_files=scratch is None)
+            raise InputError(
+                f"{out}: holds a sweep with another configuration ({what}); rerun with --fresh to "
+                f"discard its trials, or choose another --out"
+            )
+        return _run(
+            config,
+            scenarios,
+            names,
+            out,
+            executor,
+            dask_scheduler,
+            fresh,
+            figures,
+            fp,
+            (on_start, on_trial, on_notice),
+            provenance or {},
+            keep_files=scratch is None,
+        )
     finally:
         if scratch is not None:
             scratch.cleanup()
 
 
-def _run(config: SweepConfig, scenarios, names, out: Path, executor: str, dask_scheduler, fresh: bool,
-         figures: FigureOptions, fp: dict, callbacks, provenance: dict, keep_files: bool) -> SweepResult:
+def _run(
+    config: SweepConfig,
+    scenarios,
+    names,
+    out: Path,
+    executor: str,
+    dask_scheduler,
+    fresh: bool,
+    figures: FigureOptions,
+    fp: dict,
+    callbacks,
+    provenance: dict,
+    keep_files: bool,
+) -> SweepResult:
     import pandas as pd
 
     on_start, on_trial, on_notice = callbacks
@@ -281,13 +329,20 @@ def _run(config: SweepConfig, scenarios, names, out: Path, executor: str, dask_s
     workers = config.workers or os.cpu_count() or 1
     workers = max(1, min(workers, max(1, len(todo))))
     effective = {
-        "package": "lavqa_sumo", "version": __version__, "versions": _versions(),
+        "package": "lavqa_sumo",
+        "version": __version__,
+        "versions": _versions(),
         "started_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         "argv": list(provenance.get("argv", [])),
         "config_file": display_path(Path(provenance["config_file"])) if provenance.get("config_file") else None,
-        "sweep": {**dataclasses.asdict(config), "workers_used": workers, "tasks": len(tasks),
-                  "executor": executor, "dask_scheduler": dask_scheduler,
-                  "resumed_tasks": len(tasks) - len(todo)},
+        "sweep": {
+            **dataclasses.asdict(config),
+            "workers_used": workers,
+            "tasks": len(tasks),
+            "executor": executor,
+            "dask_scheduler": dask_scheduler,
+            "resumed_tasks": len(tasks) - len(todo),
+        },
         "scenarios": [scenario_summary(s) for s in scenarios],
         "sumo_options": {s.name: sumo_options(config.step_s, 0, s.spec.maneuver.duration_s) for s in scenarios},
         "sumo_options_note": "--seed is each trial's seed (column seed of trials.csv), not the 0 shown",
@@ -315,8 +370,14 @@ def _run(config: SweepConfig, scenarios, names, out: Path, executor: str, dask_s
             from lavqa_sumo.study.executor import run_dask
 
             try:
-                run_dask(items, run_task, on_done, scheduler=dask_scheduler, workers=workers,
-                         keys=[f"lavqa-trial-{keys[i]}" for i in todo])
+                run_dask(
+                    items,
+                    run_task,
+                    on_done,
+                    scheduler=dask_scheduler,
+                    workers=workers,
+                    keys=[f"lavqa-trial-{keys[i]}" for i in todo],
+                )
             except OSError as exc:  # no scheduler at that address
                 raise InputError(str(exc).replace("\n", " ")) from None
         else:
@@ -332,12 +393,21 @@ def _run(config: SweepConfig, scenarios, names, out: Path, executor: str, dask_s
     runs_done = sum(k in done for k in keys)
     rows = [r for k in keys if k in done for r in done[k]]
     if not rows:
-        return SweepResult(pd.DataFrame(), None, len(tasks), resumed, runs_done, out if keep_files else None,
-                           written, interrupted=interrupted)
+        return SweepResult(
+            pd.DataFrame(),
+            None,
+            len(tasks),
+            resumed,
+            runs_done,
+            out if keep_files else None,
+            written,
+            interrupted=interrupted,
+        )
     trials = _trials_frame(rows, names, config.methods)
     summary = summarise(trials)
-    result = SweepResult(trials, summary, len(tasks), resumed, runs_done, out if keep_files else None, written,
-                         interrupted=interrupted)
+    result = SweepResult(
+        trials, summary, len(tasks), resumed, runs_done, out if keep_files else None, written, interrupted=interrupted
+    )
     if not keep_files:
         return result
     from lavqa_sumo.study.report import plot_collision_rates, summary_markdown
@@ -353,8 +423,16 @@ def _run(config: SweepConfig, scenarios, names, out: Path, executor: str, dask_s
         return result
     from lavqa_sumo.study.executor import run_isolated
 
-    job = {"out": out, "scenarios": scenarios, "trials": trials, "seed": config.seed, "operator": config.operator,
-           "options": figures, "methods": config.methods, "latency_ms": config.latency_ms}
+    job = {
+        "out": out,
+        "scenarios": scenarios,
+        "trials": trials,
+        "seed": config.seed,
+        "operator": config.operator,
+        "options": figures,
+        "methods": config.methods,
+        "latency_ms": config.latency_ms,
+    }
 
     def got_figures(_, paths, error):
         result.figures = [Path(p) for p in (paths or [])]

@@ -44,8 +44,15 @@ class Task:
 
     @property
     def trial_config(self) -> TrialConfig:
-        return TrialConfig(method=self.method, latency_ms=self.latency_ms, trial=self.trial, seed=self.seed,
-                           with_obstacle=self.obstacle, step_s=self.step_s, operator=self.operator)
+        return TrialConfig(
+            method=self.method,
+            latency_ms=self.latency_ms,
+            trial=self.trial,
+            seed=self.seed,
+            with_obstacle=self.obstacle,
+            step_s=self.step_s,
+            operator=self.operator,
+        )
 
     @property
     def rows_latencies_ms(self) -> tuple[float, ...]:
@@ -55,15 +62,16 @@ class Task:
 def build_tasks(config, scenarios: list[Scenario]) -> list[Task]:
     """All trials of a :class:`~lavqa_sumo.study.sweep.SweepConfig`, ordered so that one trial's methods
     and latencies are adjacent (they share a reference)."""
-    tasks = []
+    tasks: list[Task] = []
     lats = tuple(float(v) for v in config.latency_ms)
     for sc in scenarios:
         for i in range(config.trials):
             seed = trial_seed(config.seed, sc.name, i)
             for m in config.methods:
                 rows = [lats] if REGISTRY[m].latency_free else [(lat,) for lat in lats]
-                tasks.extend(Task(sc, m, r[0], i, seed, config.obstacle, config.step_s, config.operator, r)
-                             for r in rows)
+                tasks.extend(
+                    Task(sc, m, r[0], i, seed, config.obstacle, config.step_s, config.operator, r) for r in rows
+                )
     return tasks
 
 
@@ -83,8 +91,14 @@ def run_task(task: Task) -> list[dict]:
 
 def failure_rows(task: Task, reason: str) -> list[dict]:
     """The rows of a trial that failed (an exception, or its worker process died), ``error`` = the reason."""
-    row = {"scenario": task.scenario.name, "method": task.method, "latency_ms": task.latency_ms,
-           "trial": task.trial, "seed": task.seed, "error": reason.replace("\n", " ")}
+    row = {
+        "scenario": task.scenario.name,
+        "method": task.method,
+        "latency_ms": task.latency_ms,
+        "trial": task.trial,
+        "seed": task.seed,
+        "error": reason.replace("\n", " "),
+    }
     return [{**row, "latency_ms": float(lat)} for lat in task.rows_latencies_ms]
 
 

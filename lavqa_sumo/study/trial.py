@@ -22,19 +22,27 @@ from typing import Callable
 
 import numpy as np
 
-from lavqa_sumo.ego.control import EgoPlan, EgoState, Limits, longitudinal_step
-from lavqa_sumo.risk.geometry import rectangles_distance, rectangles_overlap
-from lavqa_sumo.risk.licp import LICPSpec, TrackedObstacle, latency_induced_collision_probability
 from lavqa_sumo.decision.methods import OperatorSpec, Scene, make_method
 from lavqa_sumo.decision.vqa import Question, describe_vehicle
+from lavqa_sumo.ego.control import EgoPlan, EgoState, Limits, longitudinal_step
 from lavqa_sumo.ego.reference import ReferenceTrajectory
-from lavqa_sumo.study.reference import reference_for
-from lavqa_sumo.scenario.load import Scenario, StartConditions, draw_start_conditions
-from lavqa_sumo.sim.boundary import EGO_ID, STEP_S, PlaceEgo, Simulator, TrialSetup, VehicleSpawn
+from lavqa_sumo.risk.geometry import rectangles_distance, rectangles_overlap
+from lavqa_sumo.risk.licp import LICPSpec, TrackedObstacle, latency_induced_collision_probability
 from lavqa_sumo.risk.tracking import CTRVTracker, observe
+from lavqa_sumo.scenario.load import Scenario, StartConditions, draw_start_conditions
+from lavqa_sumo.sim.boundary import EGO_ID, STEP_S, PlaceEgo, SimulationError, Simulator, TrialSetup, VehicleSpawn
+from lavqa_sumo.study.reference import reference_for
 
-__all__ = ["TrialConfig", "TrialResult", "run_trial", "replay_commands", "trial_setup", "trial_seed",
-           "OBSTACLE_ID", "STEP_S"]
+__all__ = [
+    "TrialConfig",
+    "TrialResult",
+    "run_trial",
+    "replay_commands",
+    "trial_setup",
+    "trial_seed",
+    "OBSTACLE_ID",
+    "STEP_S",
+]
 
 OBSTACLE_ID = "obstacle"
 
@@ -75,6 +83,14 @@ class TrialResult:
     ego_commands: np.ndarray | None = field(default=None, repr=False)
     """(K - 1, 4) the ``PlaceEgo`` command of each step, ``(x, y, heading, speed)`` (for replays)."""
 
+    def series(self, name: str) -> np.ndarray:
+        """A recorded series (``estimate``, ``estimate_cov``, ``licp``); an error where the trial's
+        :class:`TrialConfig` did not ask for it (``track``, ``risk_taus_s``)."""
+        value = getattr(self, name)
+        if value is None:
+            raise ValueError(f"the trial did not record {name} (TrialConfig.track / risk_taus_s)")
+        return value
+
 
 class _LazyTracked:
     """The tracker's state at one step; its map-matched paths are looked up only if the risk is asked."""
@@ -97,26 +113,39 @@ def _risk_function(ref, state, limits, ego_size, tracked: _LazyTracked, licp_spe
         key = (round(tau_s / licp_spec.step_s), plan)
         if key not in memo:
             memo[key] = latency_induced_collision_probability(
-                tau_s, ref, state, plan, limits, ego_size, [tracked.get()], licp_spec, prediction).value
+                tau_s, ref, state, plan, limits, ego_size, [tracked.get()], licp_spec, prediction
+            ).value
         return memo[key]
 
     return risk
 
 
-def trial_setup(scenario: Scenario, start: StartConditions, seed: int, with_obstacle: bool = True,
-                step_s: float = STEP_S) -> TrialSetup:
+def trial_setup(
+    scenario: Scenario, start: StartConditions, seed: int, with_obstacle: bool = True, step_s: float = STEP_S
+) -> TrialSetup:
     """What the simulator is asked to start for a trial (also used to replay a trial's commands)."""
     et = scenario.ego_type
     obstacles = ()
     if with_obstacle:
-        obstacles = (VehicleSpawn(OBSTACLE_ID, scenario.obstacle_type.id, scenario.obstacle_edges,
-                                  start.obstacle_depart_time_s, start.obstacle_depart_pos_m,
-                                  start.obstacle_speed_mps),)
+        obstacles = (
+            VehicleSpawn(
+                OBSTACLE_ID,
+                scenario.obstacle_type.id,
+                scenario.obstacle_edges,
+                start.obstacle_depart_time_s,
+                start.obstacle_depart_pos_m,
+                start.obstacle_speed_mps,
+            ),
+        )
     setup = TrialSetup(
-        network=scenario.network, routes=scenario.routes, seed=seed, step_s=step_s,
-        ego=VehicleSpawn(EGO_ID, et.id, scenario.ego_edges, 0.0, start.ego_depart_pos_m,
-                         start.ego_depart_speed_mps),
-        obstacles=obstacles, ego_autopilot=False, lane_change_duration_s=scenario.spec.maneuver.duration_s,
+        network=scenario.network,
+        routes=scenario.routes,
+        seed=seed,
+        step_s=step_s,
+        ego=VehicleSpawn(EGO_ID, et.id, scenario.ego_edges, 0.0, start.ego_depart_pos_m, start.ego_depart_speed_mps),
+        obstacles=obstacles,
+        ego_autopilot=False,
+        lane_change_duration_s=scenario.spec.maneuver.duration_s,
     )
     return setup
 
@@ -151,22 +180,31 @@ def run_trial(simulator: Simulator, scenario: Scenario, config: TrialConfig) -> 
     method, latency_ms, trial, seed = config.method, config.latency_ms, config.trial, config.seed
     with_obstacle, step_s, track = config.with_obstacle, config.step_s, config.track
     risk_taus_s, risk_every_steps, licp_spec = config.risk_taus_s, config.risk_every_steps, config.licp_spec
-    operator, respond = config.operator, config.respond
+    operator, respond = config.operator or OperatorSpec(), config.respond
     rng = np.random.default_rng(seed)
     start = draw_start_conditions(scenario, rng)
     ref = reference_for(simulator, scenario, start.ego_depart_pos_m, start.ego_depart_speed_mps, step_s)
     et = scenario.ego_type
     ot = scenario.obstacle_type
-    policy = make_method(method, latency_s=latency_ms / 1000.0, reference=ref, rng=rng, operator=operator,
-                         situation=scenario.spec.maneuver.question_situation, vehicle=describe_vehicle(ot.vclass, ot.color),
-                         emergency_decel_mps2=et.emergency_decel_mps2, step_s=step_s, respond=respond)
+    policy = make_method(
+        method,
+        latency_s=latency_ms / 1000.0,
+        reference=ref,
+        rng=rng,
+        operator=operator,
+        situation=scenario.spec.maneuver.question_situation,
+        vehicle=describe_vehicle(ot.vclass, ot.color),
+        emergency_decel_mps2=et.emergency_decel_mps2,
+        step_s=step_s,
+        respond=respond,
+    )
     limits = Limits(et.accel_mps2, et.decel_mps2, et.emergency_decel_mps2)
     setup = trial_setup(scenario, start, seed, with_obstacle, step_s)
     max_steps = ref.n_steps - 1 + int(round(scenario.spec.trial.extra_time_s / step_s))
     state = EgoState(float(ref.s_m[0]), float(ref.speed_mps[0]))
     ego_rows: list[tuple] = []
     obs_rows: list[tuple] = []
-    sumo_hits = []
+    sumo_hits: list = []
     commands: list[tuple] = []
     completed_step = None
     nan3 = (np.nan, np.nan, np.nan)
@@ -193,6 +231,8 @@ def run_trial(simulator: Simulator, scenario: Scenario, config: TrialConfig) -> 
         world = sim.world()
         for k in range(max_steps + 1):
             ego = world.ego
+            if ego is None:
+                raise SimulationError(f"step {k}: the ego is no longer in the simulation")
             ego_rows.append(ego.pose)
             ego_size = ego.size
             obs = world.obstacles[0] if world.obstacles else None
@@ -211,16 +251,21 @@ def run_trial(simulator: Simulator, scenario: Scenario, config: TrialConfig) -> 
                 est_rows.append(tracker.x.copy() if tracker is not None else nan5)
                 est_cov_rows.append(tracker.P.copy() if tracker is not None else nan55)
                 tracked = None
-                if tracker is not None and graph is not None:
+                if tracker is not None and graph is not None and obs is not None:
                     tracked = _LazyTracked(tracker.x.copy(), tracker.P.copy(), obs.size, graph)
                 if risk_taus_s:
                     row = nan_tau  # not evaluated at this step
                     if tracker is None:
                         row = np.zeros(len(risk_taus_s))  # no obstacle in the network: no risk
-                    elif k % risk_every_steps == 0:
-                        row = np.array([latency_induced_collision_probability(
-                            tau, ref, state, plan, limits, ego.size, [tracked.get()], licp_spec, spec.prediction).value
-                            for tau in risk_taus_s])
+                    elif k % risk_every_steps == 0 and tracked is not None:
+                        row = np.array(
+                            [
+                                latency_induced_collision_probability(
+                                    tau, ref, state, plan, limits, ego.size, [tracked.get()], licp_spec, spec.prediction
+                                ).value
+                                for tau in risk_taus_s
+                            ]
+                        )
                     licp_rows.append(row)
             sumo_hits.extend(c for c in world.collisions if EGO_ID in (c.collider, c.victim))
             if state.s_m >= ref.end_s_m - 1e-9:
@@ -229,11 +274,14 @@ def run_trial(simulator: Simulator, scenario: Scenario, config: TrialConfig) -> 
             if k == max_steps:
                 break
             scene = no_scene
-            if policy.needs_scene and tracked is not None:
+            if policy.needs_scene and tracked is not None and obs is not None:
                 a, b, c = tracked.cov5[0, 0], tracked.cov5[0, 1], tracked.cov5[1, 1]
                 sd = float(np.sqrt(0.5 * (a + c) + np.hypot(0.5 * (a - c), b)))  # larger axis of the 2x2
-                scene = Scene((obs.vehicle_id,), (sd,),
-                              _risk_function(ref, state, limits, ego.size, tracked, op_licp, spec.prediction))
+                scene = Scene(
+                    (obs.vehicle_id,),
+                    (sd,),
+                    _risk_function(ref, state, limits, ego.size, tracked, op_licp, spec.prediction),
+                )
             plan = policy.plan(k, state, scene)
             state = longitudinal_step(state, plan, ref, limits, step_s)
             x, y, h = ref.pose_at(state.s_m)
@@ -279,8 +327,16 @@ def run_trial(simulator: Simulator, scenario: Scenario, config: TrialConfig) -> 
         **policy.record(step_s),
         "error": "",
     }
-    result = TrialResult(row, start, ref, ego_pose, obstacle_pose, overlap, distance,
-                         ego_commands=np.asarray(commands, dtype=float).reshape(-1, 4))
+    result = TrialResult(
+        row,
+        start,
+        ref,
+        ego_pose,
+        obstacle_pose,
+        overlap,
+        distance,
+        ego_commands=np.asarray(commands, dtype=float).reshape(-1, 4),
+    )
     if track:
         result.estimate = np.asarray(est_rows)
         result.estimate_cov = np.asarray(est_cov_rows)
@@ -290,18 +346,27 @@ def run_trial(simulator: Simulator, scenario: Scenario, config: TrialConfig) -> 
     return result
 
 
-def replay_commands(simulator: Simulator, scenario: Scenario, result: TrialResult, seed: int,
-                    with_obstacle: bool = True, step_s: float = STEP_S) -> int:
+def replay_commands(
+    simulator: Simulator,
+    scenario: Scenario,
+    result: TrialResult,
+    seed: int,
+    with_obstacle: bool = True,
+    step_s: float = STEP_S,
+) -> int:
     """Bare SUMO: the same trial's ego commands replayed, stepping and reading the world, nothing else.
 
     The cost floor of a trial (what any method pays for the simulator itself); returns the steps run.
     """
+    commands = result.ego_commands
+    if commands is None:
+        raise ValueError("the result holds no ego commands to replay")
     sim = simulator.start(trial_setup(scenario, result.start, seed, with_obstacle, step_s))
     try:
         sim.world()
-        for x, y, h, v in result.ego_commands:
+        for x, y, h, v in commands:
             sim.command_ego(PlaceEgo(float(x), float(y), float(h), float(v)))
             sim.step()
     finally:
         sim.close()
-    return len(result.ego_commands)
+    return len(commands)
