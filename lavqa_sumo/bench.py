@@ -29,6 +29,7 @@ import numpy as np
 from lavqa_sumo.core.config import InputError
 from lavqa_sumo.decision.methods import OperatorSpec, method_names
 from lavqa_sumo.scenario.load import BUILTIN_SCENARIOS, load_scenario
+from lavqa_sumo.sim.boundary import STEP_S
 
 __all__ = ["main", "risk_throughput", "licom_benchmark"]
 
@@ -203,9 +204,9 @@ def main(argv: list[str] | None = None) -> int:
     for m in args.methods:
         w, b = float(np.mean(wall[m])), float(np.mean(bare[m]))
         print(f"{m:<14}{w * 1000:>11.1f} ms{b * 1000:>17.1f} ms{w / b:>7.1f}x")
-    eps, us = risk_throughput(int(round(operator.horizon_s / 0.01)))
+    eps, us = risk_throughput(int(round(operator.horizon_s / STEP_S)))
     print(
-        f"collision probability (batched, 3 modes x {int(round(operator.horizon_s / 0.01))} steps): "
+        f"collision probability (batched, 3 modes x {int(round(operator.horizon_s / STEP_S))} steps): "
         f"{eps:,.0f} evaluations/s ({us:.1f} us each)"
     )
     return 0

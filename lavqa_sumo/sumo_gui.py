@@ -68,16 +68,17 @@ def main(argv: list[str] | None = None) -> int:
         args.method,
         args.latency_s * 1000.0,
     )
-    k = int(round(args.time_s / 0.01))
+    step_s = st.step_s
+    k = int(round(args.time_s / step_s))
     if not 0 <= k < len(st.result.ego_pose):
         print(
-            f"{p.prog}: error: --time-s: the trial lasts {(len(st.result.ego_pose) - 1) * 0.01:.2f} s, "
+            f"{p.prog}: error: --time-s: the trial lasts {(len(st.result.ego_pose) - 1) * step_s:.2f} s, "
             f"got {args.time_s:g}",
             file=sys.stderr,
         )
         return 2
     m = map_at(st, k, args.latency_s)
-    name = f"{scenario.name}_{args.method}_t{k * 0.01:.2f}s_tau{args.latency_s:g}s"
+    name = f"{scenario.name}_{args.method}_t{k * step_s:.2f}s_tau{args.latency_s:g}s"
     from lavqa_sumo import __version__
 
     note = (

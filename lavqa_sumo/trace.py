@@ -76,7 +76,7 @@ def main(argv: list[str] | None = None) -> int:
     est, est_cov, licp = r.series("estimate"), r.series("estimate_cov"), r.series("licp")
     table = pd.DataFrame(
         {
-            "time_s": np.arange(k) * 0.01,
+            "time_s": np.arange(k) * r.reference.step_s,
             "ego_x_m": r.ego_pose[:, 0],
             "ego_y_m": r.ego_pose[:, 1],
             "ego_heading_rad": r.ego_pose[:, 2],
@@ -110,7 +110,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     for j, ms in enumerate(args.latency_ms):
         above = np.flatnonzero(np.nan_to_num(licp[:, j]) >= args.threshold)
-        first = above[0] * 0.01 if above.size else float("nan")
+        first = above[0] * r.reference.step_s if above.size else float("nan")
         lead = hit - first if r.row["collided"] and above.size else float("nan")
         print(f"{ms:>12g} {first:>22.2f} {lead:>25.2f}")
     print(f"wrote {out}")

@@ -24,8 +24,12 @@ def wheel(tmp_path_factory):
 
 def test_the_wheel_carries_every_file_of_the_data_folders(wheel):
     names = set(zipfile.ZipFile(wheel).namelist())
-    shipped = {f"lavqa_sumo/data/{p.relative_to(ROOT).as_posix()}"
-               for folder in DATA_FOLDERS for p in (ROOT / folder).rglob("*") if p.is_file()}
+    shipped = {
+        f"lavqa_sumo/data/{p.relative_to(ROOT).as_posix()}"
+        for folder in DATA_FOLDERS
+        for p in (ROOT / folder).rglob("*")
+        if p.is_file()
+    }
     assert shipped and shipped <= names
     for name in BUILTIN_SCENARIOS:
         assert f"lavqa_sumo/data/experiments/{name}.toml" in names
@@ -40,19 +44,19 @@ def test_the_source_checkout_is_the_data_root_of_an_editable_install():
 @pytest.mark.sumo
 def test_an_installed_wheel_runs_a_sweep_from_an_unrelated_folder(wheel, tmp_path):
     target = tmp_path / "site"
-    subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--no-compile", "--target",
-                    str(target), str(wheel)], check=True)
+    pip = [sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--no-compile", "--target", str(target)]
+    subprocess.run([*pip, str(wheel)], check=True)
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()
     env = {**os.environ, "PYTHONPATH": str(target)}  # the installed copy, ahead of the checkout
-    probe = subprocess.run([sys.executable, "-c", "import lavqa_sumo, lavqa_sumo.core.resources as r; "
-                            "print(lavqa_sumo.__file__); print(r.data_root())"],
-                           cwd=elsewhere, env=env, capture_output=True, text=True, check=True)
+    code = "import lavqa_sumo, lavqa_sumo.core.resources as r; print(lavqa_sumo.__file__); print(r.data_root())"
+    probe = subprocess.run([sys.executable, "-c", code], cwd=elsewhere, env=env, capture_output=True, text=True)
+    assert probe.returncode == 0, probe.stderr
     module_file, data = probe.stdout.split()
     assert Path(module_file).is_relative_to(target) and Path(data) == target / "lavqa_sumo" / "data"
     out = tmp_path / "out"
-    done = subprocess.run([sys.executable, "-m", "lavqa_sumo.sweep", "--scenario", "merge", "--methods", "proceed",
-                           "--trials", "2", "--latency-ms", "200", "--out", str(out), "--workers", "1",
-                           "--quiet", "--no-figures"], cwd=elsewhere, env=env, capture_output=True, text=True)
+    args = "--scenario merge --methods proceed --trials 2 --latency-ms 200 --workers 1 --quiet --no-figures".split()
+    sweep = [sys.executable, "-m", "lavqa_sumo.sweep", *args, "--out", str(out)]
+    done = subprocess.run(sweep, cwd=elsewhere, env=env, capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     assert (out / "summary.csv").is_file() and len((out / "trials.csv").read_text().splitlines()) == 3

@@ -1,5 +1,8 @@
 """LICP against its definition: zero when apart, rising with tau when closing, Monte Carlo of the same model."""
 
+import os
+from concurrent.futures import ThreadPoolExecutor
+
 import numpy as np
 import pytest
 
@@ -102,15 +105,17 @@ def test_matches_a_brute_force_monte_carlo_of_the_same_definition():
     lat_rate = rng.standard_normal(n) * spec.lateral_sd_rate_mps
     head0 = rng.standard_normal(n) * np.sqrt(cov5[2, 2])
     head_rate = rng.standard_normal(n) * spec.heading_sd_rate_radps
-    p_mc = []
-    for h in range(H):
+
+    def step(h):
         t = tau + h * DT
         x = x0[:, 0] + x0[:, 3] * t + 0.5 * a * t * t
         y = x0[:, 1] + lat_rate * t
         th = head0 + head_rate * t
         hit = rectangles_overlap(np.broadcast_to(r.ego_poses[h], (n, 3)), EGO, np.column_stack([x, y, th]), OBS)
-        p_mc.append(hit.mean())
-    p_mc = np.array(p_mc)
+        return hit.mean()
+
+    with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:  # the steps are independent
+        p_mc = np.array(list(pool.map(step, range(H))))
     assert 0.05 < p_mc.max() < 0.95  # informative
     assert np.abs(r.per_step - p_mc).max() < 0.006  # 200k samples: sd <= 0.0011 per step
     assert r.value == pytest.approx(p_mc.max(), abs=0.006)

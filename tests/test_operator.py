@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from lavqa_sumo.decision.methods import OperatorSpec, Scene, make_method
+from lavqa_sumo.decision.methods import REGISTRY, OperatorSpec, Scene, empty_record, make_method, method_names, register
 from lavqa_sumo.decision.operator import RemoteOperator
 from lavqa_sumo.ego.control import EgoPlan, EgoState, Limits, longitudinal_step
 from lavqa_sumo.ego.reference import ReferenceTrajectory
@@ -290,3 +290,19 @@ def test_the_latest_feasible_stop_is_where_the_planner_starts_rejecting_stops():
             emergency_decel_mps2=9.0,
         )
         assert (reason is None) == ok
+
+
+@pytest.mark.parametrize("name", method_names())
+def test_every_registered_method_keeps_the_protocol(name):
+    """A method added to the registry is checked here without editing the test."""
+    info = REGISTRY[name]
+    assert info.name == name and info.help
+    m = make_method(name, latency_s=0.3, reference=straight_reference(), step_s=DT)
+    assert isinstance(m.needs_scene, bool) and m.name == name
+    assert isinstance(m.plan(0, EgoState(0.0, 10.0), Scene()), EgoPlan)
+    assert set(m.record(DT)) == set(empty_record())
+
+
+def test_the_registry_refuses_a_name_twice():
+    with pytest.raises(ValueError, match="registered twice"):
+        register("proceed", "again")(lambda ctx: None)

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import functools
 import math
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -476,6 +477,15 @@ def mc_reference(name):
     return mc_collision_probability(*c.args(), seed=c.seed)
 
 
+def all_mc_references() -> list[float]:
+    """Every case's reference, computed on all CPUs (numpy releases the GIL; each case has its own seed,
+    so the values do not depend on the threads)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+        return list(pool.map(mc_reference, [c.name for c in CASES]))
+
+
 # --------------------------------------------------------------------------------------------
 # Sanity of the reference itself
 # --------------------------------------------------------------------------------------------
@@ -531,7 +541,7 @@ def test_case_list_spans_the_requirement():
     assert sds[:, :2].max() >= 2.9 and sds[:, :2].min() <= 0.06 and sds[:, 2].max() >= 0.3
     corr = [np.array(c.cov)[0, 1] / (sds[i, 0] * sds[i, 1]) for i, c in enumerate(CASES)]
     assert max(np.abs(corr)) >= 0.89
-    refs = [mc_reference(c.name) for c in CASES]
+    refs = all_mc_references()
     assert sum(0.05 < p < 0.95 for p in refs) >= 25, "most cases should be informative"
 
 

@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from lavqa_sumo.decision.methods import OperatorSpec
+from lavqa_sumo.decision.methods import OperatorSpec, method_names
 from lavqa_sumo.study.trial import TrialConfig, run_trial, trial_seed
 
 # With a 2 s horizon the operators can act in the turns (with the paper's 0.4 s no operator can stop the
@@ -60,3 +60,13 @@ def test_baseline_collides_where_lavqa_does_not(simulator, scenarios, name, late
     first = {m: json.loads(rows[m]["question_log"])[0] for m in ("baseline", "lavqa")}
     assert first["baseline"]["asked_s"] == first["lavqa"]["asked_s"]
     assert first["lavqa"]["perceived_risk"] >= first["baseline"]["perceived_risk"]
+
+
+@pytest.mark.parametrize("method", method_names())
+def test_every_registered_method_runs_a_sumo_trial_with_the_same_columns(simulator, scenarios, method):
+    sc = scenarios["right_turn"]
+    config = TrialConfig(method=method, latency_ms=300.0, trial=0, seed=trial_seed(2026, sc.name, 0))
+    row = run_trial(simulator, sc, config).row
+    reference = run_trial(simulator, sc, TrialConfig(method="proceed", latency_ms=300.0, trial=0, seed=config.seed)).row
+    assert list(row) == list(reference) and row["method"] == method and row["error"] == ""
+    assert row["ego_depart_pos_m"] == reference["ego_depart_pos_m"]  # paired: the same start conditions

@@ -106,7 +106,7 @@ def test_sumos_own_collision_reports_agree_with_the_footprints(proceed_runs, nam
         # at the junction SUMO reports the same contact, never earlier and at most 10 steps later
         assert lag_steps.min() >= 0 and lag_steps.max() <= 10
     else:
-        # in the oncoming lane SUMO reports contact early (see README, "How a trial works", 5)
+        # in the oncoming lane SUMO reports contact early (see docs/study.md, "How a trial works", 5)
         assert lag_steps.max() < 0
         assert {r["sumo_collision_type"] for r in both} <= {"junction", "collision"}
 

@@ -1,24 +1,11 @@
 """Collision probability of an exactly known ego rectangle and a Gaussian obstacle rectangle (pure numpy).
 
-The paper's Definition "Collision Probability": ``P(C = 1) = P(E ∩ O ≠ ∅)``, with the obstacle's pose
-``x_i = (x, y, heading)`` Gaussian (one mode of the prediction mixture). This module computes it exactly
-up to a heading quadrature, following ../shared/notes/risk.md:
-
-1. **Geometry.** For a fixed relative heading ``phi`` the obstacle centres that overlap the ego form the
-   Minkowski sum of the two rectangles, a convex octagon (:func:`minkowski_octagon`), in the ego's frame.
-2. **Position.** Conditioned on the heading, the obstacle's centre is bivariate normal; its mass on the
-   octagon is exact: whiten the Gaussian (the octagon stays a convex polygon), fan it into triangles from
-   the mean and sum each edge's closed-form term with Owen's T function (:func:`gaussian_polygon_mass`).
-3. **Heading.** The octagon depends on ``|cos phi|`` and ``|sin phi|``, so the integrand has kinks at
-   multiples of pi/2. The heading integral runs over mean +- 4 sd (mass outside 6e-5), split at the
-   kinks and into pieces as narrow as the integrand's variation needs, with Gauss-Legendre nodes per
-   piece in probability space (``u = Phi(z)``); the position is conditioned on each node's heading when
-   the covariance couples them.
-
-``collision_probability_batch`` broadcasts over any leading dimensions (horizon steps, mixture modes,
-ego poses of a map); ``collision_probability`` is one element of it.
-Mixtures and several obstacles combine in :func:`mixture_collision_probability` and
-:func:`combine_obstacles`.
+The paper's Definition "Collision Probability", ``P(E ∩ O ≠ ∅)`` for one Gaussian pose, exact up to a
+heading quadrature: the Minkowski octagon, the whitened Gaussian's mass on it by Owen's T, the heading
+integral split at the kinks (``docs/risk.md``, "Collision probability").
+:func:`collision_probability_batch` broadcasts over leading dimensions (horizon steps, modes, map
+poses); :func:`collision_probability` is one element of it; :func:`combine_obstacles` combines
+obstacles.
 """
 
 from __future__ import annotations

@@ -1,63 +1,10 @@
-"""Latency-induced collision map, LICOM (pure numpy).
+"""Latency-induced collision map, LICOM (pure numpy): the paper's Definition "LICOM".
 
-The paper's Definition "LICOM": the bird's-eye view is cut into a grid of cells ``g``, and for a latency
-``tau`` each cell holds ``LICOM(g; tau) = max over ego poses x_0(t_d) in g of LICP(t_d, x_0(t_d))``,
-``t_d = t + tau``: the probability of a collision if the ego were at that pose when the delayed answer
-takes effect. Here:
-
-* **Ego poses of a cell** (:func:`lane_poses`). Position: the cell's centre. Headings: those of the
-  lanes that the ego's vehicle class may use and that pass through the cell (a lane covers its
-  centreline +- half its width; the cell gets the heading of every lane segment covering a point of a
-  quarter-cell sample lattice inside it). Headings are rounded to multiples of ``heading_step_deg``
-  (5 degrees moves a 4.5 m car's corner by 0.1 m, less than the cell's own half-size) and taken modulo
-  180 degrees (a rectangle turned half a turn is itself). A cell that no lane passes through is **off
-  the road and empty** (NaN), not safe.
-* **The obstacle at t_d** comes from the tracker's state at ``t`` through the mixture prediction
-  (:func:`~lavqa_sumo.prediction.predict_mixture`, the paper's Eq. "predict"); several obstacles combine
-  as the probability that any collides, ``1 - prod(1 - p_i)`` (as in :mod:`lavqa_sumo.licp`).
-* **The value** is the collision probability of the paper's Definition "Collision Probability" for
-  each pose, maximised over the cell's headings.
-
-Two evaluations of the same definition (:func:`latency_induced_collision_map`):
-
-``exact=True``
-    :func:`lavqa_sumo.risk.collision_probability_batch` for every pose and mode: exact up to its
-    adaptive heading quadrature (checked against Monte Carlo in the risk tests). About 0.1-1.5 s for a
-    200 x 200 grid: the reference.
-``exact=False`` (default, for live display)
-    The same octagon-and-Owen's-T mass (:mod:`lavqa_sumo.risk.collision`), batched over all poses of a mode, with
-    three savings whose errors are bounded:
-
-    1. *Pruning by an upper bound.* A pose can only collide if the obstacle's centre is inside the
-       Minkowski octagon, which lies inside a box in the mode's principal axes (half-sizes: the two
-       rectangles' half-extents along each axis). That box's Gaussian mass is a product of two
-       ``Phi`` differences and bounds the probability from above; poses whose weighted bound is below
-       ``tolerance`` (1e-4) are set to 0 without evaluating them.
-    2. *A fixed heading quadrature.* The obstacle's heading integral over mean +- 3 sd is split at the
-       kink (the nearest multiple of 90 degrees of relative heading, where the octagon's shape has a
-       corner); in probability space the larger piece gets two Gauss-Legendre nodes and the smaller its
-       midpoint: three nodes, against the exact evaluation's adaptive pieces.
-    3. *Near-steps evaluated exactly.* When the heading's spread moves the obstacle's corners by more
-       than the smallest position sd per heading sd (an almost exact position: the tau = 0 map, or
-       a synthetic scene), the integrand is close to a step in heading and the mode's poses go to the
-       exact evaluation; small supports make this cheap.
-    4. *Far edges skipped* at 5 whitened sd instead of 8.7 (each skipped Owen's T term is below 1e-6),
-       and large batches split over the CPUs' threads.
-
-    No rasterised convolution: it fails where the position sd is below the cell size, which is the
-    common case at short latencies (0.1 m at 0.5 s).
-
-    Its error against ``exact=True`` is below 0.03 (``tests/test_licom.py`` measures it on SUMO scenes
-    and on synthetic ones); ``python -m lavqa_sumo.bench --licom`` prints its speed.
-
-The paper's **lambda-thresholding** (``density_threshold=lambda``): only ego poses where the obstacle's
-predicted density exceeds lambda are considered. Densities have units (1/m^2), so here the density is
-taken relative to each mode's peak, ``exp(-d^2 / 2)`` with ``d`` the Mahalanobis distance of the cell
-centre from the mode's mean position; cells below ``lambda`` in every mode read 0. Effect on the map:
-the risky region is cut down to an ellipse of ``sqrt(-2 ln lambda)`` sd around the predicted centre
-(1.55 sd for lambda = 0.3): the parts of the obstacle's footprint reaching beyond it (up to half its
-length plus the ego's) read safe, so the map **understates** the risk near the obstacle's ends,
-the more so the smaller the position sd. It is off by default.
+For a latency tau each grid cell holds the largest collision probability at t + tau over the ego poses
+of the cell (:func:`lane_poses`: the headings of the lanes through it; a cell off the road is NaN):
+:func:`latency_induced_collision_map`, exact (``exact=True``, the reference) or fast (the default,
+within 0.03 of exact). The fast path's bounded savings and the lambda-thresholding are derived in
+``docs/risk.md``, "LICOM".
 """
 
 from __future__ import annotations

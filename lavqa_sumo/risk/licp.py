@@ -1,26 +1,10 @@
-"""Latency-induced collision probability, LICP (pure numpy).
+"""Latency-induced collision probability, LICP (pure numpy): the paper's Definition "Latency-Induced
+Collision Probability".
 
-The paper's Definition "Latency-Induced Collision Probability":
-``P_c(t_d, x_0(t_d)) = E[ P_c(t_d) | x_0(t_d), x_i(t) ]`` with ``t_d = t + tau``: the ego's pose at the
-decision time follows the plan it is executing, and the obstacle's distribution at ``t_d`` comes from
-the tracker's state at ``t`` through the transition model (Eq. "lico-integral": the outer integral
-over the current state distribution, the inner over the transition). Here the inner and outer
-integrals are done together: the mixture prediction (:mod:`lavqa_sumo.prediction`) maps the
-tracker's Gaussian at ``t`` to a Gaussian mixture at ``t_d``, and :mod:`lavqa_sumo.risk.collision` integrates
-the footprint overlap over it exactly.
-
-The risk of carrying on is evaluated over the planning horizon after ``t_d`` (default 40 steps of
-0.01 s, as in the paper): the ego continues its maneuver from its state at ``t_d``, the obstacle is
-predicted to each horizon step, and the per-step probabilities are combined by their **maximum**.
-Why the maximum: it is what the paper's perceived-risk curves show (a probability of the worst moment,
-not a sum); consecutive steps 10 ms apart share almost all of their uncertainty, so the union of the
-per-step events is barely larger than the largest, and a union bound (sum) would count the same
-collision 40 times over. The maximum is a lower bound of the probability of any collision over the
-horizon and equals it when one moment dominates.
-
-Several obstacles combine per step as the probability that any collides, ``1 - prod(1 - p_i)``
-(independent obstacles); ``closest_only`` keeps the paper's choice of the obstacle closest to the ego.
-With ``tau = 0`` LICP is the latency-agnostic risk that the paper's baseline operator perceives.
+``LICP(t, tau)``: the ego's pose at ``t + tau`` follows the plan it is executing, the obstacle's comes
+from the tracker's state at ``t`` through the mixture prediction; the per-step collision probabilities
+over the planning horizon after ``t + tau`` (40 steps of 0.01 s) are combined by their maximum (why:
+``docs/risk.md``, "LICP"). With ``tau = 0`` it is the risk the latency-agnostic baseline perceives.
 """
 
 from __future__ import annotations
@@ -51,6 +35,7 @@ class LICPSpec:
     horizon_steps: int = 40
     """Planning horizon after t_d, in steps (the paper: 40)."""
     step_s: float = 0.01
+    """The simulation step [s] (``lavqa_sumo.sim.boundary.STEP_S``)."""
     closest_only: bool = False
     """Only the obstacle closest to the ego now (the paper's choice); default: any obstacle."""
 

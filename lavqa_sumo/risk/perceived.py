@@ -1,25 +1,10 @@
 """Perceived collision probability over time and the detection delays of a delayed operator (pure numpy).
 
-The paper's Section "Perceived Collision Probability Over Different Latencies" and its Figure
-"Perceived Collision Probability Across Scenarios and Latencies": for one trial, the risk with perfect
-knowledge of the future (ground truth) against the risk an operator perceives at latency tau; and the
-delay to the first rise and to crossing lambda. The definitions used here, every curve indexed by the
-moment ``t`` it is about (the moment an answer given on it takes effect):
-
-* **Ground truth** (:func:`ground_truth_risk`): the obstacle's *true* future poses (recorded from
-  SUMO), blurred only by the sensor's noise (``PerceptionSpec``: position and heading sd), and the
-  ego's true poses: ``GT(t) = max over h in [0, H) of P(overlap at t + h)``. No prediction, no
-  tracking lag: what a perfect predictor with the sensor's accuracy would report.
-* **Perceived at latency tau, latency-agnostic** (the paper's baseline; :func:`perceived_baseline`):
-  the operator's answer about moment ``t`` was given on the scene of ``t - tau`` and judged as if it
-  took effect at once: ``LICP(t - tau, 0)`` from the EKF, over the same horizon ``H``. The curve is the
-  tracker's own risk shifted right by tau.
-* **Perceived with LAVQA** (:func:`perceived_lavqa`): the same scene of ``t - tau`` judged at the moment
-  the answer takes effect, ``LICP(t - tau, tau)``.
-
-:func:`detection_times` gives the first time a curve reaches the rise level (the operator's
-``rise_threshold``, 0.01) and lambda, before the collision; a curve that does not reach a level before
-the collision has missed it (NaN).
+The paper's Section "Perceived Collision Probability Over Different Latencies": the ground truth
+(:func:`ground_truth_risk`), the latency-agnostic operator's ``LICP(t - tau, 0)``
+(:func:`perceived_baseline`) and LAVQA's ``LICP(t - tau, tau)`` (:func:`perceived_lavqa`), each curve
+indexed by the moment it is about, and :func:`detection_times` (definitions: ``docs/risk.md``,
+"Perceived risk").
 """
 
 from __future__ import annotations

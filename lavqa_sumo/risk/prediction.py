@@ -1,25 +1,10 @@
-"""Multi-modal motion prediction along the road network (pure numpy).
+"""Multi-modal motion prediction along the road network (pure numpy): the paper's Section "Motion
+Prediction" (Eq. "predict").
 
-The paper's Section "Motion Prediction": the obstacle's future pose is a Gaussian mixture
-``sum_j Psi_j N(mu_j(t), Sigma_j(t))`` (its state transition model, Eq. "predict"). Here the modes
-are the paths of :mod:`lavqa_sumo.network` that the obstacle can still take from the lane its estimate
-is map-matched to: one on a straight road, one per outgoing connection before a junction, one inside it.
-
-For each mode, from the tracker's mean and covariance at time t (:func:`predict_mixture`):
-
-* the estimate is projected onto the path: arc length ``s0``, lateral offset ``d0``; the position
-  covariance is rotated into the path's (along, across) frame;
-* the obstacle keeps its speed along the path with an unknown constant acceleration of sd
-  ``accel_sd_mps2``: ``s(t) = s0 + v t``, ``var_s(t) = var_s0 + 2 t cov(s0, v) + t^2 var_v +
-  accel_sd^2 t^4 / 4``; it keeps its lateral offset, ``var_d(t) = var_d0 + (lateral_sd_rate t)^2``;
-* the mean pose is the path point at ``s(t)`` moved ``d0`` to the left, heading along the path;
-  the heading variance is the estimate's plus ``(heading_sd_rate t)^2`` plus ``kappa^2 var_s(t)``
-  (the path's curvature turns along-path uncertainty into heading uncertainty);
-* mode weights: ``Psi_j ∝ exp(-0.5 (max(0, v^2 kappa_j - a_comfort) / a_sd)^2)``, with ``kappa_j``
-  the path's largest curvature in the next ``v * 3 s + 10 m``: an obstacle approaching too fast for a
-  path's tightest curve is unlikely to take it (a uniform prior otherwise). Weights sum to 1.
-
-Prediction over a horizon is one vectorised call over all its times.
+The obstacle's future pose is a Gaussian mixture with one mode per path it can still take from the lane
+its estimate is map-matched to (:func:`predict_mixture`): each mode keeps its speed with an unknown
+constant acceleration and its lateral offset; the weights favour the paths whose curves its speed
+allows. The formulas: ``docs/risk.md``, "Prediction".
 """
 
 from __future__ import annotations
