@@ -14,6 +14,7 @@ import tempfile
 from pathlib import Path
 
 from lavqa_sumo.core.config import InputError
+from lavqa_sumo.core.files import atomic_write_text
 from lavqa_sumo.core.resources import BUILTIN_SCENARIOS, data_root
 from lavqa_sumo.scenario.load import load_scenario
 from lavqa_sumo.scenario.sumo_files import demo_routes_text, sumocfg_text
@@ -58,7 +59,7 @@ def main(argv: list[str] | None = None) -> int:
             return 1 if stale else 0
         for make in (_network_outputs, _scenario_outputs):  # networks first: scenarios are checked against them
             for path, text in make(root):
-                path.write_text(text)
+                atomic_write_text(path, text)
                 print(f"wrote {path.relative_to(root)}")
     except InputError as exc:
         print(f"error: {exc}", file=sys.stderr)

@@ -2,7 +2,7 @@
 
 For every trial of ``--trials`` (a ``trials.csv``) in which the ego, always proceeding, collided: the
 latest moment ``t_last`` at which a stop before the conflict area is still feasible (the last step of
-the ego's reference at which :func:`lavqa_sumo.control.required_deceleration` to the conflict is within
+the ego's reference at which :func:`lavqa_sumo.ego.control.required_deceleration` to the conflict is within
 its vehicle type's emergency deceleration, the planner's own check), and the look-ahead the yield
 needed, ``t_collision - t_last``. An answer takes effect at ``t + tau`` and LICP at ``t`` sees collisions
 up to ``t + tau + horizon``; so a yield that takes effect by ``t_last`` can only have been prompted by
@@ -22,23 +22,9 @@ from pathlib import Path
 import numpy as np
 
 from lavqa_sumo.core.config import InputError
+from lavqa_sumo.study.lookahead import needed_lookahead
 
-__all__ = ["main", "latest_feasible_stop_s"]
-
-
-def latest_feasible_stop_s(reference, emergency_decel_mps2: float) -> float:
-    """The last time on ``reference`` at which a stop before its conflict area is still feasible [s]."""
-    from lavqa_sumo.ego.control import required_deceleration
-
-    conflict = reference.conflict_s_m
-    last = 0
-    for k in range(reference.maneuver_start_step + 1):
-        if (
-            required_deceleration(float(reference.s_m[k]), float(reference.speed_mps[k]), conflict)
-            <= emergency_decel_mps2
-        ):
-            last = k
-    return last * reference.step_s
+__all__ = ["main"]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -77,22 +63,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
 
     from lavqa_sumo.sim.sumo import process_simulator
-    from lavqa_sumo.study.reference import reference_for
 
-    sim = process_simulator()
-    rows = []
-    for _, t in hit.iterrows():
-        sc = scenarios[t["scenario"]]
-        ref = reference_for(sim, sc, float(t["ego_depart_pos_m"]), float(t["ego_depart_speed_mps"]))
-        t_last = latest_feasible_stop_s(ref, sc.ego_type.emergency_decel_mps2)
-        rows.append(
-            {
-                "scenario": sc.name,
-                "needed_s": float(t["collision_time_s"]) - t_last,
-                "after_entry_s": float(t["collision_time_s"]) - ref.maneuver_start_s,
-            }
-        )
-    df = pd.DataFrame(rows)
+    df = needed_lookahead(hit, scenarios, process_simulator())
     print(
         f"look-ahead a yield needed, per collision of `proceed` in {path} (t_collision - latest feasible stop; seconds)"
     )

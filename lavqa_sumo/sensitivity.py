@@ -13,7 +13,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from lavqa_sumo.core.config import InputError
+from lavqa_sumo.core.config import FieldError, InputError
 from lavqa_sumo.core.files import atomic_write_text
 from lavqa_sumo.study.sensitivity import cell_config, run_sensitivity, sensitivity_markdown
 from lavqa_sumo.study.sweep import FigureOptions, run_sweep
@@ -43,7 +43,11 @@ def main(argv: list[str] | None = None) -> int:
         for h in args.horizons_s:  # every cell checked before the first runs
             for lam in args.lambdas:
                 cell_config(opts.config, h, lam, tuple(args.methods), out)
-    except (InputError, ValueError) as exc:
+    except FieldError as exc:
+        flag = {"horizon_s": "--horizons-s", "risk_threshold": "--lambdas"}.get(exc.key, f"--{exc.key}")
+        print(f"{PROG}: error: {flag}: {exc.problem}", file=sys.stderr)
+        return 2
+    except InputError as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return 2
 

@@ -274,7 +274,7 @@ def test_remote_operator_type():
 
 def test_the_latest_feasible_stop_is_where_the_planner_starts_rejecting_stops():
     from lavqa_sumo.decision.vqa import Answer, check_answer
-    from lavqa_sumo.lookahead import latest_feasible_stop_s
+    from lavqa_sumo.study.lookahead import latest_feasible_stop_s
 
     ref = straight_reference()  # 10 m/s, conflict at 50 m: a 9 m/s^2 stop needs 5.56 m, so the last is 44.4 m
     t_last = latest_feasible_stop_s(ref, 9.0)

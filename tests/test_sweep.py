@@ -391,3 +391,28 @@ def test_without_config_the_sweep_reads_the_paper_study_file(tmp_path):
     config = json.loads((out / "config.json").read_text())
     assert config["config_file"].endswith("experiments/paper.toml")
     assert config["sweep"]["operator"] == {**config["sweep"]["operator"], "risk_threshold": 0.3, "horizon_s": 0.4}
+
+
+def test_run_sweep_returns_the_tables_and_without_an_out_dir_writes_nothing(tmp_path, monkeypatch):
+    from lavqa_sumo.decision.methods import OperatorSpec
+    from lavqa_sumo.study.sweep import FigureOptions, SweepConfig, run_sweep
+
+    monkeypatch.chdir(tmp_path)
+    cfg = SweepConfig(
+        scenarios=("right_turn",),
+        methods=("proceed", "baseline"),
+        trials=2,
+        latency_ms=(300.0,),
+        workers=1,
+        operator=OperatorSpec(horizon_s=2.0),
+    )
+    mem = run_sweep(cfg)
+    assert mem.out_dir is None and list(tmp_path.iterdir()) == []
+    assert len(mem.trials) == 4 and list(mem.summary["method"]) == ["proceed", "baseline"] and mem.failed == 0
+    disk = run_sweep(cfg, tmp_path / "out", figures=FigureOptions(study=False))
+    assert (tmp_path / "out" / "trials.csv").read_text() == disk.trials.to_csv(index=False)
+    pd.testing.assert_frame_equal(mem.trials, disk.trials)
+    pd.testing.assert_frame_equal(mem.summary, disk.summary)
+    again = run_sweep(cfg, tmp_path / "out", figures=FigureOptions(study=False))
+    assert again.resumed == again.tasks == 4  # everything already in the folder: nothing ran
+    pd.testing.assert_frame_equal(again.trials, disk.trials)
