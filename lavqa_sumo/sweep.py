@@ -192,12 +192,14 @@ def _print_summary(summary, stream) -> None:
         "ci_low",
         "ci_high",
         "reduction_ratio",
+        "mcnemar_p",
         "completion_rate",
     ]
     table = summary[cols].copy()
     for c in ("collision_rate", "ci_low", "ci_high", "completion_rate"):
         table[c] = table[c].map(lambda v: f"{v:.1%}")
     table["reduction_ratio"] = table["reduction_ratio"].map(format_ratio)
+    table["mcnemar_p"] = table["mcnemar_p"].map(lambda v: "-" if v != v else f"{v:.3g}")
     stream.write(table.to_string(index=False) + "\n")
 
 

@@ -3,6 +3,8 @@
 * :data:`PAPER_COLLISION_RATES`: the paper's Tables II-IV (collision rate by scenario, latency and
   method), for side-by-side comparison;
 * :func:`add_reduction_ratio`: the paper's "Reduction Ratio" column, baseline rate / method rate;
+* :func:`add_paired_statistics`: each method against the baseline on the same trials (paired by seed):
+  the discordant pairs, McNemar's exact p and a bootstrap 95% interval of the reduction ratio;
 * :func:`summary_markdown`: ``summary.md``, one table per scenario laid out like Tables II-IV;
 * :func:`plot_collision_rates`: ``collision_rate_vs_latency.png``, one panel per scenario, a line per
   method with its Wilson 95% band.
@@ -17,6 +19,7 @@ __all__ = [
     "PAPER_COLLISION_RATES",
     "PAPER_TABLES",
     "add_reduction_ratio",
+    "add_paired_statistics",
     "summary_markdown",
     "plot_collision_rates",
     "format_ratio",
@@ -94,8 +97,71 @@ def add_reduction_ratio(summary):
     return summary
 
 
+PAIRED_COLUMNS = ("baseline_only_collisions", "method_only_collisions", "mcnemar_p", "ratio_ci_low", "ratio_ci_high")
+"""The columns :func:`add_paired_statistics` adds (NaN on the baseline's own rows and without a baseline)."""
+
+
+def add_paired_statistics(summary, trials):
+    """Adds, per row, the method against the baseline of its scenario and latency on the trials both ran
+    without error, paired by trial (same seed): the discordant pairs (``baseline_only_collisions``,
+    ``method_only_collisions``), McNemar's exact two-sided p (``mcnemar_p``) and a percentile bootstrap
+    95% interval of the reduction ratio (``ratio_ci_low``, ``ratio_ci_high``), seeded per row
+    (:data:`lavqa_sumo.study.stats.BOOTSTRAP_SEED` and the row's scenario, latency and method).
+    """
+    import numpy as np
+
+    from lavqa_sumo.study.stats import BOOTSTRAP_SEED, bootstrap_ratio_ci, mcnemar_exact_p
+
+    summary = summary.copy()
+    ok = trials[trials["error"].fillna("") == ""]
+    out = {c: [] for c in PAIRED_COLUMNS}
+    for _, row in summary.iterrows():
+        values = dict.fromkeys(PAIRED_COLUMNS, math.nan)
+        if row["method"] != "baseline":
+            same = ok[(ok["scenario"] == row["scenario"]) & (ok["latency_ms"] == row["latency_ms"])]
+            base = same[same["method"] == "baseline"][["trial", "collided"]]
+            own = same[same["method"] == row["method"]][["trial", "collided"]]
+            paired = base.merge(own, on="trial", suffixes=("_base", "_method"))
+            if len(paired):
+                b_hit = paired["collided_base"].astype(bool).to_numpy()
+                m_hit = paired["collided_method"].astype(bool).to_numpy()
+                b, c = int((b_hit & ~m_hit).sum()), int((m_hit & ~b_hit).sum())
+                key = f"{row['scenario']}|{float(row['latency_ms']):g}|{row['method']}".encode()
+                rng = np.random.default_rng(np.random.SeedSequence([BOOTSTRAP_SEED, len(key), *key]))
+                lo, hi = bootstrap_ratio_ci(b_hit, m_hit, rng)
+                values = {
+                    "baseline_only_collisions": b,
+                    "method_only_collisions": c,
+                    "mcnemar_p": mcnemar_exact_p(b, c),
+                    "ratio_ci_low": lo,
+                    "ratio_ci_high": hi,
+                }
+        for col in PAIRED_COLUMNS:
+            out[col].append(values[col])
+    import pandas as pd
+
+    for col in PAIRED_COLUMNS:
+        if col.endswith("_collisions"):  # counts stay integers, empty on the baseline's rows
+            summary[col] = pd.array([None if v != v else v for v in out[col]], dtype="Int64")
+        else:
+            summary[col] = out[col]
+    return summary
+
+
 def _pct(v: float) -> str:
     return "-" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{100 * v:.1f}%"
+
+
+def _ratio_ci(r) -> str:
+    lo, hi = r.get("ratio_ci_low", math.nan), r.get("ratio_ci_high", math.nan)
+    return "-" if math.isnan(lo) else f"{format_ratio(lo)}-{format_ratio(hi)}"
+
+
+def _mcnemar(r) -> str:
+    p = r.get("mcnemar_p", math.nan)
+    if math.isnan(p):
+        return "-"
+    return f"{p:.3g} ({int(r['baseline_only_collisions'])}/{int(r['method_only_collisions'])})"
 
 
 def summary_markdown(summary, title: str = "Collision rates by latency and method") -> str:
@@ -106,9 +172,11 @@ def summary_markdown(summary, title: str = "Collision rates by latency and metho
         f"# {title}",
         "",
         "Collision rate over the trials of each row with its Wilson 95% interval; reduction ratio = "
-        "baseline rate / method rate (the paper's column); completed = reached the end of the reference "
-        "without a collision. `zero_latency` ignores the latency of its row (tau = 0). Paper: the "
-        "paper's Tables II-IV (CARLA).",
+        "baseline rate / method rate (the paper's column), with a bootstrap 95% interval over the trials "
+        "paired by seed; McNemar p = exact two-sided test of the method against the baseline on the same "
+        "trials (discordant pairs: baseline only / method only); completed = reached the end of the "
+        "reference without a collision. `zero_latency` ignores the latency of its row (tau = 0). Paper: "
+        "the paper's Tables II-IV (CARLA).",
         "",
     ]
     order = {m: i for i, m in enumerate(dict.fromkeys(summary["method"]))}
@@ -117,9 +185,9 @@ def summary_markdown(summary, title: str = "Collision rates by latency and metho
         lines += [
             f"## {sc}" + (f" (paper: {PAPER_TABLES[sc]})" if sc in PAPER_TABLES else ""),
             "",
-            "| Latency (ms) | Method | Collision rate | 95% CI | Reduction ratio | Completed | "
-            "Mean time to complete | Paper |",
-            "|---:|---|---:|---:|---:|---:|---:|---:|",
+            "| Latency (ms) | Method | Collision rate | 95% CI | Reduction ratio | Ratio 95% CI | McNemar p "
+            "(discordant) | Completed | Mean time to complete | Paper |",
+            "|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|",
         ]
         for _, r in g.iterrows():
             paper = PAPER_COLLISION_RATES.get((sc, int(r["latency_ms"]), r["method"]))
@@ -128,7 +196,8 @@ def summary_markdown(summary, title: str = "Collision rates by latency and metho
                 f"| {r['latency_ms']:g} | {METHOD_LABELS.get(r['method'], r['method'])} | "
                 f"{_pct(r['collision_rate'])} ({int(r['collisions'])}/{int(r['trials'])}) | "
                 f"{_pct(r['ci_low'])}-{_pct(r['ci_high'])} | {format_ratio(r['reduction_ratio'])} | "
-                f"{_pct(r['completion_rate'])} | {'-' if math.isnan(t) else f'{t:.2f} s'} | "
+                f"{_ratio_ci(r)} | {_mcnemar(r)} | {_pct(r['completion_rate'])} | "
+                f"{'-' if math.isnan(t) else f'{t:.2f} s'} | "
                 f"{_pct(paper) if paper is not None else ''} |"
             )
         lines.append("")

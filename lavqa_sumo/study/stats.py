@@ -1,10 +1,11 @@
-"""Small statistics for the results tables (pure numpy-free Python)."""
+"""Statistics of the results tables: Wilson intervals of a rate, and paired comparisons of two methods on
+the same trials (McNemar's exact test, a bootstrap interval of the reduction ratio)."""
 
 from __future__ import annotations
 
 import math
 
-__all__ = ["wilson_interval", "Z95"]
+__all__ = ["wilson_interval", "Z95", "mcnemar_exact_p", "bootstrap_ratio_ci", "BOOTSTRAP_RESAMPLES", "BOOTSTRAP_SEED"]
 
 Z95 = 1.959963984540054
 """Two-sided 95% standard-normal quantile."""
@@ -31,3 +32,55 @@ def wilson_interval(successes: int, n: int, z: float = Z95) -> tuple[float, floa
     low = 0.0 if successes == 0 else max(0.0, centre - half)  # exact 0 / 1, without rounding noise
     high = 1.0 if successes == n else min(1.0, centre + half)
     return (low, high)
+
+
+BOOTSTRAP_RESAMPLES = 2000
+"""Resamples of the paired trials behind :func:`bootstrap_ratio_ci`."""
+BOOTSTRAP_SEED = 20261213
+"""The bootstrap's fixed seed (with the row's key), so ``summary.csv`` is the same on every run."""
+
+
+def mcnemar_exact_p(b: int, c: int) -> float:
+    """McNemar's exact test on paired binary outcomes (McNemar, Psychometrika 1947), two-sided.
+
+    ``b``, ``c``: the discordant pairs (one method collides and the other does not, either way round).
+    Under the null both kinds are equally likely: a binomial test of ``b`` successes in ``b + c`` trials
+    with p = 1/2 (scipy's ``binomtest``). 1.0 without discordant pairs.
+    """
+    if b < 0 or c < 0:
+        raise ValueError(f"discordant counts must be >= 0, got {b}, {c}")
+    if b + c == 0:
+        return 1.0
+    from scipy.stats import binomtest
+
+    return float(binomtest(int(b), int(b + c), 0.5).pvalue)
+
+
+def bootstrap_ratio_ci(
+    reference_hits, method_hits, rng, resamples: int = BOOTSTRAP_RESAMPLES, level: float = 0.95
+) -> tuple[float, float]:
+    """Percentile bootstrap interval of the reduction ratio ``mean(reference) / mean(method)``.
+
+    ``reference_hits``, ``method_hits``: 0/1 outcomes of the same trials (paired by seed, same order);
+    the pairs are resampled together with ``rng`` (a ``numpy.random.Generator``). A resample where the
+    method never collides gives ``inf`` (or is dropped when neither does), so the bounds are order
+    statistics of the resampled ratios, not interpolations. ``(nan, nan)`` without trials or when no
+    resample is defined.
+    """
+    import numpy as np
+
+    a = np.asarray(reference_hits, dtype=float)
+    m = np.asarray(method_hits, dtype=float)
+    if a.shape != m.shape or a.ndim != 1:
+        raise ValueError("the outcomes must be two 1-D arrays of the same paired trials")
+    if a.size == 0:
+        return (math.nan, math.nan)
+    idx = rng.integers(0, a.size, size=(resamples, a.size))
+    ra, rm = a[idx].mean(axis=1), m[idx].mean(axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(rm > 0, ra / np.where(rm > 0, rm, 1.0), np.where(ra > 0, np.inf, np.nan))
+    ratio = ratio[~np.isnan(ratio)]
+    if ratio.size == 0:
+        return (math.nan, math.nan)
+    tail = 0.5 * (1.0 - level)
+    return (float(np.quantile(ratio, tail, method="lower")), float(np.quantile(ratio, 1.0 - tail, method="higher")))

@@ -150,10 +150,12 @@ def load_scenarios(config: SweepConfig) -> list[Scenario]:
 
 
 def summarise(trials):
-    """``summary.csv``: per scenario, latency and method (pandas DataFrame in, DataFrame out)."""
+    """``summary.csv``: per scenario, latency and method (pandas DataFrame in, DataFrame out): the
+    collision rate with its Wilson interval, SUMO's own count, completion, the reduction ratio and the
+    paired comparison with the baseline (:func:`~lavqa_sumo.study.report.add_paired_statistics`)."""
     import pandas as pd
 
-    from lavqa_sumo.study.report import add_reduction_ratio
+    from lavqa_sumo.study.report import add_paired_statistics, add_reduction_ratio
 
     rows = []
     ok = trials[trials["error"].fillna("") == ""]
@@ -182,7 +184,7 @@ def summarise(trials):
                 "mean_min_distance_m": float(good["min_distance_m"].mean()) if n else float("nan"),
             }
         )
-    return add_reduction_ratio(pd.DataFrame(rows))
+    return add_paired_statistics(add_reduction_ratio(pd.DataFrame(rows)), trials)
 
 
 def _versions() -> dict:
