@@ -2,7 +2,8 @@
 
 For each scenario (built-in name or ``.toml`` path) it loads and checks the file, records the ego's
 reference trajectory in SUMO at the middle of the start ranges, and prints a Markdown table: distance to
-the conflict, time straight, maneuver time, time after, and the ranges the obstacle starts from. Use it
+the conflict, time straight, maneuver time, time after, how far into the maneuver the ego's footprint
+first enters the obstacle's lanes, and the ranges the obstacle starts from. Use it
 on a network of your own before a sweep. Exit 2 on bad input (one line on stderr).
 """
 
@@ -20,7 +21,7 @@ __all__ = ["describe_rows", "main"]
 
 def describe_rows(names: list[str]) -> list[dict]:
     from lavqa_sumo.sim.sumo import process_simulator
-    from lavqa_sumo.study.reference import reference_for
+    from lavqa_sumo.study.reference import footprint_conflict, reference_for
 
     sim = process_simulator()
     rows = []
@@ -28,6 +29,7 @@ def describe_rows(names: list[str]) -> list[dict]:
         sc = load_scenario(name)
         e, o = sc.spec.ego, sc.spec.obstacle
         ref = reference_for(sim, sc, e.depart_pos_m.mid, e.depart_speed_mps.mid)
+        zone = footprint_conflict(ref, sc)
         rows.append(
             {
                 "scenario": sc.name,
@@ -39,6 +41,9 @@ def describe_rows(names: list[str]) -> list[dict]:
                 "straight [s]": f"{ref.maneuver_start_s:.2f}",
                 "maneuver [s]": f"{ref.maneuver_end_s - ref.maneuver_start_s:.2f}",
                 "after [s]": f"{ref.duration_s - ref.maneuver_end_s:.2f}",
+                "footprint in the obstacle's lanes after maneuver start [m / s]": "never"
+                if zone is None
+                else f"{zone.s_m - ref.conflict_s_m:.1f} / {zone.time_s - ref.maneuver_start_s:.2f}",
                 "obstacle start [s]": f"{o.depart_time_s.low:g}-{o.depart_time_s.high:g}",
                 "obstacle start pos [m]": f"{o.depart_pos_m.low:g}-{o.depart_pos_m.high:g} on {sc.obstacle_edges[0]} "
                 f"({sc.edge_lengths_m[sc.obstacle_edges[0]]:.1f} m)",

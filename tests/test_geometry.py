@@ -73,3 +73,13 @@ def test_touching_counts_as_overlap_and_a_gap_does_not():
     assert np.isclose(rectangles_distance((0, 0, 0), size, (5.0, 0, 0), size), 1.0)
     # a corner-on-corner gap: distance is the diagonal
     assert np.isclose(rectangles_distance((0, 0, 0), size, (7.0, 6.0, 0), size), np.hypot(3.0, 4.0))
+
+
+def test_first_corridor_overlap_on_a_straight_lane_in_closed_form():
+    from lavqa_sumo.risk.geometry import first_corridor_overlap
+
+    lane = (np.array([[-50.0, 5.0], [0.0, 5.0], [50.0, 5.0]]), 3.0)  # covers 3.5 <= y <= 6.5
+    poses = np.column_stack([np.zeros(60), 0.1 * np.arange(60), np.zeros(60)])  # a 4 x 2 m box moving up
+    assert first_corridor_overlap(poses, (4.0, 2.0), [lane]) == 25  # its top edge y + 1 reaches 3.5 at y = 2.5
+    assert first_corridor_overlap(poses[:25], (4.0, 2.0), [lane]) is None
+    assert first_corridor_overlap(poses, (4.0, 2.0), []) is None

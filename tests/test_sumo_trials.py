@@ -156,3 +156,32 @@ def test_start_conditions_are_drawn_inside_their_ranges(scenarios, name):
         assert e.depart_speed_mps.low <= d.ego_depart_speed_mps <= e.depart_speed_mps.high
         assert o.depart_time_s.low <= d.obstacle_depart_time_s <= o.depart_time_s.high
         assert o.speed_mps.low <= d.obstacle_speed_mps <= o.speed_mps.high
+
+
+@pytest.mark.parametrize("name", BUILTIN_SCENARIOS)
+def test_the_footprint_conflict_is_the_first_overlap_with_the_obstacles_lanes(simulator, scenarios, name):
+    from shapely.geometry import LineString, Polygon
+    from shapely.ops import unary_union
+
+    from lavqa_sumo.risk.geometry import corridor_rectangles, rectangle_corners
+    from lavqa_sumo.sim.network import route_corridor
+    from lavqa_sumo.study.reference import footprint_conflict
+
+    sc = scenarios[name]
+    ref = reference_mod.reference_for(simulator, sc, sc.spec.ego.depart_pos_m.mid, sc.spec.ego.depart_speed_mps.mid)
+    zone = footprint_conflict(ref, sc)
+    assert zone is not None and ref.maneuver_start_step <= zone.step <= ref.maneuver_end_step
+    assert zone.s_m == ref.s_m[zone.step] and zone.time_s == pytest.approx(zone.step * ref.step_s)
+    size = (sc.ego_type.length_m, sc.ego_type.width_m)
+    lanes = route_corridor(sc.network, sc.obstacle_edges)
+    # shapely on the same segment rectangles: the first overlap is the same step
+    seg_pose, seg_size = corridor_rectangles(lanes)
+    segments = unary_union([Polygon(rectangle_corners(p, s)) for p, s in zip(seg_pose, seg_size)])
+
+    def first(area):
+        return next(k for k in range(ref.n_steps) if Polygon(rectangle_corners(ref.pose[k], size)).intersects(area))
+
+    assert first(segments) == zone.step
+    # the lanes buffered with round joins also cover the outside of their bends: at most 5 steps earlier
+    buffered = unary_union([LineString(s).buffer(0.5 * w, cap_style="flat") for s, w in lanes])
+    assert zone.step - 5 <= first(buffered) <= zone.step

@@ -24,6 +24,8 @@ __all__ = [
     "rectangle_corners",
     "rectangles_overlap",
     "rectangles_distance",
+    "corridor_rectangles",
+    "first_corridor_overlap",
 ]
 
 
@@ -131,3 +133,33 @@ def rectangles_distance(pose_a, size_a, pose_b, size_b):
         _point_segment_distance(cb, ea0, ea1).min(axis=(-1, -2)),
     )
     return np.where(rectangles_overlap(pose_a, size_a, pose_b, size_b), 0.0, d)
+
+
+def corridor_rectangles(lanes):
+    """The lanes ``(shape (N, 2), width_m)`` as oriented rectangles, one per segment of each lane's centre
+    line, as wide as the lane: ``(poses (S, 3), sizes (S, 2))`` (centre, heading, length, width)."""
+    poses, sizes = [], []
+    for shape, width in lanes:
+        pts = np.asarray(shape, dtype=float)
+        a, b = pts[:-1], pts[1:]
+        d = b - a
+        length = np.hypot(d[:, 0], d[:, 1])
+        keep = length > 1e-9
+        mid = 0.5 * (a + b)[keep]
+        poses.append(np.column_stack([mid, np.arctan2(d[keep, 1], d[keep, 0])]))
+        sizes.append(np.column_stack([length[keep], np.full(int(keep.sum()), float(width))]))
+    if not poses:
+        return np.zeros((0, 3)), np.zeros((0, 2))
+    return np.concatenate(poses), np.concatenate(sizes)
+
+
+def first_corridor_overlap(poses, size, lanes) -> int | None:
+    """The first index of ``poses`` (K, 3) at which a rectangle of ``size`` overlaps the corridor of
+    ``lanes`` (their centre lines, each as wide as its lane), or None if it never does."""
+    poses = np.asarray(poses, dtype=float)
+    seg_pose, seg_size = corridor_rectangles(lanes)
+    if poses.shape[0] == 0 or seg_pose.shape[0] == 0:
+        return None
+    hit = rectangles_overlap(poses[:, None, :], np.asarray(size, dtype=float), seg_pose[None], seg_size[None])
+    k = np.flatnonzero(hit.any(axis=1))
+    return int(k[0]) if k.size else None

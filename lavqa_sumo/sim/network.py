@@ -30,6 +30,7 @@ __all__ = [
     "route_gap_m",
     "load_road_graph",
     "lane_shapes",
+    "route_corridor",
     "MIN_PATH_LENGTH_M",
 ]
 
@@ -286,3 +287,27 @@ def lane_shapes(net_path, vclass: str = "passenger") -> tuple:
     and the figures draw the road from."""
     p = FsPath(net_path).resolve()
     return _lane_shapes(str(p), p.stat().st_mtime_ns, vclass)
+
+
+@lru_cache(maxsize=64)
+def _route_corridor(path: str, mtime_ns: int, edges: tuple[str, ...]) -> tuple:
+    net = _read_net(path, mtime_ns)
+    lanes = []
+    for i, eid in enumerate(edges):
+        edge = net.getEdge(eid)
+        lanes.extend(edge.getLanes())
+        if i + 1 < len(edges):  # the junction's internal lanes from this edge to the next
+            for conn in edge.getConnections(net.getEdge(edges[i + 1])):
+                lanes.extend(_chain_to_normal(net, conn)[:-1])
+    seen: dict = {}
+    for lane in lanes:
+        seen.setdefault(lane.getID(), lane)
+    return tuple((np.asarray(lane.getShape(), dtype=float), float(lane.getWidth())) for lane in seen.values())
+
+
+def route_corridor(net_path, edges) -> tuple:
+    """``(shape (N, 2), width_m)`` of every lane a vehicle on the route ``edges`` can be on: the lanes of
+    its edges and the internal lanes of the connections between them (cached per file)."""
+    p = FsPath(net_path).resolve()
+    read_net(p)
+    return _route_corridor(str(p), p.stat().st_mtime_ns, tuple(edges))

@@ -8,14 +8,17 @@ step's pose and speed are recorded; :func:`reference_for` caches one recording p
 from __future__ import annotations
 
 from collections import OrderedDict
+from dataclasses import dataclass
 
 import numpy as np
 
 from lavqa_sumo.ego.reference import ReferenceTrajectory
+from lavqa_sumo.risk.geometry import first_corridor_overlap
 from lavqa_sumo.scenario.load import Scenario
 from lavqa_sumo.sim.boundary import EGO_ID, STEP_S, ChangeLane, SimulationError, Simulator, TrialSetup, VehicleSpawn
+from lavqa_sumo.sim.network import route_corridor
 
-__all__ = ["record_reference", "reference_for", "MAX_REFERENCE_S"]
+__all__ = ["record_reference", "reference_for", "MAX_REFERENCE_S", "FootprintConflict", "footprint_conflict"]
 
 MAX_REFERENCE_S = 300.0
 """Longest reference recorded before giving up on reaching the maneuver [s]."""
@@ -104,3 +107,27 @@ def reference_for(
     else:
         _REFERENCE_CACHE.move_to_end(key)
     return ref
+
+
+@dataclass(frozen=True)
+class FootprintConflict:
+    """Where the ego's footprint, swept along its reference, first overlaps the obstacle's lane corridor
+    (the lanes of the obstacle's route and the internal lanes between them, each as wide as its lane)."""
+
+    step: int
+    """The reference step of the first overlap."""
+    s_m: float
+    """Its arc length on the reference [m]."""
+    time_s: float
+    """Its time on the reference [s]."""
+
+
+def footprint_conflict(reference: ReferenceTrajectory, scenario: Scenario) -> FootprintConflict | None:
+    """The :class:`FootprintConflict` of a reference (None if the ego never enters the obstacle's
+    corridor). Groundwork for the conflict zone of issue 12: shown by ``describe``, not yet used by the
+    planner, whose stop line is still the maneuver's start (``ReferenceTrajectory.conflict_s_m``)."""
+    size = (scenario.ego_type.length_m, scenario.ego_type.width_m)
+    k = first_corridor_overlap(reference.pose, size, route_corridor(scenario.network, scenario.obstacle_edges))
+    if k is None:
+        return None
+    return FootprintConflict(k, float(reference.s_m[k]), k * reference.step_s)
