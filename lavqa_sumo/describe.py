@@ -44,13 +44,38 @@ def describe_rows(names: list[str]) -> list[dict]:
                 "footprint in the obstacle's lanes after maneuver start [m / s]": "never"
                 if zone is None
                 else f"{zone.s_m - ref.conflict_s_m:.1f} / {zone.time_s - ref.maneuver_start_s:.2f}",
-                "obstacle start [s]": f"{o.depart_time_s.low:g}-{o.depart_time_s.high:g}",
-                "obstacle start pos [m]": f"{o.depart_pos_m.low:g}-{o.depart_pos_m.high:g} on {sc.obstacle_edges[0]} "
-                f"({sc.edge_lengths_m[sc.obstacle_edges[0]]:.1f} m)",
+                **_obstacle_start(sc, ref),
                 "obstacle speed [m/s]": f"{o.speed_mps.low:g}-{o.speed_mps.high:g}",
             }
         )
     return rows
+
+
+def _obstacle_start(sc, ref) -> dict:
+    """The obstacle's start columns: its ranges, or (with an arrival gap) what the gap's ends derive at the
+    middle of its speed range."""
+    from dataclasses import replace
+
+    from lavqa_sumo.scenario.schema import StartConditions
+    from lavqa_sumo.study.arrival import arrival_start
+
+    o, edge = sc.spec.obstacle, sc.obstacle_edges[0]
+    on = f"on {edge} ({sc.edge_lengths_m[edge]:.1f} m)"
+    if o.arrival_gap_s is None:
+        return {
+            "obstacle start [s]": f"{o.depart_time_s.low:g}-{o.depart_time_s.high:g}",
+            "obstacle start pos [m]": f"{o.depart_pos_m.low:g}-{o.depart_pos_m.high:g} {on}",
+        }
+    base = StartConditions(ref.s_m[0], ref.speed_mps[0], 0.0, 0.0, o.speed_mps.mid)
+    ends = [
+        arrival_start(sc, ref, replace(base, obstacle_arrival_gap_s=g))
+        for g in (o.arrival_gap_s.low, o.arrival_gap_s.high)
+    ]
+    return {
+        "obstacle start [s]": " / ".join(f"{e.obstacle_depart_time_s:.2f}" for e in ends)
+        + f" (arrival gap {o.arrival_gap_s.low:g} / {o.arrival_gap_s.high:g} s)",
+        "obstacle start pos [m]": " / ".join(f"{e.obstacle_depart_pos_m:.1f}" for e in ends) + f" {on}",
+    }
 
 
 def main(argv: list[str] | None = None) -> int:

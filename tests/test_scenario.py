@@ -50,6 +50,14 @@ def test_user_file_with_relative_paths(scenario_dir):
         ),
         (("speed_mps = [11.0, 15.0]", "speed_mps = [-1.0, 15.0]"), "obstacle.speed_mps: must be > 0"),
         (
+            ("depart_pos_m = [95.0, 155.0]", "depart_pos_m = [95.0, 155.0]\narrival_gap_s = 1"),
+            "obstacle.arrival_gap_s: replaces depart_pos_m and depart_time_s",
+        ),
+        (
+            ("depart_pos_m = [95.0, 155.0]", "arrival_gap_s = [0.0, 99.0]"),
+            "obstacle.arrival_gap_s: must be within [-60, 60] s",
+        ),
+        (
             ("depart_pos_m = [95.0, 155.0]", "depart_pos_m = [95.0, 455.0]"),
             "obstacle.depart_pos_m: 455.0 is beyond the end of edge 'EW'",
         ),

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from conftest import MERGE_SCENARIO
 
 from lavqa_sumo.scenario.load import BUILTIN_SCENARIOS, draw_start_conditions
 from lavqa_sumo.study import reference as reference_mod
@@ -185,3 +186,70 @@ def test_the_footprint_conflict_is_the_first_overlap_with_the_obstacles_lanes(si
     # the lanes buffered with round joins also cover the outside of their bends: at most 5 steps earlier
     buffered = unary_union([LineString(s).buffer(0.5 * w, cap_style="flat") for s, w in lanes])
     assert zone.step - 5 <= first(buffered) <= zone.step
+
+
+def _measured_gap_s(result, scenario):
+    """From a trial's recorded poses: when the obstacle's footprint first overlaps the ego's swept
+    reference, less when the ego's footprint first overlaps the obstacle's lanes [s]."""
+    from lavqa_sumo.risk.geometry import first_corridor_overlap, rectangles_overlap
+    from lavqa_sumo.sim.network import route_corridor
+
+    es = (scenario.ego_type.length_m, scenario.ego_type.width_m)
+    os_ = (scenario.obstacle_type.length_m, scenario.obstacle_type.width_m)
+    dt = result.reference.step_s
+    k_ego = first_corridor_overlap(result.ego_pose, es, route_corridor(scenario.network, scenario.obstacle_edges))
+    swept = result.reference.pose
+    k_obs = next(
+        k
+        for k, p in enumerate(result.obstacle_pose)
+        if not np.isnan(p[0]) and rectangles_overlap(p[None], os_, swept, es).any()
+    )
+    return (k_obs - k_ego) * dt
+
+
+@pytest.mark.parametrize("gap_s", [-0.5, 0.0, 1.5])
+def test_an_arrival_gap_times_the_obstacle_on_a_users_network(scenario_dir, simulator, gap_s):
+    from lavqa_sumo.scenario.load import load_scenario
+
+    text = MERGE_SCENARIO.replace("depart_pos_m = [95.0, 155.0]\n", f"arrival_gap_s = {gap_s}\n")
+    (scenario_dir / "timed.toml").write_text(text)
+    sc = load_scenario(scenario_dir / "timed.toml")
+    r = run_trial(simulator, sc, TrialConfig(method="proceed", latency_ms=0, trial=0, seed=11))
+    assert r.row["obstacle_arrival_gap_s"] == gap_s and r.start.obstacle_depart_pos_m >= 0
+    assert abs(_measured_gap_s(r, sc) - gap_s) <= 0.03  # two steps: insertion and contact each on a step
+
+
+def test_an_arrival_gap_on_a_built_in_network_is_drawn_per_trial(tmp_path, simulator):
+    from lavqa_sumo.core.resources import builtin_scenario_file
+    from lavqa_sumo.scenario.load import load_scenario
+
+    src = builtin_scenario_file("right_turn")
+    text = src.read_text().replace(
+        "depart_time_s = [2.8, 3.9]\ndepart_pos_m = [55.0, 58.0]\n", "arrival_gap_s = [0.2, 0.6]\n"
+    )
+    text = text.replace('"../networks/', f'"{src.parent.parent}/networks/').replace(
+        '"../routes/', f'"{src.parent.parent}/routes/'
+    )
+    (tmp_path / "timed_right.toml").write_text(text)
+    sc = load_scenario(tmp_path / "timed_right.toml")
+    gaps = []
+    for i in range(3):
+        r = run_trial(
+            simulator, sc, TrialConfig(method="proceed", latency_ms=0, trial=i, seed=trial_seed(1, sc.name, i))
+        )
+        gap = r.row["obstacle_arrival_gap_s"]
+        assert 0.2 <= gap <= 0.6 and abs(_measured_gap_s(r, sc) - gap) <= 0.03
+        gaps.append(gap)
+    assert len(set(gaps)) == 3
+
+
+def test_an_arrival_gap_that_the_route_cannot_give_fails_the_trial_with_one_line(scenario_dir, simulator):
+    from lavqa_sumo.scenario.load import load_scenario
+    from lavqa_sumo.study.tasks import Task, run_task
+
+    (scenario_dir / "late.toml").write_text(
+        MERGE_SCENARIO.replace("depart_pos_m = [95.0, 155.0]\n", "arrival_gap_s = -20\n")
+    )
+    sc = load_scenario(scenario_dir / "late.toml")
+    (row,) = run_task(Task(sc, "proceed", 0.0, 0, 3))
+    assert "obstacle.arrival_gap_s: -20 s would have the obstacle reach the conflict zone" in row["error"]

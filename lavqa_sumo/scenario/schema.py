@@ -70,11 +70,26 @@ class ObstacleSpec(_VehicleSpec):
     """Time after the ego's start at which the obstacle enters the network [s]."""
     speed_mps: Range = Range(10.0, 10.0)
     """Speed at insertion, held for the whole trial [m/s]."""
+    arrival_gap_s: Range | None = None
+    """Instead of ``depart_pos_m`` and ``depart_time_s``: the obstacle's front reaches the conflict zone
+    this many seconds after the ego's front would on its reference (negative: before). Each trial draws
+    the gap and derives the start position and time from it (:mod:`lavqa_sumo.study.arrival`)."""
 
     def __post_init__(self):
         super().__post_init__()
         check(self.depart_time_s.low >= 0, "depart_time_s", "must be >= 0")
         check(self.speed_mps.low > 0, "speed_mps", "must be > 0")
+        if self.arrival_gap_s is not None:
+            check(
+                self.depart_pos_m == Range(0.0, 0.0) and self.depart_time_s == Range(0.0, 0.0),
+                "arrival_gap_s",
+                "replaces depart_pos_m and depart_time_s: give one or the other",
+            )
+            check(
+                -60 <= self.arrival_gap_s.low and self.arrival_gap_s.high <= 60,
+                "arrival_gap_s",
+                "must be within [-60, 60] s",
+            )
 
 
 @dataclass(frozen=True)
@@ -203,10 +218,14 @@ class StartConditions:
     obstacle_depart_time_s: float
     obstacle_depart_pos_m: float
     obstacle_speed_mps: float
+    obstacle_arrival_gap_s: float | None = None
+    """The drawn arrival gap [s] (``obstacle.arrival_gap_s``); the depart position and time are then
+    derived from it once the ego's reference is known."""
 
 
 def draw_start_conditions(scenario: Scenario, rng: np.random.Generator) -> StartConditions:
-    """Draw a trial's start conditions uniformly from the scenario's ranges, in a fixed order."""
+    """Draw a trial's start conditions uniformly from the scenario's ranges, in a fixed order (the arrival
+    gap, where the scenario has one, last: the other draws are the same with or without it)."""
     e, o = scenario.spec.ego, scenario.spec.obstacle
     return StartConditions(
         ego_depart_pos_m=e.depart_pos_m.draw(rng),
@@ -214,4 +233,5 @@ def draw_start_conditions(scenario: Scenario, rng: np.random.Generator) -> Start
         obstacle_depart_time_s=o.depart_time_s.draw(rng),
         obstacle_depart_pos_m=o.depart_pos_m.draw(rng),
         obstacle_speed_mps=o.speed_mps.draw(rng),
+        obstacle_arrival_gap_s=None if o.arrival_gap_s is None else o.arrival_gap_s.draw(rng),
     )

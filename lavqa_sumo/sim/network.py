@@ -31,6 +31,7 @@ __all__ = [
     "load_road_graph",
     "lane_shapes",
     "route_corridor",
+    "route_path",
     "MIN_PATH_LENGTH_M",
 ]
 
@@ -311,3 +312,25 @@ def route_corridor(net_path, edges) -> tuple:
     p = FsPath(net_path).resolve()
     read_net(p)
     return _route_corridor(str(p), p.stat().st_mtime_ns, tuple(edges))
+
+
+@lru_cache(maxsize=64)
+def _route_path(path: str, mtime_ns: int, edges: tuple[str, ...]) -> Path:
+    net = _read_net(path, mtime_ns)
+    lane = net.getEdge(edges[0]).getLanes()[0]
+    lanes = [lane]
+    for nxt in edges[1:]:
+        conns = [c for c in lanes[-1].getOutgoing() if c.getToLane().getEdge().getID() == nxt]
+        if not conns:  # another lane of the edge leads on: take the first connection of the edge
+            conns = net.getEdge(lanes[-1].getEdge().getID()).getConnections(net.getEdge(nxt))
+        lanes.extend(_chain_to_normal(net, conns[0]))
+    return _path(lanes)
+
+
+def route_path(net_path, edges) -> Path:
+    """The :class:`Path` a vehicle inserted on the first lane of ``edges[0]`` follows along the route: the
+    first lane, then through each junction to the next edge (cached per file); arc length from the start
+    of the first lane, SUMO's ``departPos``."""
+    p = FsPath(net_path).resolve()
+    read_net(p)
+    return _route_path(str(p), p.stat().st_mtime_ns, tuple(edges))

@@ -31,6 +31,7 @@ from lavqa_sumo.risk.licp import LICPSpec, TrackedObstacle, latency_induced_coll
 from lavqa_sumo.risk.tracking import CTRVTracker, observe
 from lavqa_sumo.scenario.load import Scenario, StartConditions, draw_start_conditions
 from lavqa_sumo.sim.boundary import EGO_ID, STEP_S, PlaceEgo, SimulationError, Simulator, TrialSetup, VehicleSpawn
+from lavqa_sumo.study.arrival import arrival_start
 from lavqa_sumo.study.reference import reference_for
 
 __all__ = [
@@ -184,6 +185,7 @@ def run_trial(simulator: Simulator, scenario: Scenario, config: TrialConfig) -> 
     rng = np.random.default_rng(seed)
     start = draw_start_conditions(scenario, rng)
     ref = reference_for(simulator, scenario, start.ego_depart_pos_m, start.ego_depart_speed_mps, step_s)
+    start = arrival_start(scenario, ref, start)  # an obstacle timed by its arrival gap
     et = scenario.ego_type
     ot = scenario.obstacle_type
     policy = make_method(
@@ -320,6 +322,8 @@ def run_trial(simulator: Simulator, scenario: Scenario, config: TrialConfig) -> 
         "obstacle_depart_time_s": start.obstacle_depart_time_s,
         "obstacle_depart_pos_m": start.obstacle_depart_pos_m,
         "obstacle_speed_mps": start.obstacle_speed_mps,
+        # only where the scenario times its obstacle by an arrival gap (other tables keep their columns)
+        **({} if start.obstacle_arrival_gap_s is None else {"obstacle_arrival_gap_s": start.obstacle_arrival_gap_s}),
         "reference_duration_s": ref.duration_s,
         "maneuver_start_s": ref.maneuver_start_s,
         "maneuver_end_s": ref.maneuver_end_s,
