@@ -167,9 +167,8 @@ def options_from_args(args: argparse.Namespace) -> SweepOptions:
             "horizon_s": "--horizon-s",
         }.get(exc.key, f"--{exc.key}")
         raise InputError(f"{flag}: {exc.problem}") from None
-    executor = "dask" if args.dask_scheduler else (args.executor or "processes")
-    if args.dask_scheduler and args.executor == "processes":
-        raise InputError("--dask-scheduler: runs on Dask; it cannot be combined with --executor processes")
+    # a scheduler implies Dask; run_sweep refuses it together with an explicit --executor processes
+    executor = args.executor or ("dask" if args.dask_scheduler else "processes")
     return SweepOptions(
         cfg,
         config_file,

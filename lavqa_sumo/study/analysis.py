@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lavqa_sumo.decision.methods import OperatorSpec
 from lavqa_sumo.risk.licom import LICOM, GridSpec, lane_poses, latency_induced_collision_map
 from lavqa_sumo.risk.licp import LICPSpec, TrackedObstacle
 from lavqa_sumo.risk.perceived import detection_times, ground_truth_risk, perceived_baseline, perceived_lavqa
@@ -82,7 +83,14 @@ def tracked_trial(
     r = run_trial(
         simulator,
         scenario,
-        TrialConfig(method=method, latency_ms=latency_ms, trial=trial, seed=seed, track=True, operator=operator),
+        TrialConfig(
+            method=method,
+            latency_ms=latency_ms,
+            trial=trial,
+            seed=seed,
+            track=True,
+            operator=operator or OperatorSpec(),
+        ),
     )
     return StudyTrial(scenario, trial, seed, r, (), 0)
 

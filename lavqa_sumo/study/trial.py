@@ -181,7 +181,7 @@ def run_trial(simulator: Simulator, scenario: Scenario, config: TrialConfig) -> 
     method, latency_ms, trial, seed = config.method, config.latency_ms, config.trial, config.seed
     with_obstacle, step_s, track = config.with_obstacle, config.step_s, config.track
     risk_taus_s, risk_every_steps, licp_spec = config.risk_taus_s, config.risk_every_steps, config.licp_spec
-    operator, respond = config.operator or OperatorSpec(), config.respond
+    operator, respond = config.operator, config.respond
     rng = np.random.default_rng(seed)
     start = draw_start_conditions(scenario, rng)
     ref = reference_for(simulator, scenario, start.ego_depart_pos_m, start.ego_depart_speed_mps, step_s)
