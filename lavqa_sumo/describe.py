@@ -21,6 +21,7 @@ __all__ = ["describe_rows", "main"]
 
 def describe_rows(names: list[str]) -> list[dict]:
     from lavqa_sumo.sim.sumo import process_simulator
+    from lavqa_sumo.study.arrival import contact_point
     from lavqa_sumo.study.reference import footprint_conflict, reference_for
 
     sim = process_simulator()
@@ -30,6 +31,9 @@ def describe_rows(names: list[str]) -> list[dict]:
         e, o = sc.spec.ego, sc.spec.obstacle
         ref = reference_for(sim, sc, e.depart_pos_m.mid, e.depart_speed_mps.mid)
         zone = footprint_conflict(ref, sc)
+        contact = contact_point(sc, ref)
+        start_s_m = float(ref.s_m[ref.maneuver_start_step])
+        maneuver_speed = ref.speed_mps[ref.maneuver_start_step : ref.maneuver_end_step + 1]
         rows.append(
             {
                 "scenario": sc.name,
@@ -37,13 +41,20 @@ def describe_rows(names: list[str]) -> list[dict]:
                 "maneuver": sc.spec.maneuver.kind,
                 "ego route": " ".join(sc.ego_edges),
                 "obstacle route": " ".join(sc.obstacle_edges),
-                "ego start to conflict [m]": f"{ref.conflict_s_m:.1f}",
-                "straight [s]": f"{ref.maneuver_start_s:.2f}",
-                "maneuver [s]": f"{ref.maneuver_end_s - ref.maneuver_start_s:.2f}",
-                "after [s]": f"{ref.duration_s - ref.maneuver_end_s:.2f}",
-                "footprint in the obstacle's lanes after maneuver start [m / s]": "never"
+                "ego start to maneuver [m]": f"{start_s_m:.1f}",
+                "approach speed [m/s] (paper ~18)": f"{ref.speed_mps[: ref.maneuver_start_step + 1].mean():.1f}",
+                "straight [s] (paper ~5)": f"{ref.maneuver_start_s:.2f}",
+                "maneuver [s] (paper 2.5)": f"{ref.maneuver_end_s - ref.maneuver_start_s:.2f}",
+                "speed in maneuver [m/s]": f"{maneuver_speed.min():.1f}",
+                "max lateral acceleration [m/s^2] (paper <= ~4)": f"{ref.lateral_acceleration_mps2().max():.1f}",
+                "after [s] (paper 2)": f"{ref.duration_s - ref.maneuver_end_s:.2f}",
+                "conflict zone: footprint in the obstacle's lanes [m / s from start]": "never"
                 if zone is None
-                else f"{zone.s_m - ref.conflict_s_m:.1f} / {zone.time_s - ref.maneuver_start_s:.2f}",
+                else f"{zone.s_m:.1f} / {zone.time_s:.2f}",
+                "contact point [s from start]": "never" if contact is None else f"{contact[0] * ref.step_s:.2f}",
+                "conflict after maneuver start [m / s]": "never"
+                if zone is None
+                else f"{zone.s_m - start_s_m:.1f} / {zone.time_s - ref.maneuver_start_s:.2f}",
                 **_obstacle_start(sc, ref),
                 "obstacle speed [m/s]": f"{o.speed_mps.low:g}-{o.speed_mps.high:g}",
             }

@@ -24,7 +24,7 @@ import numpy as np
 from lavqa_sumo.core.config import InputError
 from lavqa_sumo.study.lookahead import needed_lookahead
 
-__all__ = ["main"]
+__all__ = ["main", "brake_table"]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -97,7 +97,34 @@ def main(argv: list[str] | None = None) -> int:
                 for t in args.latency_ms
             ]
             print(f"| {sc} | {h:g} | " + " | ".join(cells) + " |")
+    if {"braked", "brake_time_s", "maneuver_start_s"} <= set(trials.columns):
+        print()
+        print(brake_table(trials))
     return 0
+
+
+def brake_table(trials) -> str:
+    """How the operators' yields came: per scenario and operator method (all latencies), the share of
+    trials that braked, of those the share that braked before the maneuver started (withheld it), and in
+    the braked trials that still collided the median time from the brake to the collision."""
+    ops = trials[trials["method"] != "proceed"]
+    lines = [
+        "the operators' yields (all latencies): braked, braked before the maneuver started, and in braked "
+        "trials that still collided the time from the brake to the collision",
+        "| scenario | method | trials | braked | before the maneuver | braked and collided | brake to collision "
+        "(median, min-max) |",
+        "|---|---|---:|---:|---:|---:|---:|",
+    ]
+    for (sc, m), g in ops.groupby(["scenario", "method"], sort=False):
+        b = g[g["braked"].astype(bool)]
+        early = (b["brake_time_s"] < b["maneuver_start_s"]).mean() if len(b) else float("nan")
+        bc = b[b["collided"].astype(bool)]
+        lead = bc["collision_time_s"] - bc["brake_time_s"]
+        lead_s = f"{lead.median():.2f} s ({lead.min():.2f}-{lead.max():.2f})" if len(lead) else "-"
+        lines.append(
+            f"| {sc} | {m} | {len(g)} | {100 * len(b) / len(g):.0f}% | {100 * early:.0f}% | {len(bc)} | {lead_s} |"
+        )
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":

@@ -1,10 +1,11 @@
-"""``python -m lavqa_sumo.sensitivity``: the study over the LICP horizon and lambda.
+"""``python -m lavqa_sumo.sensitivity``: the study over the variants of its mechanics.
 
-For each horizon in ``--horizons-s`` (default 0.4, 1, 2 s) and each lambda in ``--lambdas`` (default
-0.1, 0.3, 0.5) it runs the sweep (same scenarios, latencies, trials and seed; methods baseline, lavqa
-and zero_latency) into ``OUT/horizon_<H>s_lambda_<L>/``, then writes ``OUT/sensitivity.csv`` and
-``OUT/sensitivity.md`` (:mod:`lavqa_sumo.study.sensitivity`). Arguments after ``--`` are the sweep's
-own flags for every cell (e.g. ``-- --workers 2``). Exit codes as the sweep's.
+For each variant in ``--variants`` (default all of :data:`lavqa_sumo.study.sensitivity.VARIANTS`: yield
+mode, yield deceleration, trigger, obstacle speed, horizon 1 and 2 s, each one change from the default)
+it runs the sweep (same scenarios, latencies, trials and seed; methods baseline, lavqa and
+zero_latency) into ``OUT/<variant>/``, then writes ``OUT/sensitivity.csv`` and ``OUT/sensitivity.md``.
+Arguments after ``--`` are the sweep's own flags for every variant (e.g. ``-- --workers 2``). Exit
+codes as the sweep's.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from pathlib import Path
 
 from lavqa_sumo.core.config import FieldError, InputError
 from lavqa_sumo.core.files import atomic_write_text
-from lavqa_sumo.study.sensitivity import cell_config, run_sensitivity, sensitivity_markdown
+from lavqa_sumo.study.sensitivity import VARIANTS, run_sensitivity, sensitivity_markdown, variant_config
 from lavqa_sumo.study.sweep import FigureOptions, run_sweep
 from lavqa_sumo.sweep import options_from_args
 from lavqa_sumo.sweep import parser as sweep_parser
@@ -32,38 +33,29 @@ def main(argv: list[str] | None = None) -> int:
         i = argv.index("--")
         argv, extra = argv[:i], argv[i + 1 :]
     p = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
-    p.add_argument("--horizons-s", nargs="+", type=float, default=[0.4, 1.0, 2.0])
-    p.add_argument("--lambdas", nargs="+", type=float, default=[0.1, 0.3, 0.5])
+    p.add_argument("--variants", nargs="+", default=list(VARIANTS), help=f"of: {', '.join(VARIANTS)}")
     p.add_argument("--methods", nargs="+", default=["baseline", "lavqa", "zero_latency"])
     p.add_argument("--out", default="results/sensitivity")
     args = p.parse_args(argv)
     out = Path(args.out)
     try:
         opts = options_from_args(sweep_parser().parse_args(extra))
-        for h in args.horizons_s:  # every cell checked before the first runs
-            for lam in args.lambdas:
-                cell_config(opts.config, h, lam, tuple(args.methods), out)
+        for v in args.variants:  # every variant checked before the first runs
+            if v not in VARIANTS:
+                print(
+                    f"{PROG}: error: --variants: unknown variant {v!r} (known: {', '.join(VARIANTS)})", file=sys.stderr
+                )
+                return 2
+            variant_config(opts.config, v, tuple(args.methods), out)
     except FieldError as exc:
-        flag = {"horizon_s": "--horizons-s", "risk_threshold": "--lambdas"}.get(exc.key, f"--{exc.key}")
-        print(f"{PROG}: error: {flag}: {exc.problem}", file=sys.stderr)
+        print(f"{PROG}: error: --{exc.key}: {exc.problem}", file=sys.stderr)
         return 2
     except InputError as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return 2
 
     def run(cfg):
-        cell_argv = [
-            "--methods",
-            *args.methods,
-            "--horizon-s",
-            f"{cfg.operator.horizon_s:g}",
-            "--lambda",
-            f"{cfg.operator.risk_threshold:g}",
-            "--out",
-            cfg.out,
-            "--no-figures",
-            *extra,
-        ]
+        cell_argv = [PROG, "--variants", Path(cfg.out).name, "--methods", *args.methods, "--", *extra]
         return run_sweep(
             cfg,
             cfg.out,
@@ -76,7 +68,7 @@ def main(argv: list[str] | None = None) -> int:
         )
 
     try:
-        table, results = run_sensitivity(opts.config, args.horizons_s, args.lambdas, tuple(args.methods), out, run)
+        table, results = run_sensitivity(opts.config, args.variants, tuple(args.methods), out, run)
     except InputError as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return 2

@@ -19,7 +19,7 @@ from pathlib import Path
 from lavqa_sumo.core.config import FieldError, InputError
 from lavqa_sumo.core.progress import Progress
 from lavqa_sumo.core.resources import BUILTIN_SCENARIOS, paper_study_file
-from lavqa_sumo.decision.methods import method_names
+from lavqa_sumo.decision.methods import TRIGGERS, YIELD_DECELS, YIELD_MODES, method_names
 from lavqa_sumo.study.report import format_ratio
 from lavqa_sumo.study.sweep import FigureOptions, SweepConfig, run_sweep, sweep_config_from_file
 
@@ -81,6 +81,26 @@ def parser() -> argparse.ArgumentParser:
         type=float,
         metavar="S",
         help=f"LICP planning horizon after the answer takes effect (default: {d.operator.horizon_s:g} s)",
+    )
+    g.add_argument(
+        "--trigger",
+        choices=TRIGGERS,
+        help=f"when the ego asks (default: {d.operator.trigger}; rising_risk is the variant)",
+    )
+    g.add_argument(
+        "--yield-mode",
+        choices=YIELD_MODES,
+        help=f"what a stop answer does (default: {d.operator.yield_mode}; stop_line is the variant)",
+    )
+    g.add_argument(
+        "--yield-decel",
+        choices=YIELD_DECELS,
+        help=f"the brake yield's deceleration: the type's decel or emergencyDecel (default: {d.operator.yield_decel})",
+    )
+    g.add_argument(
+        "--obstacle-speed",
+        choices=("variable", "constant"),
+        help=f"the obstacle's driver model, or its start speed throughout (default: {d.obstacle_speed})",
     )
     g.add_argument(
         "--no-obstacle", action="store_true", help="control run: every trial without its obstacle (nothing may collide)"
@@ -154,7 +174,13 @@ def options_from_args(args: argparse.Namespace) -> SweepOptions:
             overrides[key] = getattr(args, key)
     if args.no_obstacle:
         overrides["obstacle"] = False
-    op = {k: getattr(args, k) for k in ("risk_threshold", "horizon_s") if getattr(args, k) is not None}
+    if args.obstacle_speed is not None:
+        overrides["obstacle_speed"] = args.obstacle_speed
+    op = {
+        k: getattr(args, k)
+        for k in ("risk_threshold", "horizon_s", "trigger", "yield_mode", "yield_decel")
+        if getattr(args, k) is not None
+    }
     try:
         if op:
             overrides["operator"] = dataclasses.replace(cfg.operator, **op)

@@ -1,6 +1,6 @@
 <?xml version="1.0" encoding="UTF-8"?>
 
-<!-- generated on 2026-12-12T18:49:41.791002+00:00 by Eclipse SUMO netconvert 1.28.0
+<!-- generated on 2026-12-13T18:04:07.676736+00:00 by Eclipse SUMO netconvert 1.28.0
 <netconvertConfiguration xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" xsi:noNamespaceSchemaLocation="http://sumo.dlr.de/xsd/netconvertConfiguration.xsd">
 
     <input>
@@ -18,56 +18,57 @@
 
     <junctions>
         <no-turnarounds value="true"/>
+        <junctions.limit-turn-speed value="4.0"/>
     </junctions>
 
 </netconvertConfiguration>
 -->
 
-<net version="1.20" junctionCornerDetail="5" limitTurnSpeed="5.50" xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" xsi:noNamespaceSchemaLocation="http://sumo.dlr.de/xsd/net_file.xsd">
+<net version="1.20" junctionCornerDetail="5" limitTurnSpeed="4.00" xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" xsi:noNamespaceSchemaLocation="http://sumo.dlr.de/xsd/net_file.xsd">
 
     <location netOffset="0.00,0.00" convBoundary="-100.00,-110.00,100.00,100.00" origBoundary="-100.00,-110.00,100.00,100.00" projParameter="!"/>
 
     <edge id=":C_0" function="internal">
-        <lane id=":C_0_0" index="0" speed="9.11" length="18.71" shape="-1.60,13.20 -2.33,8.12 -4.50,4.50 -8.13,2.32 -13.20,1.60"/>
+        <lane id=":C_0_0" index="0" speed="7.77" length="18.71" shape="-1.60,13.20 -2.33,8.12 -4.50,4.50 -8.13,2.32 -13.20,1.60"/>
     </edge>
     <edge id=":C_1" function="internal">
         <lane id=":C_1_0" index="0" speed="15.28" length="26.40" shape="-1.60,13.20 -1.60,-13.20"/>
     </edge>
     <edge id=":C_2" function="internal">
-        <lane id=":C_2_0" index="0" speed="10.23" length="23.87" shape="-1.60,13.20 -0.67,6.73 2.10,2.10 6.73,-0.67 13.20,-1.60"/>
+        <lane id=":C_2_0" index="0" speed="8.73" length="23.87" shape="-1.60,13.20 -0.67,6.73 2.10,2.10 6.73,-0.67 13.20,-1.60"/>
     </edge>
     <edge id=":C_3" function="internal">
-        <lane id=":C_3_0" index="0" speed="9.11" length="18.71" shape="13.20,1.60 8.12,2.33 4.50,4.50 2.32,8.13 1.60,13.20"/>
+        <lane id=":C_3_0" index="0" speed="7.77" length="18.71" shape="13.20,1.60 8.12,2.33 4.50,4.50 2.32,8.13 1.60,13.20"/>
     </edge>
     <edge id=":C_4" function="internal">
         <lane id=":C_4_0" index="0" speed="13.89" length="26.40" shape="13.20,1.60 -13.20,1.60"/>
     </edge>
     <edge id=":C_5" function="internal">
-        <lane id=":C_5_0" index="0" speed="10.23" length="5.01" shape="13.20,1.60 8.24,0.89"/>
+        <lane id=":C_5_0" index="0" speed="8.73" length="5.01" shape="13.20,1.60 8.24,0.89"/>
     </edge>
     <edge id=":C_12" function="internal">
-        <lane id=":C_12_0" index="0" speed="10.23" length="18.86" shape="8.24,0.89 6.72,0.67 2.10,-2.10 -0.68,-6.73 -1.60,-13.20"/>
+        <lane id=":C_12_0" index="0" speed="8.73" length="18.86" shape="8.24,0.89 6.72,0.67 2.10,-2.10 -0.68,-6.73 -1.60,-13.20"/>
     </edge>
     <edge id=":C_6" function="internal">
-        <lane id=":C_6_0" index="0" speed="9.11" length="18.71" shape="1.60,-13.20 2.33,-8.12 4.50,-4.50 8.13,-2.32 13.20,-1.60"/>
+        <lane id=":C_6_0" index="0" speed="7.77" length="18.71" shape="1.60,-13.20 2.33,-8.12 4.50,-4.50 8.13,-2.32 13.20,-1.60"/>
     </edge>
     <edge id=":C_7" function="internal">
         <lane id=":C_7_0" index="0" speed="16.66" length="26.40" shape="1.60,-13.20 1.60,13.20"/>
     </edge>
     <edge id=":C_8" function="internal">
-        <lane id=":C_8_0" index="0" speed="10.23" length="23.87" shape="1.60,-13.20 0.67,-6.73 -2.10,-2.10 -6.73,0.67 -13.20,1.60"/>
+        <lane id=":C_8_0" index="0" speed="8.73" length="23.87" shape="1.60,-13.20 0.67,-6.73 -2.10,-2.10 -6.73,0.67 -13.20,1.60"/>
     </edge>
     <edge id=":C_9" function="internal">
-        <lane id=":C_9_0" index="0" speed="9.11" length="18.71" shape="-13.20,-1.60 -8.12,-2.33 -4.50,-4.50 -2.32,-8.13 -1.60,-13.20"/>
+        <lane id=":C_9_0" index="0" speed="7.77" length="18.71" shape="-13.20,-1.60 -8.12,-2.33 -4.50,-4.50 -2.32,-8.13 -1.60,-13.20"/>
     </edge>
     <edge id=":C_10" function="internal">
         <lane id=":C_10_0" index="0" speed="13.89" length="26.40" shape="-13.20,-1.60 13.20,-1.60"/>
     </edge>
     <edge id=":C_11" function="internal">
-        <lane id=":C_11_0" index="0" speed="10.23" length="5.01" shape="-13.20,-1.60 -8.24,-0.89"/>
+        <lane id=":C_11_0" index="0" speed="8.73" length="5.01" shape="-13.20,-1.60 -8.24,-0.89"/>
     </edge>
     <edge id=":C_13" function="internal">
-        <lane id=":C_13_0" index="0" speed="10.23" length="18.86" shape="-8.24,-0.89 -6.73,-0.67 -2.10,2.10 0.67,6.73 1.60,13.20"/>
+        <lane id=":C_13_0" index="0" speed="8.73" length="18.86" shape="-8.24,-0.89 -6.73,-0.67 -2.10,2.10 0.67,6.73 1.60,13.20"/>
     </edge>
 
     <edge id="C2E" from="C" to="E" priority="2">

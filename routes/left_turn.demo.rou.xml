@@ -4,7 +4,7 @@
     <vehicle id="ego" type="ego" depart="0.00" departPos="7.00" departSpeed="18.05">
         <route edges="S2C C2W" />
     </vehicle>
-    <vehicle id="obstacle" type="obstacle" depart="3.10" departPos="56.50" departSpeed="12.25">
+    <vehicle id="obstacle" type="obstacle" depart="0.00" departPos="0.00" departSpeed="12.25">
         <route edges="N2C C2S" />
         <param key="junctionModel.ignoreIDs" value="ego" />
     </vehicle>

@@ -4,7 +4,7 @@
     <vehicle id="ego" type="ego" depart="0.00" departPos="10.00" departSpeed="16.34">
         <route edges="WE" />
     </vehicle>
-    <vehicle id="obstacle" type="obstacle" depart="0.00" departPos="125.00" departSpeed="13.00">
+    <vehicle id="obstacle" type="obstacle" depart="0.00" departPos="0.00" departSpeed="13.00">
         <route edges="EW" />
         <param key="junctionModel.ignoreIDs" value="ego" />
     </vehicle>

@@ -4,7 +4,7 @@
     <vehicle id="ego" type="ego" depart="0.00" departPos="7.00" departSpeed="18.05">
         <route edges="S2C C2E" />
     </vehicle>
-    <vehicle id="obstacle" type="obstacle" depart="3.35" departPos="56.50" departSpeed="12.00">
+    <vehicle id="obstacle" type="obstacle" depart="0.00" departPos="0.00" departSpeed="12.00">
         <route edges="W2C C2E" />
         <param key="junctionModel.ignoreIDs" value="ego" />
     </vehicle>

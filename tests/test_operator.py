@@ -1,5 +1,6 @@
 """The question loop and the simulated operator (pure: a synthetic reference and scene, no simulator)."""
 
+import dataclasses
 import json
 import math
 
@@ -13,6 +14,8 @@ from lavqa_sumo.ego.reference import ReferenceTrajectory
 
 DT = 0.01
 LIMITS = Limits(3.0, 4.5, 9.0)
+VARIANT = OperatorSpec(trigger="rising_risk", yield_mode="stop_line")
+"""The rising-risk trigger and the stop-line yield: the variants most tests below exercise."""
 
 
 def straight_reference(speed=10.0, steps=1200, start=500, end=700):
@@ -51,7 +54,7 @@ def drive(op, ref, script, steps, start_step=0):
     return plans, states
 
 
-def operator(name="lavqa", latency_s=0.3, spec=OperatorSpec(), ref=None, respond=None):
+def operator(name="lavqa", latency_s=0.3, spec=VARIANT, ref=None, respond=None):
     ref = ref or straight_reference()
     return make_method(
         name,
@@ -61,6 +64,7 @@ def operator(name="lavqa", latency_s=0.3, spec=OperatorSpec(), ref=None, respond
         situation="right_turn",
         vehicle="red car",
         emergency_decel_mps2=LIMITS.emergency_decel_mps2,
+        decel_mps2=LIMITS.decel_mps2,
         step_s=DT,
         respond=respond,
     ), ref
@@ -104,7 +108,7 @@ def test_methods_differ_only_in_the_latency_the_operator_perceives(name, perceiv
 
 def test_the_best_effort_operator_thresholds_the_perceived_risk_at_lambda():
     for lam in (0.1, 0.3, 0.5):
-        op, ref = operator("baseline", 0.2, OperatorSpec(risk_threshold=lam))
+        op, ref = operator("baseline", 0.2, dataclasses.replace(VARIANT, risk_threshold=lam))
         script = RiskScript(lambda k, tau: 0.01 * (k - 200) if k >= 200 else 0.0)  # rises 1 per second
         drive(op, ref, script, 320)
         for e in op.log:
@@ -197,7 +201,7 @@ def test_a_yielding_ego_asks_again_and_goes_once_the_obstacle_has_passed():
 
 
 def test_no_question_outside_the_approach_window_or_without_an_obstacle():
-    spec = OperatorSpec(approach_s=1.0)
+    spec = dataclasses.replace(VARIANT, approach_s=1.0)
     op, ref = operator("lavqa", 0.2, spec)
     drive(op, ref, RiskScript(lambda k, tau: 0.9), 399)  # window opens at step 500 - 100
     assert op.log == []
@@ -228,7 +232,7 @@ def test_the_record_is_json_and_counts_what_happened():
     drive(op, ref, RiskScript(lambda k, tau: 0.9 if 250 <= k < 550 else 0.0), 900)
     rec = op.record(DT)
     log = json.loads(rec["question_log"])
-    assert rec["questions"] == len(log) > 2 and rec["executed"] + rec["rejected"] <= len(log)
+    assert rec["questions"] >= len(log) >= 2 and rec["executed"] + rec["rejected"] <= rec["questions"]
     assert rec["first_question"] == "Can I turn right before the cross-traffic red car?"
     assert rec["peak_perceived_risk"] == pytest.approx(0.9) and rec["braked"]
     assert rec["answers"].split(";")[0] == "Yield"
@@ -306,3 +310,70 @@ def test_every_registered_method_keeps_the_protocol(name):
 def test_the_registry_refuses_a_name_twice():
     with pytest.raises(ValueError, match="registered twice"):
         register("proceed", "again")(lambda ctx: None)
+
+
+# --- the defaults: questions at a fixed cadence, several in flight, and stop answers that brake at once ---
+
+
+def test_by_default_the_ego_asks_every_interval_through_its_window_with_several_questions_in_flight():
+    op, ref = operator("lavqa", 0.3, OperatorSpec(approach_s=2.0))
+    plans, states = drive(op, ref, RiskScript(lambda k, tau: 0.0), 1000)
+    steps = [round(e["asked_s"] / DT) for e in op.log]
+    assert steps[0] == 300  # the window opens 2 s before the maneuver (step 500)
+    assert all(b - a == 10 for a, b in zip(steps, steps[1:]))  # every 0.1 s, whatever is in flight
+    assert max(s.s_m for s in states[: steps[-1] + 1]) < ref.s_m[ref.maneuver_end_step]  # until its end
+    assert steps[-1] >= ref.maneuver_end_step - 10
+    assert {e["trigger"] for e in op.log} == {"cadence"}
+    assert all(e["status"] == "executed" for e in op.log)  # each takes effect tau later, none outdated
+
+
+@pytest.mark.parametrize("name", ["baseline", "lavqa"])
+def test_every_method_is_asked_at_the_same_times(name):
+    fn = lambda k, tau: min(1.0, max(0.0, 0.01 * (k + tau / DT - 420)))  # noqa: E731
+    op, ref = operator(name, 0.3, OperatorSpec())
+    drive(op, ref, RiskScript(fn), 700)
+    ref_op, _ = operator("zero_latency", 0.3, OperatorSpec())
+    drive(ref_op, ref, RiskScript(lambda k, tau: 0.0), 700)
+    # with the ego never stopped (risk 0), when questions are asked does not depend on the method
+    assert [e["asked_s"] for e in op.log][:5] == [e["asked_s"] for e in ref_op.log][:5]
+
+
+def test_a_stop_answer_brakes_at_once_at_the_stated_deceleration_and_is_never_infeasible():
+    for yield_decel, decel in (("decel", LIMITS.decel_mps2), ("emergency", LIMITS.emergency_decel_mps2)):
+        op, ref = operator("lavqa", 0.2, OperatorSpec(yield_decel=yield_decel))
+        # risk appears at 4.6 s: too late for a stop before the maneuver (the variant rejects it)
+        script = RiskScript(lambda k, tau: 0.9 if k >= 460 else 0.0)
+        plans, states = drive(op, ref, script, 900)
+        first_stop = next(i for i, p in enumerate(plans) if p.is_stop)
+        assert first_stop == 480  # asked at 4.6 s, in effect 0.2 s later
+        assert plans[first_stop] == EgoPlan.brake_now(decel)
+        dv = states[first_stop].v_mps - states[first_stop + 1].v_mps
+        assert dv == pytest.approx(decel * DT)
+        stop_time = 10.0 / decel
+        assert states[first_stop + int(stop_time / DT) + 2].v_mps == 0.0  # to a standstill
+        assert states[first_stop + 1].s_m > ref.conflict_s_m - 2.0  # braked where it was, not at a line
+        rec = op.record(DT)
+        assert rec["rejected"] == 0 and rec["braked"] and rec["brake_time_s"] == pytest.approx(4.8)
+        assert all(s.v_mps == 0.0 for s in states[first_stop + int(stop_time / DT) + 2 :])  # and holds
+
+
+def test_a_go_answer_releases_a_yield_and_the_release_is_counted():
+    op, ref = operator("lavqa", 0.3, OperatorSpec())
+    # dangerous from 3 s to 6 s, clear after: the ego brakes, stands, and is released by a go
+    script = RiskScript(lambda k, tau: 0.9 if 300 <= k < 600 else 0.0)
+    plans, states = drive(op, ref, script, 1600)
+    stop_at = next(i for i, p in enumerate(plans) if p.is_stop)
+    go_at = next(i for i, p in enumerate(plans) if i > stop_at and not p.is_stop)
+    assert stop_at == 330 and go_at == 630  # the first yield and the first go, each 0.3 s after asking
+    rec = op.record(DT)
+    assert rec["released"] == 1 and rec["braked"]
+    assert states[-1].s_m > ref.s_m[ref.maneuver_end_step]  # it completed its maneuver after all
+
+
+def test_the_operator_judges_the_risk_of_proceeding_after_tau_of_what_the_ego_is_doing():
+    op, ref = operator("lavqa", 0.3, OperatorSpec())
+    script = RiskScript(lambda k, tau: 0.9 if 300 <= k < 600 else 0.0)
+    drive(op, ref, script, 700)
+    asked = {round(e["asked_s"] / DT) for e in op.log}
+    plans_at_questions = {plan for step, tau, plan in script.asked if step in asked and tau == 0.3}
+    assert EgoPlan.CONTINUE in plans_at_questions and any(p.is_stop for p in plans_at_questions)

@@ -1,4 +1,5 @@
-"""The question loop on real SUMO: a trial where the baseline collides and LAVQA does not, in detail."""
+"""The question loop on real SUMO: a trial where the ego on its own collides and the operators prevent it,
+in detail."""
 
 import json
 
@@ -7,16 +8,17 @@ import pytest
 from lavqa_sumo.decision.methods import OperatorSpec, method_names
 from lavqa_sumo.study.trial import TrialConfig, run_trial, trial_seed
 
-# With a 2 s horizon the operators can act in the turns (with the paper's 0.4 s no operator can stop the
-# ego in time, see docs/study.md): the property relied on is that among a scenario's first trials there
-# is one where the ego collides on its own and with the baseline operator, and not with LAVQA's or the
-# zero-latency operator; that trial is then checked in detail.
+# With a 2 s horizon the operators can act in time (with the paper's 0.4 s they see the danger only
+# when braking can no longer avoid it, see docs/study.md): the property relied on is that among a
+# scenario's first trials there is one where the ego collides on its own and with none of the
+# operators; that trial is then checked in detail. The default mechanics: questions at a cadence,
+# stop answers that brake at once.
 SPEC = OperatorSpec(horizon_s=2.0, risk_threshold=0.3)
 SEARCH_TRIALS = 12
 
 
-@pytest.mark.parametrize("name, latency_ms", [("right_turn", 300.0), ("left_turn", 300.0)])
-def test_baseline_collides_where_lavqa_does_not(simulator, scenarios, name, latency_ms):
+@pytest.mark.parametrize("name, latency_ms", [("right_turn", 300.0), ("merge", 300.0)])
+def test_the_operators_prevent_a_collision_of_the_ego_on_its_own(simulator, scenarios, name, latency_ms):
     sc = scenarios[name]
     rows = None
     for trial in range(SEARCH_TRIALS):
@@ -27,39 +29,37 @@ def test_baseline_collides_where_lavqa_does_not(simulator, scenarios, name, late
                 simulator, sc, TrialConfig(method=m, latency_ms=latency_ms, trial=trial, seed=seed, operator=SPEC)
             ).row
 
-        cand = {"proceed": row("proceed"), "baseline": row("baseline")}
-        if not (cand["proceed"]["collided"] and cand["baseline"]["collided"]):
+        cand = {"proceed": row("proceed")}
+        if not cand["proceed"]["collided"]:
             continue
-        cand["lavqa"] = row("lavqa")
-        if cand["lavqa"]["collided"]:
-            continue
-        cand["zero_latency"] = row("zero_latency")
-        if cand["zero_latency"]["collided"]:
+        for m in ("baseline", "lavqa", "zero_latency"):
+            cand[m] = row(m)
+        if any(cand[m]["collided"] for m in ("baseline", "lavqa", "zero_latency")):
             continue
         rows = cand
         break
-    assert rows is not None, (
-        f"no trial of the first {SEARCH_TRIALS} where the baseline collides and LAVQA and "
-        "the zero-latency operator do not"
-    )
+    assert rows is not None, f"no trial of the first {SEARCH_TRIALS} where proceed collides and no operator does"
     # the same traffic: the start conditions are the trial's, whatever the method
     assert (
-        len({(r["obstacle_depart_time_s"], r["obstacle_speed_mps"], r["ego_depart_speed_mps"]) for r in rows.values()})
+        len({(r["obstacle_depart_pos_m"], r["obstacle_speed_mps"], r["ego_depart_speed_mps"]) for r in rows.values()})
         == 1
     )
-    lavqa, base = rows["lavqa"], rows["baseline"]
-    assert lavqa["braked"] and lavqa["completed"]  # it yielded, let the obstacle pass, then turned
-    assert not base["braked"] or base["brake_time_s"] > lavqa["brake_time_s"]
+    logs = {m: json.loads(rows[m]["question_log"]) for m in ("baseline", "lavqa")}
     for m in ("baseline", "lavqa"):
-        log = json.loads(rows[m]["question_log"])
-        assert log and all(abs(e["effect_s"] - e["asked_s"] - latency_ms / 1000) < 1e-9 for e in log)
-        assert all(e["answer"] in {o.capitalize() for o in e["options"]} for e in log)
-    # the baseline's yields came too late to stop before the conflict: the planner rejected them
-    assert "infeasible" in base["rejections"]
-    # what the operators perceived on the first question: LAVQA sees at least the baseline's risk
-    first = {m: json.loads(rows[m]["question_log"])[0] for m in ("baseline", "lavqa")}
-    assert first["baseline"]["asked_s"] == first["lavqa"]["asked_s"]
-    assert first["lavqa"]["perceived_risk"] >= first["baseline"]["perceived_risk"]
+        r = rows[m]
+        assert r["braked"] and r["completed"] and r["released"] >= 1  # it yielded, then went
+        assert r["rejected"] == 0  # a brake-now yield is never infeasible
+        assert all(abs(e["effect_s"] - e["asked_s"] - latency_ms / 1000) < 1e-9 for e in logs[m])
+        assert all(e["answer"] in {o.capitalize() for o in e["options"]} for e in logs[m])
+        assert r["time_to_complete_s"] > r["reference_duration_s"]  # the yield cost time
+    # asked at the same cadence from the same moment; LAVQA, looking tau further, says stop no later
+    assert logs["baseline"][0]["asked_s"] == logs["lavqa"][0]["asked_s"]
+
+    def first_stop(log):
+        return next(e["asked_s"] for e in log if e["answer"] in ("Yield", "Wait"))
+
+    assert first_stop(logs["lavqa"]) <= first_stop(logs["baseline"])
+    assert rows["lavqa"]["brake_time_s"] <= rows["baseline"]["brake_time_s"]
 
 
 @pytest.mark.parametrize("method", method_names())

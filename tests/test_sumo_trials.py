@@ -6,7 +6,7 @@ from conftest import MERGE_SCENARIO
 
 from lavqa_sumo.scenario.load import BUILTIN_SCENARIOS, draw_start_conditions
 from lavqa_sumo.study import reference as reference_mod
-from lavqa_sumo.study.trial import TrialConfig, run_trial, trial_seed
+from lavqa_sumo.study.trial import TrialConfig, obstacle_speed_profile, run_trial, trial_seed
 
 N_TRIALS = 30
 SEED = 7
@@ -36,7 +36,12 @@ def test_reference_matches_the_papers_setup(simulator, scenarios, name):
     sc = scenarios[name]
     ref = reference_mod.reference_for(simulator, sc, sc.spec.ego.depart_pos_m.mid, sc.spec.ego.depart_speed_mps.mid)
     # starts about 90 m before the merge point / intersection
-    assert 85.0 <= ref.conflict_s_m <= 95.0
+    assert 85.0 <= ref.s_m[ref.maneuver_start_step] <= 95.0
+    # the conflict zone (its footprint in the obstacle's lanes) begins within the maneuver
+    assert ref.maneuver_start_step < ref.conflict_step < ref.maneuver_end_step
+    assert ref.conflict_s_m == ref.s_m[ref.conflict_step]
+    # the approach does not slow for right of way: at most to the junction's curve speed
+    assert ref.speed_mps[: ref.maneuver_start_step].min() >= ref.speed_mps[ref.maneuver_start_step] - 0.5
     # about 5 s straight, about 2.5 s of maneuver, 2 s after it
     assert 4.5 <= ref.maneuver_start_s <= 6.5
     assert 1.8 <= ref.maneuver_end_s - ref.maneuver_start_s <= 2.8
@@ -98,28 +103,34 @@ def test_an_ego_that_always_proceeds_collides_in_most_trials(proceed_runs, name)
 @pytest.mark.parametrize("name", BUILTIN_SCENARIOS)
 def test_sumos_own_collision_reports_agree_with_the_footprints(proceed_runs, name):
     rows = [r.row for r in proceed_runs[name]]
-    agree = np.mean([r["sumo_collision"] == r["collided"] for r in rows])
-    assert agree >= 0.9, f"{name}: SUMO and footprints agree in {agree:.0%}"
     both = [r for r in rows if r["sumo_collision"] and r["collided"]]
     assert both
     lag_steps = np.rint([(r["sumo_collision_time_s"] - r["collision_time_s"]) / 0.01 for r in both])
     if name != "merge":
+        agree = np.mean([r["sumo_collision"] == r["collided"] for r in rows])
+        assert agree >= 0.9, f"{name}: SUMO and footprints agree in {agree:.0%}"
         # at the junction SUMO reports the same contact, never earlier and at most 10 steps later
         assert lag_steps.min() >= 0 and lag_steps.max() <= 10
     else:
-        # in the oncoming lane SUMO reports contact early (see docs/study.md, "How a trial works", 5)
-        assert lag_steps.max() < 0
+        # in the oncoming lane SUMO checks the ego against the lane it assigns it to: a contact in the
+        # lane change's first half, while SUMO still has the ego on its own lane, goes unreported
+        # (docs/study.md, "How a trial works", 5)
+        half = [r["maneuver_start_s"] + 0.5 * (r["maneuver_end_s"] - r["maneuver_start_s"]) for r in rows]
+        missed = [r for r, h in zip(rows, half) if r["collided"] and not r["sumo_collision"]]
+        assert all(r["collision_time_s"] < h for r, h in zip(rows, half) if r in missed)
         assert {r["sumo_collision_type"] for r in both} <= {"junction", "collision"}
 
 
 @pytest.mark.parametrize("name", BUILTIN_SCENARIOS)
-def test_the_obstacle_does_not_yield(proceed_runs, name):
+def test_the_obstacle_does_not_yield(proceed_runs, scenarios, name):
     r = next(r for r in proceed_runs[name] if r.row["collided"])
     present = ~np.isnan(r.obstacle_pose[:, 0])
     xy = r.obstacle_pose[present, :2]
     speed = np.linalg.norm(np.diff(xy, axis=0), axis=1) / 0.01
-    straight = speed[5:]  # after insertion
-    assert np.allclose(straight, r.row["obstacle_speed_mps"], rtol=2e-3), "the obstacle braked"
+    # it drives its driver model's speeds (drawn before the trial), whatever the ego does
+    profile = np.asarray(obstacle_speed_profile(scenarios[name], r.start, r.row["seed"], len(speed) + 2, 0.01))
+    err = np.abs(speed - profile[1 : len(speed) + 1])
+    assert np.median(err) < 1e-3 and np.quantile(err, 0.99) < 0.05, "the obstacle braked"
     k = int(round(r.row["collision_time_s"] / 0.01))
     assert r.overlap[k]
 
@@ -189,20 +200,21 @@ def test_the_footprint_conflict_is_the_first_overlap_with_the_obstacles_lanes(si
 
 
 def _measured_gap_s(result, scenario):
-    """From a trial's recorded poses: when the obstacle's footprint first overlaps the ego's swept
-    reference, less when the ego's footprint first overlaps the obstacle's lanes [s]."""
-    from lavqa_sumo.risk.geometry import first_corridor_overlap, rectangles_overlap
-    from lavqa_sumo.sim.network import route_corridor
+    """From a trial's recorded poses: when the obstacle's footprint first overlaps the ego's footprint at
+    its contact point on the reference, less when the ego is there [s]."""
+    from lavqa_sumo.risk.geometry import rectangles_overlap
+    from lavqa_sumo.study.arrival import contact_point
 
     es = (scenario.ego_type.length_m, scenario.ego_type.width_m)
     os_ = (scenario.obstacle_type.length_m, scenario.obstacle_type.width_m)
     dt = result.reference.step_s
-    k_ego = first_corridor_overlap(result.ego_pose, es, route_corridor(scenario.network, scenario.obstacle_edges))
-    swept = result.reference.pose
+    k_ego, _ = contact_point(scenario, result.reference)
+    assert np.allclose(result.ego_pose[k_ego], result.reference.pose[k_ego], atol=1e-6)  # on its reference
+    there = result.reference.pose[k_ego][None]
     k_obs = next(
         k
         for k, p in enumerate(result.obstacle_pose)
-        if not np.isnan(p[0]) and rectangles_overlap(p[None], os_, swept, es).any()
+        if not np.isnan(p[0]) and rectangles_overlap(p[None], os_, there, es).any()
     )
     return (k_obs - k_ego) * dt
 
@@ -211,7 +223,8 @@ def _measured_gap_s(result, scenario):
 def test_an_arrival_gap_times_the_obstacle_on_a_users_network(scenario_dir, simulator, gap_s):
     from lavqa_sumo.scenario.load import load_scenario
 
-    text = MERGE_SCENARIO.replace("depart_pos_m = [95.0, 155.0]\n", f"arrival_gap_s = {gap_s}\n")
+    # a constant-speed obstacle, so the gap it is given is the gap it drives
+    text = MERGE_SCENARIO.replace("depart_pos_m = [95.0, 155.0]\n", f"arrival_gap_s = {gap_s}\naccel_sd_mps2 = 0.0\n")
     (scenario_dir / "timed.toml").write_text(text)
     sc = load_scenario(scenario_dir / "timed.toml")
     r = run_trial(simulator, sc, TrialConfig(method="proceed", latency_ms=0, trial=0, seed=11))
@@ -219,26 +232,22 @@ def test_an_arrival_gap_times_the_obstacle_on_a_users_network(scenario_dir, simu
     assert abs(_measured_gap_s(r, sc) - gap_s) <= 0.03  # two steps: insertion and contact each on a step
 
 
-def test_an_arrival_gap_on_a_built_in_network_is_drawn_per_trial(tmp_path, simulator):
-    from lavqa_sumo.core.resources import builtin_scenario_file
-    from lavqa_sumo.scenario.load import load_scenario
+@pytest.mark.parametrize("name", ["right_turn", "left_turn"])
+def test_an_arrival_gap_on_a_built_in_network_is_drawn_per_trial(scenarios, simulator, name):
+    import dataclasses
 
-    src = builtin_scenario_file("right_turn")
-    text = src.read_text().replace(
-        "depart_time_s = [2.8, 3.9]\ndepart_pos_m = [55.0, 58.0]\n", "arrival_gap_s = [0.2, 0.6]\n"
-    )
-    text = text.replace('"../networks/', f'"{src.parent.parent}/networks/').replace(
-        '"../routes/', f'"{src.parent.parent}/routes/'
-    )
-    (tmp_path / "timed_right.toml").write_text(text)
-    sc = load_scenario(tmp_path / "timed_right.toml")
+    sc = scenarios[name]
+    o = sc.spec.obstacle
+    assert o.arrival_gap_s is not None  # the built-in turns are timed by their arrival gap
+    # with the obstacle at constant speed the drawn gap is the gap it drives
+    sc = dataclasses.replace(sc, spec=dataclasses.replace(sc.spec, obstacle=dataclasses.replace(o, accel_sd_mps2=0.0)))
     gaps = []
     for i in range(3):
         r = run_trial(
             simulator, sc, TrialConfig(method="proceed", latency_ms=0, trial=i, seed=trial_seed(1, sc.name, i))
         )
         gap = r.row["obstacle_arrival_gap_s"]
-        assert 0.2 <= gap <= 0.6 and abs(_measured_gap_s(r, sc) - gap) <= 0.03
+        assert o.arrival_gap_s.low <= gap <= o.arrival_gap_s.high and abs(_measured_gap_s(r, sc) - gap) <= 0.03
         gaps.append(gap)
     assert len(set(gaps)) == 3
 

@@ -220,8 +220,12 @@ def test_the_study_writes_the_papers_tables_and_plot(tmp_path):
     ops = trials[trials.method != "proceed"]
     assert (ops.questions > 0).all() and (trials[trials.method == "proceed"].questions == 0).all()
     for _, t in ops.iterrows():
-        log = json.loads(t.question_log)
-        assert len(log) == t.questions
+        log = json.loads(t.question_log)  # the decisions: the first, every change of answer, the last
+        assert 1 <= len(log) <= t.questions and log[0]["id"] == 1 and log[-1]["id"] == t.questions
+        assert all(a["id"] < b["id"] for a, b in zip(log, log[1:]))
+        assert all(
+            a["answer"] != b["answer"] or b["status"] != "executed" or b is log[-1] for a, b in zip(log, log[1:])
+        )
         assert log[0]["text"] == "Can I turn right before the cross-traffic red car?" == t.first_question
         tau = 0.0 if t.method == "zero_latency" else t.latency_ms / 1000
         assert all(abs(e["effect_s"] - e["asked_s"] - tau) < 1e-9 for e in log)

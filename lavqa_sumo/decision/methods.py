@@ -44,6 +44,11 @@ __all__ = [
 ]
 
 
+TRIGGERS = ("cadence", "rising_risk")
+YIELD_MODES = ("brake", "stop_line")
+YIELD_DECELS = ("decel", "emergency")
+
+
 @dataclass(frozen=True)
 class OperatorSpec:
     """``[sweep.operator]``: the simulated remote operator and the ego's question trigger."""
@@ -61,7 +66,23 @@ class OperatorSpec:
     monitor_every_s: float = 0.1
     """How often the ego checks its own risk for trigger (a) [s]."""
     question_interval_s: float = 0.1
-    """Least time between two questions [s] (matters for short latencies)."""
+    """The cadence of the questions (``trigger = "cadence"``), or the least time between two questions
+    (``"rising_risk"``) [s]."""
+    trigger: str = "cadence"
+    """When the ego asks: ``"cadence"`` (the default: every ``question_interval_s`` from the moment it
+    enters its approach window until its maneuver ends, several questions in flight, the latest answer
+    to take effect wins, so every method is asked the same questions and they differ only in what the
+    operator perceives) or ``"rising_risk"`` (the variant: when its own LICP(t, 0) starts to rise, one
+    question in flight)."""
+    yield_mode: str = "brake"
+    """What a stop answer makes the ego do: ``"brake"`` (the default, the paper's "executes a braking
+    control immediately": brake at once along the path to a standstill and hold, wherever the ego is)
+    or ``"stop_line"`` (the variant: stop before the conflict zone, the answer rejected as infeasible
+    once that needs more than the emergency deceleration)."""
+    yield_decel: str = "decel"
+    """The deceleration of a ``brake`` yield: the ego type's ``"decel"`` (the default: the braking a
+    planner commands in normal operation, SUMO's "deceleration ability") or ``"emergency"``
+    (``emergencyDecel``, the physical limit SUMO keeps for collision avoidance)."""
 
     def __post_init__(self):
         check(0 < self.risk_threshold < 1, "risk_threshold", f"lambda must be in (0, 1), got {self.risk_threshold:g}")
@@ -78,6 +99,17 @@ class OperatorSpec:
             0.01 <= self.question_interval_s <= 10,
             "question_interval_s",
             f"must be in [0.01, 10] s, got {self.question_interval_s:g}",
+        )
+        check(self.trigger in TRIGGERS, "trigger", f"must be one of {', '.join(TRIGGERS)}, got {self.trigger!r}")
+        check(
+            self.yield_mode in YIELD_MODES,
+            "yield_mode",
+            f"must be one of {', '.join(YIELD_MODES)}, got {self.yield_mode!r}",
+        )
+        check(
+            self.yield_decel in YIELD_DECELS,
+            "yield_decel",
+            f"must be one of {', '.join(YIELD_DECELS)}, got {self.yield_decel!r}",
         )
 
 
@@ -124,6 +156,8 @@ class MethodContext:
     vehicle: str = "vehicle"
     """How a question names the obstacle ("red car")."""
     emergency_decel_mps2: float = 9.0
+    decel_mps2: float = 4.5
+    """The ego type's normal deceleration ability [m/s^2] (SUMO's ``decel``)."""
     step_s: float = 0.01
     rng: np.random.Generator | None = None
     respond: Callable[[Question, float], str] | None = None
@@ -183,6 +217,7 @@ def make_method(
     emergency_decel_mps2: float = 9.0,
     step_s: float = 0.01,
     respond=None,
+    decel_mps2: float = 4.5,
 ) -> DecisionMethod:
     """A fresh policy for one trial of the registered method ``name``; ``latency_s`` is tau [s]."""
     if name not in REGISTRY:
@@ -194,6 +229,7 @@ def make_method(
         situation,
         vehicle,
         float(emergency_decel_mps2),
+        float(decel_mps2),
         float(step_s),
         rng,
         respond,
@@ -214,6 +250,7 @@ def empty_record() -> dict:
         "peak_perceived_risk": math.nan,
         "braked": False,
         "brake_time_s": math.nan,
+        "released": 0,
         "question_log": "[]",
     }
 

@@ -4,7 +4,8 @@
 parts, each with one job, after the paper's Sections "VQA Triggering Condition and Execution",
 "Latency Definition" and "Experimental Setup":
 
-1. :class:`QuestionTrigger`: when the ego asks (approach window, one question in flight, a least
+1. :class:`QuestionTrigger`: when the ego asks (by default at a fixed cadence through its approach
+   window, several questions in flight; the ``rising_risk`` variant: one question in flight, a least
    interval, and rising risk, high uncertainty or yielding);
 2. :class:`BestEffortOperator`: the simulated operator's answer from the perceived collision probability
    against lambda;
@@ -43,19 +44,26 @@ class _Pending:
 class QuestionTrigger:
     """When the ego raises a question (``docs/study.md``, "The question loop", step 1).
 
-    In the approach window (from ``approach_s`` before the maneuver's start on the reference to the end
-    of the trial), with an obstacle tracked and no question waiting, at least ``question_interval_s``
-    after the last question, and one of: (a) the ego's own ``LICP(t, 0)``, checked every
-    ``monitor_every_s``, at least ``rise_threshold`` and higher than at the previous check; (b) the
-    tracker's position sd above ``uncertainty_m``; (c) the ego yielding. A pending question about
-    another obstacle than the closest is superseded at once.
+    ``trigger = "cadence"`` (the default): in the approach window (from ``approach_s`` before the
+    maneuver's start on the reference until the ego has reached the maneuver's end), with an obstacle
+    tracked, every ``question_interval_s``, whatever is in flight. So every method is asked the same
+    questions at the same times, and the methods differ only in what the operator perceives.
+
+    ``trigger = "rising_risk"`` (the variant): in the approach window (until the end of the trial), with
+    an obstacle tracked and no question waiting, at least ``question_interval_s`` after the last
+    question, and one of: (a) the ego's own ``LICP(t, 0)``, checked every ``monitor_every_s``, at least
+    ``rise_threshold`` and higher than at the previous check; (b) the tracker's position sd above
+    ``uncertainty_m``; (c) the ego yielding. A pending question about another obstacle than the closest
+    is superseded at once.
     """
 
     def __init__(self, spec: OperatorSpec, reference: ReferenceTrajectory, step_s: float):
         self.spec = spec
+        self.cadence = spec.trigger == "cadence"
         start = max(0, reference.maneuver_start_step - int(round(spec.approach_s / step_s)))
         self.window_start_s_m = float(reference.s_m[start])
-        self.window_end_s_m = math.inf  # the window stays open until the trial ends
+        # cadence: the question is moot once the maneuver is done; rising risk: open until the trial ends
+        self.window_end_s_m = float(reference.s_m[reference.maneuver_end_step]) if self.cadence else math.inf
         self.monitor_steps = max(1, int(round(spec.monitor_every_s / step_s)))
         self.interval_steps = max(1, int(round(spec.question_interval_s / step_s)))
         self.last_asked_step: int | None = None
@@ -69,6 +77,9 @@ class QuestionTrigger:
         obstacle of the question in flight (None if none); ``current``: the plan being executed."""
         if not scene.obstacle_ids or not (self.window_start_s_m <= ego_state.s_m < self.window_end_s_m):
             return ""
+        if self.cadence:
+            due = self.last_asked_step is None or step - self.last_asked_step >= self.interval_steps
+            return "cadence" if due else ""
         superseded = pending_obstacle is not None and pending_obstacle != scene.obstacle_ids[0]
         if pending_obstacle is not None and not superseded:
             return ""
@@ -107,18 +118,37 @@ class BestEffortOperator:
 
 
 class AnswerExecutor:
-    """An answer when it takes effect: parsed, checked by the planner (outdated or infeasible), and turned
-    into the ego's plan. A valid stop is ``EgoPlan.stop_before(conflict)``, a valid go
-    ``EgoPlan.CONTINUE``, a waypoint a stop at its arc length; a rejected or unparsable answer leaves the
-    plan being executed (the safe default)."""
+    """An answer when it takes effect: parsed, checked by the planner, and turned into the ego's plan.
 
-    def __init__(self, reference: ReferenceTrajectory, emergency_decel_mps2: float):
+    ``yield_mode = "brake"`` (the default): a stop is ``EgoPlan.brake_now(yield_decel_mps2)``, at once
+    and wherever the ego is; it is rejected only when outdated or unparsable. ``"stop_line"`` (the
+    variant): a stop is ``EgoPlan.stop_before(conflict)`` and is rejected as infeasible once that needs
+    more than the emergency deceleration. A go is ``EgoPlan.CONTINUE`` and releases a yield (the ego
+    accelerates back to its reference's speed from where it stands); a waypoint is a stop at its arc
+    length. A rejected or unparsable answer leaves the plan being executed.
+
+    Yields are released only by a go answer: the ego keeps asking while it yields (cadence, or the
+    ``yielding`` trigger), so a go follows once the operator perceives the risk of proceeding at or
+    below lambda; a yield never released is a deadlock (the trial ends at its time limit).
+    """
+
+    def __init__(
+        self,
+        reference: ReferenceTrajectory,
+        emergency_decel_mps2: float,
+        yield_mode: str = "brake",
+        yield_decel_mps2: float | None = None,
+    ):
         self.reference = reference
         self.conflict_s_m = reference.conflict_s_m
         self.emergency_decel_mps2 = float(emergency_decel_mps2)
+        self.stop_line = yield_mode == "stop_line"
+        self.yield_decel_mps2 = float(yield_decel_mps2 if yield_decel_mps2 is not None else emergency_decel_mps2)
         self.current = EgoPlan.CONTINUE
         self.current_question_id = 0
+        """The oldest question whose answer may still take effect."""
         self.brake_step: int | None = None
+        self.releases = 0
 
     def execute(self, answer_text: str, question: Question, step: int, ego_state: EgoState) -> str:
         """Carry out an answer at ``step``; returns its status for the log."""
@@ -137,6 +167,7 @@ class AnswerExecutor:
             conflict_s_m=self.conflict_s_m,
             emergency_decel_mps2=self.emergency_decel_mps2,
             waypoint_s_m=waypoint_s,
+            stop_line=self.stop_line,
         )
         if reason is None and answer.kind == "waypoint" and waypoint_s is not None:
             reason = check_answer(
@@ -150,13 +181,19 @@ class AnswerExecutor:
         if reason is not None:
             return f"rejected: {reason}"
         if answer.kind == "go":
+            if self.current.is_stop:
+                self.releases += 1
             self.current = EgoPlan.CONTINUE
         else:
-            stop_s = self.conflict_s_m if answer.kind == "stop" else waypoint_s
-            assert stop_s is not None  # check_answer refuses a waypoint off the path
+            if answer.kind == "stop" and not self.stop_line:
+                plan = self.current if self.current.is_stop else EgoPlan.brake_now(self.yield_decel_mps2)
+            else:
+                stop_s = self.conflict_s_m if answer.kind == "stop" else waypoint_s
+                assert stop_s is not None  # check_answer refuses a waypoint off the path
+                plan = EgoPlan.stop_before(stop_s)
             if not self.current.is_stop and self.brake_step is None:
                 self.brake_step = step
-            self.current = EgoPlan.stop_before(stop_s)
+            self.current = plan
         return "executed"
 
     def _waypoint_s(self, answer: Answer, max_lateral_m: float = 2.0) -> float | None:
@@ -171,7 +208,12 @@ class AnswerExecutor:
 
 class QuestionLog:
     """Every question of a trial (text, options, trigger, times, perceived risk, answer, status) and the
-    trial's question columns of ``trials.csv``."""
+    trial's question columns of ``trials.csv``.
+
+    ``trials.csv``'s ``question_log`` holds the trial's *decisions*, not all of its questions (with the
+    cadence trigger a trial asks 50-60, mostly repeating the previous answer): the first question, every
+    one whose answer differs from the one before, every one not executed, and the last. ``questions``,
+    ``executed`` and ``rejected`` count them all; :attr:`entries` keeps them all in memory."""
 
     def __init__(self, step_s: float):
         self.step_s = float(step_s)
@@ -196,7 +238,7 @@ class QuestionLog:
         self.entries.append(entry)
         return entry
 
-    def record(self, step_s: float, brake_step: int | None) -> dict:
+    def record(self, step_s: float, brake_step: int | None, releases: int = 0) -> dict:
         log = self.entries
         for e in log:
             if e["status"] == "pending":
@@ -204,6 +246,11 @@ class QuestionLog:
         rec = empty_record()
         if log:
             refused = [e for e in log if e["status"] != "executed" and not e["status"].startswith("pending")]
+            kept = [
+                e
+                for i, e in enumerate(log)
+                if i == 0 or i == len(log) - 1 or e["answer"] != log[i - 1]["answer"] or e["status"] != "executed"
+            ]
             rec.update(
                 questions=len(log),
                 first_question_s=log[0]["asked_s"],
@@ -213,18 +260,19 @@ class QuestionLog:
                 rejected=len(refused),
                 rejections=";".join(f"q{e['id']} {e['status']}" for e in refused),
                 peak_perceived_risk=self.peak_risk,
-                question_log=json.dumps(log, separators=(",", ":")),
+                question_log=json.dumps(kept, separators=(",", ":")),
             )
         rec["braked"] = brake_step is not None
         rec["brake_time_s"] = brake_step * step_s if brake_step is not None else math.nan
+        rec["released"] = int(releases)
         return rec
 
 
 class RemoteOperator:
     """A vehicle that asks visual questions and a simulated operator who answers them tau later.
 
-    ``latency_s``: tau, from asking to the answer taking effect (``round(tau / dt)`` steps, one question
-    in flight); ``perceived_tau_s``: the latency the operator accounts for (0 for ``baseline``, tau for
+    ``latency_s``: tau, from asking to the answer taking effect (``round(tau / dt)`` steps);
+    ``perceived_tau_s``: the latency the operator accounts for (0 for ``baseline``, tau for
     ``lavqa``); ``respond(question, p)`` produces the answer text (default :class:`BestEffortOperator`).
     The operator sees the scene of the step the question was asked.
     """
@@ -244,6 +292,7 @@ class RemoteOperator:
         emergency_decel_mps2: float,
         step_s: float,
         respond: Callable[[Question, float], str] | None = None,
+        decel_mps2: float | None = None,
     ):
         self.name = name
         self.spec = spec
@@ -254,7 +303,8 @@ class RemoteOperator:
         self.perceived_tau_s = float(perceived_tau_s)
         self.respond = respond or BestEffortOperator(spec.risk_threshold)
         self.trigger = QuestionTrigger(spec, reference, step_s)
-        self.executor = AnswerExecutor(reference, emergency_decel_mps2)
+        yield_decel = emergency_decel_mps2 if spec.yield_decel == "emergency" or decel_mps2 is None else decel_mps2
+        self.executor = AnswerExecutor(reference, emergency_decel_mps2, spec.yield_mode, yield_decel)
         self.questions = QuestionLog(step_s)
         self.pending: deque[_Pending] = deque()
         self.next_id = 1
@@ -270,6 +320,8 @@ class RemoteOperator:
     def plan(self, step: int, ego_state: EgoState, scene: Scene) -> EgoPlan:
         self._deliver(step, ego_state)  # answers due now, so the next question can follow at once
         pending_obstacle = self.pending[-1].question.obstacle_id if self.pending else None
+        if self.trigger.cadence:
+            pending_obstacle = None  # several questions may be in flight
         reason = self.trigger.reason(step, ego_state, scene, pending_obstacle, self.executor.current)
         if reason:
             self._ask(step, scene, scene.obstacle_ids[0], reason)
@@ -279,12 +331,16 @@ class RemoteOperator:
     def _deliver(self, step: int, ego_state: EgoState) -> None:
         while self.pending and self.pending[0].effect_step <= step:
             item = self.pending.popleft()
-            item.log["status"] = self.executor.execute(item.answer_text, item.question, step, ego_state)
+            item.log["status"] = status = self.executor.execute(item.answer_text, item.question, step, ego_state)
+            if self.trigger.cadence and status == "executed":
+                # the latest answer to take effect wins: one to an older question is outdated from now on
+                self.executor.current_question_id = item.question.question_id
 
     def _ask(self, step: int, scene: Scene, obstacle_id: str, trigger: str) -> None:
         q = make_question(self.situation, self.vehicle, self.next_id, step, obstacle_id)
         self.next_id += 1
-        self.executor.current_question_id = q.question_id
+        if not self.trigger.cadence:  # one question in flight: a new one supersedes the pending one
+            self.executor.current_question_id = q.question_id
         self.trigger.asked(step)
         p = float(scene.risk(self.perceived_tau_s, self.executor.current))
         try:
@@ -297,7 +353,7 @@ class RemoteOperator:
 
     def record(self, step_s: float) -> dict:
         """This trial's question columns of ``trials.csv``."""
-        return self.questions.record(step_s, self.executor.brake_step)
+        return self.questions.record(step_s, self.executor.brake_step, self.executor.releases)
 
 
 def _operator(name: str, tau_of: Callable[[float], float], perceived_of: Callable[[float], float]):
@@ -314,6 +370,7 @@ def _operator(name: str, tau_of: Callable[[float], float], perceived_of: Callabl
             emergency_decel_mps2=ctx.emergency_decel_mps2,
             step_s=ctx.step_s,
             respond=ctx.respond,
+            decel_mps2=ctx.decel_mps2,
         )
 
     return factory

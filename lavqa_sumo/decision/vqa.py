@@ -166,19 +166,24 @@ def check_answer(
     conflict_s_m: float,
     emergency_decel_mps2: float,
     waypoint_s_m: float | None = None,
+    stop_line: bool = True,
 ) -> str | None:
     """The planner's check before executing ``answer``: ``None`` if it may run, else the reason.
 
-    ``waypoint_s_m`` is the waypoint's arc length along the ego's path (for waypoint answers).
+    ``current_question_id``: the oldest question whose answer may still take effect (an answer to an
+    older one is outdated); ``waypoint_s_m`` is the waypoint's arc length along the ego's path (for
+    waypoint answers); ``stop_line``: a stop means stopping before ``conflict_s_m`` (the ``stop_line``
+    yield), infeasible beyond the emergency deceleration. Without it a stop is a brake at once, which is
+    always feasible (the paper's "executes a braking control immediately").
     """
-    if answer.question_id != current_question_id:
+    if answer.question_id < current_question_id:
         return f"outdated: answers question {answer.question_id}, superseded by question {current_question_id}"
     if answer.kind == "waypoint":
         if waypoint_s_m is None:
             return "infeasible: waypoint not on the ego's path"
         if waypoint_s_m <= ego_s_m:
             return f"outdated: waypoint {waypoint_s_m - ego_s_m:.1f} m behind the ego"
-    if answer.kind == "stop":
+    if answer.kind == "stop" and stop_line:
         need = required_deceleration(ego_s_m, ego_v_mps, conflict_s_m)
         if need > emergency_decel_mps2:
             if math.isinf(need):

@@ -3,13 +3,18 @@
 The ego follows its reference path by arc length ``s``. What it executes is an :class:`EgoPlan`:
 
 * ``EgoPlan.CONTINUE``: track the reference speed at the current position;
+* ``EgoPlan.brake_now(d)``: brake at once at the constant deceleration ``d`` to a standstill, wherever
+  the ego is, and hold (the paper's yield: "The local planner of the vehicles executes a braking
+  control immediately");
 * ``EgoPlan.stop_before(s_stop)``: brake to a stop with the front bumper at or before ``s_stop`` (the
-  start of the conflict area), then hold. The deceleration is the constant one that stops exactly at
-  ``s_stop``, limited by the vehicle type's emergency deceleration; a stop needing more than that is
-  infeasible and the ego overshoots at full emergency braking. Once its speed is below what the
-  comfortable deceleration removes in one step, it comes to rest (no creeping towards the line).
+  start of the conflict area), then hold (the ``stop_line`` yield variant). The deceleration is the
+  constant one that stops exactly at ``s_stop``, limited by the vehicle type's emergency deceleration;
+  a stop needing more than that is infeasible and the ego overshoots at full emergency braking. Once
+  its speed is below what the comfortable deceleration removes in one step, it comes to rest (no
+  creeping towards the line).
 
-So the later operator's answers map to plans: "proceed" -> CONTINUE, "yield"/"stop" -> stop_before.
+So the operator's answers map to plans: "proceed" -> CONTINUE, "yield"/"stop" -> brake_now (or
+stop_before in the ``stop_line`` variant).
 """
 
 from __future__ import annotations
@@ -22,19 +27,27 @@ __all__ = ["EgoPlan", "EgoState", "Limits", "required_deceleration", "longitudin
 
 @dataclass(frozen=True)
 class EgoPlan:
-    """What the ego is executing: follow the reference (``stop_s_m is None``) or stop before ``stop_s_m``."""
+    """What the ego is executing: follow the reference (neither field set), stop before ``stop_s_m``, or
+    brake now at ``brake_mps2`` to a standstill."""
 
     stop_s_m: float | None = None
+    brake_mps2: float | None = None
     CONTINUE: ClassVar["EgoPlan"]
     """Follow the reference (set below the class)."""
 
     @staticmethod
     def stop_before(stop_s_m: float) -> "EgoPlan":
-        return EgoPlan(float(stop_s_m))
+        return EgoPlan(stop_s_m=float(stop_s_m))
+
+    @staticmethod
+    def brake_now(decel_mps2: float) -> "EgoPlan":
+        if not decel_mps2 > 0:
+            raise ValueError(f"a brake needs a positive deceleration, got {decel_mps2}")
+        return EgoPlan(brake_mps2=float(decel_mps2))
 
     @property
     def is_stop(self) -> bool:
-        return self.stop_s_m is not None
+        return self.stop_s_m is not None or self.brake_mps2 is not None
 
 
 EgoPlan.CONTINUE = EgoPlan()
@@ -74,7 +87,9 @@ def required_deceleration(s_m: float, v_mps: float, stop_s_m: float) -> float:
 def longitudinal_step(state: EgoState, plan: EgoPlan, reference, limits: Limits, dt_s: float) -> EgoState:
     """Advance the ego by one step under ``plan`` (Euler, as SUMO: ``s += v_new * dt``)."""
     v = state.v_mps
-    if plan.stop_s_m is None:
+    if plan.brake_mps2 is not None:
+        a = -min(plan.brake_mps2, v / dt_s)  # to a standstill, then hold
+    elif plan.stop_s_m is None:
         target = reference.target_speed(state.s_m)
         a = (target - v) / dt_s
         # the reference obeys the same limits; the tolerance absorbs rounding in SUMO's output

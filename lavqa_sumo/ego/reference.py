@@ -25,6 +25,10 @@ class ReferenceTrajectory:
         Distance driven since the start [m], non-decreasing (the integral of the speed).
     maneuver_start_step, maneuver_end_step : int
         Steps at which the maneuver (lane change or the time on the junction) starts and ends.
+    conflict_step : int or None
+        First step at which the ego's footprint overlaps the obstacle's lane corridor (the conflict
+        zone, :func:`lavqa_sumo.study.reference.footprint_conflict`); ``None``: not known, the
+        maneuver's start stands in.
     """
 
     step_s: float
@@ -33,6 +37,7 @@ class ReferenceTrajectory:
     s_m: np.ndarray
     maneuver_start_step: int
     maneuver_end_step: int
+    conflict_step: int | None = None
 
     @property
     def n_steps(self) -> int:
@@ -48,8 +53,30 @@ class ReferenceTrajectory:
 
     @property
     def conflict_s_m(self) -> float:
-        """Arc length at which the maneuver begins: the ego enters the conflict area here [m]."""
-        return float(self.s_m[self.maneuver_start_step])
+        """Arc length at which the ego's footprint first enters the obstacle's lanes (the conflict zone),
+        or where the maneuver begins when that is not known [m]."""
+        k = self.maneuver_start_step if self.conflict_step is None else self.conflict_step
+        return float(self.s_m[k])
+
+    @property
+    def conflict_time_s(self) -> float:
+        """Time on the reference at :attr:`conflict_s_m` [s]."""
+        k = self.maneuver_start_step if self.conflict_step is None else self.conflict_step
+        return k * self.step_s
+
+    def lateral_acceleration_mps2(self, grid_m: float = 0.5, window_m: float = 2.5) -> np.ndarray:
+        """|v^2 kappa| along the path [m/s^2], per step: the curvature is the heading's rate of change with
+        arc length on a ``grid_m`` grid, averaged over ``window_m`` (SUMO's lane shapes are polylines, so
+        the raw per-step rate has spikes at their vertices)."""
+        s = self.s_m
+        if s[-1] <= grid_m:
+            return np.zeros(len(s))
+        grid = np.arange(0.0, s[-1], grid_m)
+        heading = np.interp(grid, s, self.pose[:, 2])
+        kappa = np.gradient(heading, grid_m)
+        n = max(1, int(round(window_m / grid_m)))
+        kappa = np.convolve(kappa, np.ones(n) / n, mode="same")
+        return np.abs(np.interp(s, grid, kappa)) * self.speed_mps**2
 
     @property
     def maneuver_start_s(self) -> float:

@@ -77,7 +77,7 @@ def ego_poses_after(
     reference (:meth:`~lavqa_sumo.reference.ReferenceTrajectory.continue_from`) instead of stepping.
     """
     s_list = None
-    if (plan.stop_s_m is None or delay_steps == 0) and abs(step_s - reference.step_s) < 1e-12:
+    if (not plan.is_stop or delay_steps == 0) and abs(step_s - reference.step_s) < 1e-12:
         ahead = reference.continue_from(state.s_m, state.v_mps, delay_steps + horizon_steps - 1)
         if ahead is not None:  # and the recording keeps within the limits the controller applies
             speeds = np.diff(np.concatenate([[state.s_m], ahead])) / step_s

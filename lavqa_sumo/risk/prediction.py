@@ -9,13 +9,42 @@ allows. The formulas: ``docs/risk.md``, "Prediction".
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from lavqa_sumo.core.config import check
 
-__all__ = ["PredictionSpec", "Mixture", "predict_mixture"]
+__all__ = ["PredictionSpec", "Mixture", "predict_mixture", "ou_position_variance"]
+
+
+def ou_position_variance(t_s, accel_sd_mps2: float, time_constant_s: float) -> np.ndarray:
+    """Variance of the distance an unknown acceleration adds over ``t_s`` [m^2].
+
+    The acceleration is a stationary Ornstein-Uhlenbeck process with sd ``sigma`` and correlation time
+    ``T`` (covariance ``sigma^2 exp(-|u - w| / T)``), the obstacle's driver model of
+    :mod:`lavqa_sumo.study.obstacle`; the distance it adds by ``t`` is ``int_0^t (t - u) a(u) du``, whose
+    variance is ``sigma^2 I(t)`` with ``I = int_0^t int_0^t x y exp(-|x - y| / T) dx dy
+    = 2 T t^3 / 3 - T^2 t^2 + 2 T^4 - 2 T^3 (t + T) exp(-t / T)``. For ``t << T`` (and ``T = inf``, a
+    constant unknown acceleration) it is ``sigma^2 t^4 / 4``; the series
+    ``T^4 sum_{k >= 4} 2 (-1)^k (k - 1) / k! (t / T)^k`` is used there, where the closed form cancels.
+    """
+    t = np.abs(np.asarray(t_s, dtype=float))
+    s2 = float(accel_sd_mps2) ** 2
+    T = float(time_constant_s)
+    if math.isinf(T):
+        return s2 * t**4 / 4.0
+    r = t / T
+    closed = 2 * T * t**3 / 3 - T * T * t * t + 2 * T**4 - 2 * T**3 * (t + T) * np.exp(-r)
+    series = np.zeros_like(t)
+    term_fact = 1.0
+    for k in range(1, 25):
+        term_fact *= k
+        if k >= 4:
+            series += 2 * (-1) ** k * (k - 1) / term_fact * r**k
+    series *= T**4
+    return s2 * np.where(r < 0.5, series, closed)
 
 
 @dataclass(frozen=True)
@@ -23,7 +52,11 @@ class PredictionSpec:
     """``[prediction]``: how the mixture's modes spread with time."""
 
     accel_sd_mps2: float = 1.0
-    """Sd of the obstacle's unknown constant acceleration over the prediction [m/s^2]."""
+    """Sd of the obstacle's unknown acceleration over the prediction [m/s^2]. A scenario's loader sets
+    it (and the time constant) from the obstacle's stated driver model unless ``[prediction]`` gives it."""
+    accel_time_constant_s: float = math.inf
+    """Correlation time of that acceleration, an Ornstein-Uhlenbeck process [s]; ``inf``: a constant
+    unknown acceleration (:func:`ou_position_variance`)."""
     lateral_sd_rate_mps: float = 0.2
     """Growth of the lateral sd [m per s of prediction]."""
     heading_sd_rate_radps: float = 0.05
@@ -37,6 +70,7 @@ class PredictionSpec:
 
     def __post_init__(self):
         check(0 <= self.accel_sd_mps2 <= 20, "accel_sd_mps2", "must be in [0, 20]")
+        check(self.accel_time_constant_s > 0, "accel_time_constant_s", "must be > 0 (inf: constant acceleration)")
         check(0 <= self.lateral_sd_rate_mps <= 10, "lateral_sd_rate_mps", "must be in [0, 10]")
         check(0 <= self.heading_sd_rate_radps <= 2, "heading_sd_rate_radps", "must be in [0, 2]")
         check(0 <= self.comfort_lateral_accel_mps2 <= 20, "comfort_lateral_accel_mps2", "must be in [0, 20]")
@@ -88,13 +122,14 @@ def predict_mixture(mean5, cov5, paths, t_s, spec: PredictionSpec = PredictionSp
     v = max(float(v), 0.0)
     means, covs, logw = [], [], []
     t2 = t * t
+    accel_var = ou_position_variance(t, spec.accel_sd_mps2, spec.accel_time_constant_s)
     for path in paths:
         s0, d0, h0 = path.project(x, y)
         ch, sh = np.cos(h0), np.sin(h0)
         R = np.array([[ch, sh], [-sh, ch]])  # world -> (along, across)
         P = R @ cov5[:2, :2] @ R.T
         c_sv = (R @ cov5[:2, 3])[0]
-        var_s = P[0, 0] + 2 * t * c_sv + t2 * cov5[3, 3] + spec.accel_sd_mps2**2 * t2 * t2 / 4
+        var_s = P[0, 0] + 2 * t * c_sv + t2 * cov5[3, 3] + accel_var
         var_d = P[1, 1] + (spec.lateral_sd_rate_mps * t) ** 2
         c_sd = P[0, 1]
         s = s0 + v * t

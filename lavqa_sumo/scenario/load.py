@@ -107,7 +107,23 @@ def _vehicle_type(elem: ET.Element, path: Path) -> VehicleType:
         emergency_decel_mps2=max(num("emergencyDecel", 9.0), decel),
         color=elem.get("color", "yellow"),
         vclass=elem.get("vClass", "passenger"),
+        max_speed_mps=num("maxSpeed", 55.56),
     )
+
+
+def _prediction_from_driver_model(spec: ScenarioSpec, prediction_table: dict) -> ScenarioSpec:
+    """The prediction's acceleration model is the obstacle's driver model, unless ``[prediction]`` states
+    its own (``accel_sd_mps2``, ``accel_time_constant_s``). A constant-speed obstacle (sd 0) leaves the
+    prediction's defaults (a predictor cannot know that no driver varies their speed)."""
+    o = spec.obstacle
+    if o.accel_sd_mps2 == 0:
+        return spec
+    changes = {}
+    if "accel_sd_mps2" not in prediction_table:
+        changes["accel_sd_mps2"] = o.accel_sd_mps2
+    if "accel_time_constant_s" not in prediction_table:
+        changes["accel_time_constant_s"] = o.accel_time_constant_s
+    return dataclasses.replace(spec, prediction=dataclasses.replace(spec.prediction, **changes)) if changes else spec
 
 
 def load_scenario(name_or_path: str | Path) -> Scenario:
@@ -115,6 +131,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     path = resolve_scenario(str(name_or_path)).resolve()
     raw = load_toml(path)
     spec = from_mapping(ScenarioSpec, raw, source=str(path))
+    spec = _prediction_from_driver_model(spec, raw.get("prediction") or {})
     base = path.parent
     network = (base / spec.network).resolve()
     routes = (base / spec.routes).resolve()
@@ -203,6 +220,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         ego_type=ego_type,
         obstacle_type=obstacle_type,
         edge_lengths_m=dict(lengths),
+        edge_speeds_mps=dict(speeds),
     )
 
 

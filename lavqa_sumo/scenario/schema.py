@@ -63,13 +63,19 @@ class EgoSpec(_VehicleSpec):
 
 @dataclass(frozen=True)
 class ObstacleSpec(_VehicleSpec):
-    """``[obstacle]``: the vehicle in conflict with the ego. It keeps its speed and does not yield."""
+    """``[obstacle]``: the vehicle in conflict with the ego. It does not yield; its speed varies as a
+    driver's (an Ornstein-Uhlenbeck acceleration, :mod:`lavqa_sumo.study.obstacle`) or stays constant."""
 
     type: str = "obstacle"
     depart_time_s: Range = Range(0.0, 0.0)
     """Time after the ego's start at which the obstacle enters the network [s]."""
     speed_mps: Range = Range(10.0, 10.0)
-    """Speed at insertion, held for the whole trial [m/s]."""
+    """Speed at insertion [m/s]; the driver model varies it from there."""
+    accel_sd_mps2: float = 0.3
+    """The driver model: sd of the obstacle's acceleration, an Ornstein-Uhlenbeck process [m/s^2]
+    (0: constant speed). The prediction's covariance is derived from the same model."""
+    accel_time_constant_s: float = 2.0
+    """Its correlation time [s]."""
     arrival_gap_s: Range | None = None
     """Instead of ``depart_pos_m`` and ``depart_time_s``: the obstacle's front reaches the conflict zone
     this many seconds after the ego's front would on its reference (negative: before). Each trial draws
@@ -79,6 +85,8 @@ class ObstacleSpec(_VehicleSpec):
         super().__post_init__()
         check(self.depart_time_s.low >= 0, "depart_time_s", "must be >= 0")
         check(self.speed_mps.low > 0, "speed_mps", "must be > 0")
+        check(0 <= self.accel_sd_mps2 <= 5, "accel_sd_mps2", "must be in [0, 5] m/s^2")
+        check(0 < self.accel_time_constant_s <= 60, "accel_time_constant_s", "must be in (0, 60] s")
         if self.arrival_gap_s is not None:
             check(
                 self.depart_pos_m == Range(0.0, 0.0) and self.depart_time_s == Range(0.0, 0.0),
@@ -188,6 +196,8 @@ class VehicleType:
     color: str
     vclass: str = "passenger"
     """SUMO's ``vClass`` (names the vehicle in a visual question: "red car")."""
+    max_speed_mps: float = 55.56
+    """SUMO's ``maxSpeed`` [m/s]."""
 
 
 @dataclass(frozen=True)
@@ -203,6 +213,13 @@ class Scenario:
     ego_type: VehicleType
     obstacle_type: VehicleType
     edge_lengths_m: dict = field(repr=False, compare=False, hash=False)
+    edge_speeds_mps: dict = field(default_factory=dict, repr=False, compare=False, hash=False)
+    """Edge id -> its fastest lane's speed limit [m/s]."""
+
+    def obstacle_speed_limit_mps(self) -> float:
+        """The fastest the obstacle may drive: its type's ``maxSpeed`` and its route's speed limits."""
+        lanes = [self.edge_speeds_mps[e] for e in self.obstacle_edges if e in self.edge_speeds_mps]
+        return min(self.obstacle_type.max_speed_mps, max(lanes)) if lanes else self.obstacle_type.max_speed_mps
 
     @property
     def name(self) -> str:

@@ -51,6 +51,9 @@ class VehicleSpawn:
     depart_time_s: float
     depart_pos_m: float
     depart_speed_mps: float
+    speed_profile_mps: tuple[float, ...] = ()
+    """Obstacles: its speed on each step from insertion on (a driver model; the last one is held after
+    its end); empty: it keeps its depart speed."""
 
 
 @dataclass(frozen=True)
@@ -59,7 +62,7 @@ class TrialSetup:
 
     ``ego_autopilot`` lets the simulator drive the ego itself (used to record the reference trajectory,
     with :class:`ChangeLane` commands); otherwise the ego is placed by :class:`PlaceEgo` every step.
-    Obstacles always keep their start speed and ignore the ego.
+    Obstacles ignore the ego and keep their start speed, or follow their ``speed_profile_mps``.
     """
 
     network: Path

@@ -21,7 +21,14 @@ __all__ = [
     "is_current",
 ]
 
-NETCONVERT_OPTIONS = ("--no-turnarounds", "true", "--offset.disable-normalization", "true")
+NETCONVERT_OPTIONS = (
+    "--no-turnarounds",
+    "true",
+    "--offset.disable-normalization",
+    "true",
+    "--junctions.limit-turn-speed",
+    "4.0",
+)
 """Options every built-in network is built with (no U-turn connections; coordinates as in the plain XML)."""
 
 

@@ -28,6 +28,10 @@ __all__ = ["SumoSimulator", "SumoSimulation", "sumo_options", "process_simulator
 # speedMode 32: all of SUMO's safety checks off, so the vehicle holds the commanded speed regardless of
 # other vehicles, junction right of way or red lights (../shared/notes/sumo.md, "Forcing a real conflict").
 SPEED_MODE_IGNORE_ALL = 32
+# speedMode 23 for the ego recording its reference (the autopilot): SUMO's safe speed, acceleration and
+# deceleration limits and red lights, but not right of way at intersections (bit 8 off): its approach
+# does not slow for a minor link, since deciding that is the operator's job (issue 12, item 5).
+SPEED_MODE_AUTOPILOT = 23
 LANE_CHANGE_MODE_TRACI_ONLY = 0
 # moveToXY keepRoute=2: place the vehicle exactly at the given position, even between lanes.
 KEEP_ROUTE_EXACT = 2
@@ -77,6 +81,7 @@ class SumoSimulation:
         self._step = 0
         self._sizes: dict[str, tuple[float, float]] = {}
         self._pending_obstacles = {o.vehicle_id: o for o in setup.obstacles}
+        self._profiles: dict[str, tuple[tuple[float, ...], int]] = {}
         fd, self._error_log = tempfile.mkstemp(prefix="lavqa_sumo_", suffix=".log")
         os.close(fd)
         args = [
@@ -163,11 +168,20 @@ class SumoSimulation:
         for vid in ls.simulation.getDepartedIDList():
             self._sizes[vid] = (ls.vehicle.getLength(vid), ls.vehicle.getWidth(vid))
             ls.vehicle.setSpeedMode(
-                vid, SPEED_MODE_IGNORE_ALL if (vid != EGO_ID or not self._setup.ego_autopilot) else 31
+                vid, SPEED_MODE_IGNORE_ALL if (vid != EGO_ID or not self._setup.ego_autopilot) else SPEED_MODE_AUTOPILOT
             )
             ls.vehicle.setLaneChangeMode(vid, LANE_CHANGE_MODE_TRACI_ONLY)
             if vid in self._pending_obstacles:
-                ls.vehicle.setSpeed(vid, self._pending_obstacles.pop(vid).depart_speed_mps)
+                spawn = self._pending_obstacles.pop(vid)
+                ls.vehicle.setSpeed(vid, spawn.depart_speed_mps)
+                if spawn.speed_profile_mps:
+                    self._profiles[vid] = (spawn.speed_profile_mps, self._step)
+        for vid, (profile, inserted) in list(self._profiles.items()):
+            i = self._step - inserted + 1  # the speed it is to have after the next step
+            try:
+                ls.vehicle.setSpeed(vid, float(profile[min(i, len(profile) - 1)]))
+            except Exception:  # it has left the network
+                del self._profiles[vid]
         ids = ls.vehicle.getIDList()
         ego = self._state(EGO_ID) if EGO_ID in ids else None
         obstacles = tuple(self._state(vid) for vid in ids if vid != EGO_ID)

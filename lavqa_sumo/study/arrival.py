@@ -1,12 +1,16 @@
 """Obstacle timing set in time: the start position and time that make the obstacle's front reach the
 conflict zone ``arrival_gap_s`` after the ego's front would, on the ego's reference.
 
-The conflict zone is where the ego's swept footprint meets the obstacle's lanes. The ego reaches it at
-:func:`~lavqa_sumo.study.reference.footprint_conflict` (its footprint first overlaps the obstacle's
-lanes); the obstacle reaches it when its footprint, driving along its route path, first overlaps a
-footprint of the ego's reference (:func:`obstacle_conflict_s_m`). At the obstacle's constant speed
-``v`` its front must then start ``v (t_ego + gap)`` before that point; where that lies before the
-start of its route, it starts at the route's start, later (:func:`arrival_start`).
+The conflict zone is where the ego's swept footprint meets the obstacle's lanes; the ego enters it at
+:func:`~lavqa_sumo.study.reference.footprint_conflict`. Where in the zone the two meet is the *contact
+point* (:func:`contact_point`): the first pose of the ego's reference, from its entry into the zone on,
+that the obstacle's footprint, driving along its route path, can overlap, and the obstacle's front
+position (arc length on its route) at which it first does. This holds for a crossing (the obstacle
+meets the ego where the ego enters its lane) and for a head-on merge (the obstacle, coming from ahead,
+meets the ego where it first reaches into its lane, not at the far end of the ego's path). At the
+obstacle's start speed ``v`` its front must then start ``v (t_contact + gap)`` before that point; where
+that lies before the start of its route, it starts at the route's start, later (:func:`arrival_start`).
+With the driver model (a varying speed) the gap is the one the obstacle would have at its start speed.
 """
 
 from __future__ import annotations
@@ -23,50 +27,65 @@ from lavqa_sumo.scenario.schema import Scenario, StartConditions
 from lavqa_sumo.sim.network import route_path
 from lavqa_sumo.study.reference import footprint_conflict
 
-__all__ = ["ARRIVAL_STEP_M", "obstacle_conflict_s_m", "arrival_start"]
+__all__ = ["ARRIVAL_STEP_M", "contact_point", "obstacle_conflict_s_m", "arrival_start"]
 
 ARRIVAL_STEP_M = 0.05
 """Resolution of the obstacle's conflict point along its route [m] (0.004 s at 12 m/s)."""
 
 
-def _first_front_overlap(path, obstacle_size, ego_poses, ego_size) -> float | None:
-    """The smallest front arc length on ``path`` at which the obstacle's footprint (centred half its
-    length behind the front, heading along the path) overlaps one of the ego's footprints."""
+def _first_contact(path, obstacle_size, ego_poses, ego_size, first_step: int) -> tuple[int, float] | None:
+    """``(k, s)``: the first ego pose ``k >= first_step`` that the obstacle's footprint (centred half its
+    length behind the front, heading along the path) overlaps at some front arc length on ``path``, and
+    the smallest such arc length ``s``."""
     length, width = obstacle_size
     reach = 0.5 * (np.hypot(*ego_size) + np.hypot(length, width))
     fronts = np.arange(0.0, path.length_m + ARRIVAL_STEP_M, ARRIVAL_STEP_M)
-    for lo in range(0, fronts.size, 400):
-        s = fronts[lo : lo + 400]
-        xy, heading = path.at(s - 0.5 * length)
-        near = np.hypot(xy[:, None, 0] - ego_poses[None, :, 0], xy[:, None, 1] - ego_poses[None, :, 1]) <= reach
-        rows, cols = np.nonzero(near)
+    xy, heading = path.at(fronts - 0.5 * length)
+    for lo in range(first_step, len(ego_poses), 25):
+        chunk = ego_poses[lo : lo + 25]
+        near = np.hypot(chunk[:, None, 0] - xy[None, :, 0], chunk[:, None, 1] - xy[None, :, 1]) <= reach
+        rows, cols = np.nonzero(near)  # rows: ego poses of the chunk, cols: obstacle fronts
         if rows.size == 0:
             continue
-        obs = np.column_stack([xy[rows], heading[rows]])
-        hit = rectangles_overlap(obs, (length, width), ego_poses[cols], ego_size)
+        obs = np.column_stack([xy[cols], heading[cols]])
+        hit = rectangles_overlap(obs, (length, width), chunk[rows], ego_size)
         if hit.any():
-            return float(s[rows[hit].min()])
+            k = int(rows[hit].min())
+            return lo + k, float(fronts[cols[hit & (rows == k)].min()])
     return None
 
 
 @lru_cache(maxsize=64)
-def _conflict_s_m(network: str, edges: tuple, obstacle_size: tuple, ego_size: tuple, poses_key: bytes) -> float | None:
+def _contact(
+    network: str, edges: tuple, obstacle_size: tuple, ego_size: tuple, poses_key: bytes, first_step: int
+) -> tuple[int, float] | None:
     poses = np.frombuffer(poses_key, dtype=float).reshape(-1, 3)
-    return _first_front_overlap(route_path(network, edges), obstacle_size, poses, ego_size)
+    return _first_contact(route_path(network, edges), obstacle_size, poses, ego_size, first_step)
 
 
-def obstacle_conflict_s_m(scenario: Scenario, reference: ReferenceTrajectory) -> float | None:
-    """Where the obstacle's front is, along its route from the start of its first lane, when its
-    footprint first overlaps the ego's swept footprint (None if their paths never meet) [m]."""
+def contact_point(scenario: Scenario, reference: ReferenceTrajectory) -> tuple[int, float] | None:
+    """``(step, s_m)``: the reference step of the ego's contact point in the conflict zone, and the
+    obstacle's front arc length along its route (from the start of its first lane) when its footprint
+    first overlaps the ego's footprint there (None if their paths never meet)."""
+    zone = footprint_conflict(reference, scenario)
+    if zone is None:
+        return None
     ot, et = scenario.obstacle_type, scenario.ego_type
     poses = np.ascontiguousarray(reference.pose, dtype=float)
-    return _conflict_s_m(
+    return _contact(
         str(scenario.network),
         tuple(scenario.obstacle_edges),
         (ot.length_m, ot.width_m),
         (et.length_m, et.width_m),
         poses.tobytes(),
+        zone.step,
     )
+
+
+def obstacle_conflict_s_m(scenario: Scenario, reference: ReferenceTrajectory) -> float | None:
+    """The obstacle's front arc length at the contact point (:func:`contact_point`) [m]."""
+    c = contact_point(scenario, reference)
+    return None if c is None else c[1]
 
 
 def arrival_start(scenario: Scenario, reference: ReferenceTrajectory, start: StartConditions) -> StartConditions:
@@ -76,14 +95,14 @@ def arrival_start(scenario: Scenario, reference: ReferenceTrajectory, start: Sta
     if gap is None:
         return start
     where = f"{scenario.source}: obstacle.arrival_gap_s"
-    zone = footprint_conflict(reference, scenario)
-    s_conflict = obstacle_conflict_s_m(scenario, reference)
-    if zone is None or s_conflict is None:
+    contact = contact_point(scenario, reference)
+    if contact is None:
         raise InputError(
             f"{where}: the ego's reference never meets the obstacle's route, so there is no conflict zone to arrive at"
         )
+    k_contact, s_conflict = contact
     v = start.obstacle_speed_mps
-    arrive_s = zone.time_s + gap  # when the obstacle's front is to reach the zone
+    arrive_s = k_contact * reference.step_s + gap  # when the obstacle's front is to reach the contact point
     if arrive_s < 0:
         raise InputError(
             f"{where}: {gap:g} s would have the obstacle reach the conflict zone {-arrive_s:.2f} s "

@@ -148,7 +148,8 @@ def plot_licom_grid(studies: list[StudyTrial], path: Path, latencies_s=LICOM_LAT
 
 def plot_perceived(studies: list[StudyTrial], path: Path, lam: float) -> None:
     """``perceived_collision_probability.png``: ground truth and the latency-agnostic operator's perceived
-    risk at 0-400 ms, one panel per scenario, lambda dashed."""
+    risk at 0-400 ms, one panel per scenario, lambda dashed, the maneuver's start and the ego's entry
+    into the conflict zone (its footprint in the obstacle's lanes) marked."""
     plt = _plt()
     fig, axes = plt.subplots(1, len(studies), figsize=(4.4 * len(studies), 3.4), squeeze=False, sharey=True)
     cmap = plt.get_cmap("viridis")
@@ -162,7 +163,10 @@ def plot_perceived(studies: list[StudyTrial], path: Path, lam: float) -> None:
         ax.axhline(lam, color="r", ls="--", lw=1.0, label=f"lambda = {lam:g}")
         if k_hit is not None:
             ax.axvline(t_hit, color="0.4", ls=":", lw=1.0, label="collision")
-        ax.set_xlim(max(0.0, t_hit - 1.5), t_hit + 0.3)
+        ref = st.result.reference
+        ax.axvline(ref.maneuver_start_s, color="tab:orange", ls="-.", lw=1.0, label="maneuver starts")
+        ax.axvline(ref.conflict_time_s, color="tab:purple", ls="-.", lw=1.0, label="ego enters conflict zone")
+        ax.set_xlim(max(0.0, min(t_hit - 1.5, ref.maneuver_start_s - 0.3)), t_hit + 0.3)
         ax.set_ylim(-0.02, 1.02)
         ax.set_xlabel("time of the moment judged [s]")
         ax.set_title(f"{st.scenario.name} (trial {st.trial})", fontsize=10)

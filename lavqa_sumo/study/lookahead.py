@@ -17,7 +17,7 @@ def latest_feasible_stop_s(reference: ReferenceTrajectory, emergency_decel_mps2:
     planner's own check)."""
     conflict = reference.conflict_s_m
     last = 0
-    for k in range(reference.maneuver_start_step + 1):
+    for k in range(int(round(reference.conflict_time_s / reference.step_s)) + 1):
         if (
             required_deceleration(float(reference.s_m[k]), float(reference.speed_mps[k]), conflict)
             <= emergency_decel_mps2

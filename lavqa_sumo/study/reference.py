@@ -7,8 +7,10 @@ step's pose and speed are recorded; :func:`reference_for` caches one recording p
 
 from __future__ import annotations
 
+import dataclasses
 from collections import OrderedDict
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -86,7 +88,11 @@ def record_reference(
     # arc length from the speeds, as SUMO integrates (Euler: s[k+1] = s[k] + v[k+1] * dt); SUMO's own
     # odometer is not usable here, it jumps when the ego moves onto an opposite-direction lane
     s = np.concatenate([[0.0], np.cumsum(a[1:, 3] * step_s)])
-    return ReferenceTrajectory(step_s, pose, a[:, 3].copy(), s, start, end)
+    ref = ReferenceTrajectory(step_s, pose, a[:, 3].copy(), s, start, end)
+    if not Path(scenario.network).is_file():  # a stand-in simulator's scenario without a network
+        return ref
+    zone = footprint_conflict(ref, scenario)
+    return dataclasses.replace(ref, conflict_step=zone.step) if zone is not None else ref
 
 
 def reference_for(
@@ -124,8 +130,9 @@ class FootprintConflict:
 
 def footprint_conflict(reference: ReferenceTrajectory, scenario: Scenario) -> FootprintConflict | None:
     """The :class:`FootprintConflict` of a reference (None if the ego never enters the obstacle's
-    corridor). Groundwork for the conflict zone of issue 12: shown by ``describe``, not yet used by the
-    planner, whose stop line is still the maneuver's start (``ReferenceTrajectory.conflict_s_m``)."""
+    corridor): the conflict zone. :func:`record_reference` stores it on the reference
+    (``ReferenceTrajectory.conflict_step``), where the ``stop_line`` yield, the look-ahead analysis,
+    the figures and ``describe`` read it."""
     size = (scenario.ego_type.length_m, scenario.ego_type.width_m)
     k = first_corridor_overlap(reference.pose, size, route_corridor(scenario.network, scenario.obstacle_edges))
     if k is None:

@@ -175,8 +175,10 @@ def summary_markdown(summary, title: str = "Collision rates by latency and metho
         "baseline rate / method rate (the paper's column), with a bootstrap 95% interval over the trials "
         "paired by seed; McNemar p = exact two-sided test of the method against the baseline on the same "
         "trials (discordant pairs: baseline only / method only); completed = reached the end of the "
-        "reference without a collision. `zero_latency` ignores the latency of its row (tau = 0). Paper: "
-        "the paper's Tables II-IV (CARLA).",
+        "reference without a collision; braked = a stop answer took effect; deadlocked = neither collided "
+        "nor completed by the time limit (a yield never released); time lost = mean time to complete "
+        "less the reference's duration, over the completed trials. `zero_latency` ignores the latency of "
+        "its row (tau = 0). Paper: the paper's Tables II-IV (CARLA).",
         "",
     ]
     order = {m: i for i, m in enumerate(dict.fromkeys(summary["method"]))}
@@ -186,17 +188,18 @@ def summary_markdown(summary, title: str = "Collision rates by latency and metho
             f"## {sc}" + (f" (paper: {PAPER_TABLES[sc]})" if sc in PAPER_TABLES else ""),
             "",
             "| Latency (ms) | Method | Collision rate | 95% CI | Reduction ratio | Ratio 95% CI | McNemar p "
-            "(discordant) | Completed | Mean time to complete | Paper |",
-            "|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+            "(discordant) | Completed | Braked | Deadlocked | Time lost | Paper |",
+            "|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
         ]
         for _, r in g.iterrows():
             paper = PAPER_COLLISION_RATES.get((sc, int(r["latency_ms"]), r["method"]))
-            t = r["mean_time_to_complete_s"]
+            t = r.get("mean_time_lost_s", math.nan)
             lines.append(
                 f"| {r['latency_ms']:g} | {METHOD_LABELS.get(r['method'], r['method'])} | "
                 f"{_pct(r['collision_rate'])} ({int(r['collisions'])}/{int(r['trials'])}) | "
                 f"{_pct(r['ci_low'])}-{_pct(r['ci_high'])} | {format_ratio(r['reduction_ratio'])} | "
                 f"{_ratio_ci(r)} | {_mcnemar(r)} | {_pct(r['completion_rate'])} | "
+                f"{_pct(r.get('braked_rate', math.nan))} | {_pct(r.get('deadlock_rate', math.nan))} | "
                 f"{'-' if math.isnan(t) else f'{t:.2f} s'} | "
                 f"{_pct(paper) if paper is not None else ''} |"
             )

@@ -56,7 +56,10 @@ class SweepConfig:
     """False runs every trial without the obstacle (a control: nothing may collide)."""
     step_s: float = STEP_S
     operator: OperatorSpec = OperatorSpec()
-    """Table ``[sweep.operator]``: lambda, the LICP horizon and the question trigger."""
+    """Table ``[sweep.operator]``: lambda, the LICP horizon, the question trigger and the yield."""
+    obstacle_speed: str = "variable"
+    """``"variable"``: each obstacle follows its scenario's driver model (``[obstacle] accel_sd_mps2``);
+    ``"constant"`` (a variant): every obstacle keeps its start speed, the prediction unchanged."""
 
     def __post_init__(self):
         check(len(self.scenarios) > 0, "scenarios", "must not be empty")
@@ -73,6 +76,11 @@ class SweepConfig:
         check(0 <= self.workers <= 512, "workers", f"must be in [0, 512], got {self.workers}")
         check(bool(self.out), "out", "must not be empty")
         check(self.step_s == STEP_S, "step_s", "only 0.01 s (100 Hz, as in the paper) is supported")
+        check(
+            self.obstacle_speed in ("variable", "constant"),
+            "obstacle_speed",
+            f'must be "variable" or "constant", got {self.obstacle_speed!r}',
+        )
 
 
 @dataclass(frozen=True)
@@ -141,12 +149,40 @@ def sweep_config_from_file(path: Path | None) -> SweepConfig:
 def load_scenarios(config: SweepConfig) -> list[Scenario]:
     """Every scenario of the sweep, loaded and checked (before any simulation)."""
     scenarios = [load_scenario(s) for s in config.scenarios]
+    if config.obstacle_speed == "constant":  # the obstacle's speed fixed; the prediction is as loaded
+        scenarios = [
+            dataclasses.replace(
+                s, spec=dataclasses.replace(s.spec, obstacle=dataclasses.replace(s.spec.obstacle, accel_sd_mps2=0.0))
+            )
+            for s in scenarios
+        ]
     names = [s.name for s in scenarios]
     if len(set(names)) != len(names):
         raise InputError(
             f"--scenario: two scenarios share the name {sorted(n for n in names if names.count(n) > 1)[0]!r}"
         )
     return scenarios
+
+
+def _yield_columns(good) -> dict:
+    """What the yields cost: the share of trials that braked, the deadlocks (neither collided nor
+    completed: a yield never released before the time limit), and the mean time lost against the
+    reference by the trials that completed [s]."""
+    nan = float("nan")
+    n = len(good)
+    if not n:
+        return {"braked_rate": nan, "deadlocks": 0, "deadlock_rate": nan, "mean_time_lost_s": nan}
+    done = good["completed"].astype(bool)
+    dead = ~good["collided"].astype(bool) & ~done
+    lost = nan
+    if "reference_duration_s" in good and done.any():
+        lost = float((good["time_to_complete_s"] - good["reference_duration_s"])[done].mean())
+    return {
+        "braked_rate": float(good["braked"].astype(bool).mean()) if "braked" in good else nan,
+        "deadlocks": int(dead.sum()),
+        "deadlock_rate": float(dead.mean()),
+        "mean_time_lost_s": lost,
+    }
 
 
 def summarise(trials):
@@ -182,6 +218,7 @@ def summarise(trials):
                 "completion_rate": float(good["completed"].astype(bool).mean()) if n else float("nan"),
                 "mean_time_to_complete_s": float(good["time_to_complete_s"].mean()) if n else float("nan"),
                 "mean_min_distance_m": float(good["min_distance_m"].mean()) if n else float("nan"),
+                **_yield_columns(good),
             }
         )
     return add_paired_statistics(add_reduction_ratio(pd.DataFrame(rows)), trials)

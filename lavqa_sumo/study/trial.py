@@ -32,6 +32,7 @@ from lavqa_sumo.risk.tracking import CTRVTracker, observe
 from lavqa_sumo.scenario.load import Scenario, StartConditions, draw_start_conditions
 from lavqa_sumo.sim.boundary import EGO_ID, STEP_S, PlaceEgo, SimulationError, Simulator, TrialSetup, VehicleSpawn
 from lavqa_sumo.study.arrival import arrival_start
+from lavqa_sumo.study.obstacle import obstacle_rng, ou_speed_profile
 from lavqa_sumo.study.reference import reference_for
 
 __all__ = [
@@ -121,10 +122,36 @@ def _risk_function(ref, state, limits, ego_size, tracked: _LazyTracked, licp_spe
     return risk
 
 
+def obstacle_speed_profile(scenario: Scenario, start: StartConditions, seed: int, n_steps: int, step_s: float):
+    """The obstacle's speeds from insertion on under its scenario's driver model (:mod:`lavqa_sumo.study.obstacle`,
+    seeded by the trial); empty for a constant-speed obstacle."""
+    o, ot = scenario.spec.obstacle, scenario.obstacle_type
+    if o.accel_sd_mps2 == 0 or n_steps <= 0:
+        return ()
+    v = ou_speed_profile(
+        start.obstacle_speed_mps,
+        n_steps,
+        step_s,
+        o.accel_sd_mps2,
+        o.accel_time_constant_s,
+        obstacle_rng(seed),
+        max_speed_mps=scenario.obstacle_speed_limit_mps(),
+        accel_mps2=ot.accel_mps2,
+        decel_mps2=ot.decel_mps2,
+    )
+    return tuple(float(x) for x in v)
+
+
 def trial_setup(
-    scenario: Scenario, start: StartConditions, seed: int, with_obstacle: bool = True, step_s: float = STEP_S
+    scenario: Scenario,
+    start: StartConditions,
+    seed: int,
+    with_obstacle: bool = True,
+    step_s: float = STEP_S,
+    n_steps: int = 0,
 ) -> TrialSetup:
-    """What the simulator is asked to start for a trial (also used to replay a trial's commands)."""
+    """What the simulator is asked to start for a trial (also used to replay a trial's commands);
+    ``n_steps``: the trial's length, for the obstacle's speed profile (0: none, it keeps its speed)."""
     et = scenario.ego_type
     obstacles = ()
     if with_obstacle:
@@ -136,6 +163,7 @@ def trial_setup(
                 start.obstacle_depart_time_s,
                 start.obstacle_depart_pos_m,
                 start.obstacle_speed_mps,
+                obstacle_speed_profile(scenario, start, seed, n_steps, step_s),
             ),
         )
     setup = TrialSetup(
@@ -149,6 +177,11 @@ def trial_setup(
         lane_change_duration_s=scenario.spec.maneuver.duration_s,
     )
     return setup
+
+
+def trial_steps(scenario: Scenario, reference: ReferenceTrajectory, step_s: float) -> int:
+    """The most steps a trial runs: its reference's, plus ``trial.extra_time_s``."""
+    return reference.n_steps + int(round(scenario.spec.trial.extra_time_s / step_s))
 
 
 @dataclass(frozen=True, eq=False)
@@ -197,12 +230,13 @@ def run_trial(simulator: Simulator, scenario: Scenario, config: TrialConfig) -> 
         situation=scenario.spec.maneuver.question_situation,
         vehicle=describe_vehicle(ot.vclass, ot.color),
         emergency_decel_mps2=et.emergency_decel_mps2,
+        decel_mps2=et.decel_mps2,
         step_s=step_s,
         respond=respond,
     )
     limits = Limits(et.accel_mps2, et.decel_mps2, et.emergency_decel_mps2)
-    setup = trial_setup(scenario, start, seed, with_obstacle, step_s)
     max_steps = ref.n_steps - 1 + int(round(scenario.spec.trial.extra_time_s / step_s))
+    setup = trial_setup(scenario, start, seed, with_obstacle, step_s, trial_steps(scenario, ref, step_s))
     state = EgoState(float(ref.s_m[0]), float(ref.speed_mps[0]))
     ego_rows: list[tuple] = []
     obs_rows: list[tuple] = []
@@ -365,7 +399,11 @@ def replay_commands(
     commands = result.ego_commands
     if commands is None:
         raise ValueError("the result holds no ego commands to replay")
-    sim = simulator.start(trial_setup(scenario, result.start, seed, with_obstacle, step_s))
+    sim = simulator.start(
+        trial_setup(
+            scenario, result.start, seed, with_obstacle, step_s, trial_steps(scenario, result.reference, step_s)
+        )
+    )
     try:
         sim.world()
         for x, y, h, v in commands:

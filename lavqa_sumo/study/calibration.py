@@ -1,0 +1,122 @@
+"""Is the predictor calibrated to the obstacle it predicts? Coverage of the predicted 95% region, and the
+perceived risk's lead time before a collision (``python -m lavqa_sumo.calibration`` prints the tables).
+
+Coverage: on ``proceed`` trials with the EKF recorded, every ``every_s`` the mixture prediction from the
+estimate at ``t`` (:func:`lavqa_sumo.risk.prediction.predict_mixture`, the scenario's prediction spec) is
+compared with the obstacle's true centre at ``t + h``: inside when the mixture's density there is at
+least the density level that holds 95% of its mass (the highest-density region of the position
+marginal, found from ``n_samples`` seeded draws of the mixture). A calibrated predictor has about 95%
+inside at every ``h``.
+
+Lead time: on the ``proceed`` trials that collide, the time from the perceived risk's first crossing of
+lambda to the collision: the baseline's ``LICP(t, 0)`` and LAVQA's ``LICP(t, tau)``, each at the
+operator's horizon (the paper's curves cross lambda about 0.75-1.1 s before the impact).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from lavqa_sumo.decision.methods import OperatorSpec
+from lavqa_sumo.risk.prediction import predict_mixture
+from lavqa_sumo.scenario.load import Scenario
+from lavqa_sumo.sim.boundary import Simulator
+from lavqa_sumo.sim.network import load_road_graph
+from lavqa_sumo.study.analysis import study_trial
+from lavqa_sumo.study.trial import TrialResult, trial_seed
+
+__all__ = ["inside_hdr", "coverage_rows", "lead_time_rows", "calibration_trial"]
+
+
+def _mixture_xy_density(points, weights, means, covs):
+    """Density of a 2-D Gaussian mixture at ``points`` (N, 2); means (J, 2), covs (J, 2, 2)."""
+    dens = np.zeros(len(points))
+    for w, m, c in zip(weights, means, covs):
+        c = c + 1e-9 * np.eye(2)
+        inv = np.linalg.inv(c)
+        d = points - m
+        q = np.einsum("ni,ij,nj->n", d, inv, d)
+        dens += w * np.exp(-0.5 * q) / (2 * math.pi * math.sqrt(np.linalg.det(c)))
+    return dens
+
+
+def inside_hdr(point, weights, means, covs, rng: np.random.Generator, level: float = 0.95, n_samples: int = 4000):
+    """Whether ``point`` (2,) lies in the ``level`` highest-density region of a 2-D Gaussian mixture."""
+    weights = np.asarray(weights, dtype=float)
+    counts = rng.multinomial(n_samples, weights / weights.sum())
+    samples = np.concatenate(
+        [rng.multivariate_normal(m, c + 1e-9 * np.eye(2), size=n) for m, c, n in zip(means, covs, counts) if n]
+    )
+    threshold = np.quantile(_mixture_xy_density(samples, weights, means, covs), 1.0 - level)
+    return bool(_mixture_xy_density(np.asarray(point, dtype=float)[None], weights, means, covs)[0] >= threshold)
+
+
+def calibration_trial(simulator: Simulator, scenario: Scenario, trial: int, seed: int, operator=None) -> TrialResult:
+    """A ``proceed`` trial of the study's seeds with the EKF and LICP(t, tau) for tau = 0-400 ms recorded
+    (:func:`lavqa_sumo.study.analysis.study_trial`, over the operator's horizon)."""
+    return study_trial(
+        simulator, scenario, trial, trial_seed(seed, scenario.name, trial), operator or OperatorSpec()
+    ).result
+
+
+def coverage_rows(
+    scenario: Scenario, result: TrialResult, trial: int, horizons_s, every_s: float, rng: np.random.Generator
+) -> list[dict]:
+    """One row per (prediction time, horizon) of a trial: whether the truth was in the 95% region."""
+    est, cov, truth = result.series("estimate"), result.series("estimate_cov"), result.obstacle_pose
+    graph = load_road_graph(scenario.network)
+    step = result.reference.step_s
+    every = max(1, int(round(every_s / step)))
+    rows = []
+    for k in range(0, len(est), every):
+        if np.isnan(est[k, 0]):
+            continue
+        lane = graph.match(*est[k, :3])
+        paths = graph.paths(lane) if lane else ()
+        for h in horizons_s:
+            j = k + int(round(h / step))
+            if j >= len(truth) or np.isnan(truth[j, 0]):
+                continue
+            mix = predict_mixture(est[k], cov[k], paths, np.array([h]), scenario.spec.prediction)
+            means, covs = mix.means[:, 0, :2], mix.covs[:, 0, :2, :2]
+            inside = inside_hdr(truth[j, :2], mix.weights, means, covs, rng)
+            err = float(np.min(np.hypot(*(means - truth[j, :2]).T)))
+            rows.append(
+                {
+                    "scenario": scenario.name,
+                    "trial": trial,
+                    "t_s": round(k * step, 6),
+                    "horizon_s": float(h),
+                    "inside_95": inside,
+                    "nearest_mode_error_m": err,
+                    "position_sd_m": float(np.sqrt(np.max(np.linalg.eigvalsh(covs[int(np.argmax(mix.weights))])))),
+                }
+            )
+    return rows
+
+
+def lead_time_rows(scenario: Scenario, result: TrialResult, trial: int, operator: OperatorSpec) -> list[dict]:
+    """Per latency recorded in ``result.licp``: the time from the perceived risk's first crossing of lambda
+    (before the collision) to the collision; none for a trial without a collision."""
+    row = result.row
+    if not row["collided"]:
+        return []
+    step = result.reference.step_s
+    k_hit = int(round(row["collision_time_s"] / step))
+    licp = result.series("licp")
+    out = []
+    for i, tau in enumerate(result.risk_taus_s):
+        curve = licp[: k_hit + 1, i]
+        above = np.flatnonzero(np.nan_to_num(curve, nan=0.0) > operator.risk_threshold)
+        out.append(
+            {
+                "scenario": scenario.name,
+                "trial": trial,
+                "perceived_tau_s": float(tau),
+                "collision_time_s": row["collision_time_s"],
+                "lead_time_s": (k_hit - above[0]) * step if above.size else math.nan,
+            }
+        )
+    return out

@@ -1,0 +1,57 @@
+"""The obstacle's driver model: a seeded speed profile with an Ornstein-Uhlenbeck acceleration.
+
+A driver does not hold a speed exactly. The obstacle's acceleration is a stationary Ornstein-Uhlenbeck
+process with sd ``accel_sd_mps2`` and correlation time ``accel_time_constant_s`` (``[obstacle]``),
+sampled exactly at the step (``a[k+1] = a[k] e^(-dt/T) + sigma sqrt(1 - e^(-2 dt/T)) xi``), clipped to the
+vehicle type's acceleration and deceleration, and integrated SUMO's way (``v[k+1] = v[k] + a[k] dt``)
+within ``[0, the speed limit]``. The prediction's covariance is derived from the same model
+(:func:`lavqa_sumo.risk.prediction.ou_position_variance`). ``accel_sd_mps2 = 0``: constant speed.
+
+The profile is drawn from its own stream of the trial's seed, so the start conditions and the perception
+noise are the same with or without it, and every method of a trial meets the same driver.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["ou_speed_profile", "obstacle_rng"]
+
+
+def obstacle_rng(seed: int) -> np.random.Generator:
+    """The driver model's own stream of a trial's seed."""
+    return np.random.default_rng(np.random.SeedSequence([int(seed), 2]))
+
+
+def ou_speed_profile(
+    v0_mps: float,
+    n_steps: int,
+    step_s: float,
+    accel_sd_mps2: float,
+    time_constant_s: float,
+    rng: np.random.Generator,
+    *,
+    max_speed_mps: float = math.inf,
+    accel_mps2: float = math.inf,
+    decel_mps2: float = math.inf,
+) -> np.ndarray:
+    """Speeds (n_steps,) from insertion on: ``v[0] = v0``; constant where ``accel_sd_mps2 == 0``."""
+    v = np.empty(n_steps)
+    if n_steps == 0:
+        return v
+    if accel_sd_mps2 == 0:
+        v[:] = v0_mps
+        return v
+    rho = math.exp(-step_s / time_constant_s)
+    kick = accel_sd_mps2 * math.sqrt(1.0 - rho * rho)
+    xi = rng.standard_normal(n_steps)
+    a = accel_sd_mps2 * xi[0]  # stationary at insertion
+    v[0] = v0_mps
+    top = max(float(max_speed_mps), float(v0_mps))
+    for k in range(1, n_steps):
+        applied = min(max(a, -decel_mps2), accel_mps2)
+        v[k] = min(max(v[k - 1] + applied * step_s, 0.0), top)
+        a = rho * a + kick * xi[k]
+    return v

@@ -1,0 +1,60 @@
+"""The calibration criterion of the arrival gaps, the calibration tables and the yields' table (no SUMO)."""
+
+import math
+
+import pandas as pd
+
+from lavqa_sumo.calibrate_gaps import candidates, main, meets_criterion
+from lavqa_sumo.calibration import calibration_markdown
+from lavqa_sumo.lookahead import brake_table
+
+
+def test_candidates_are_taken_closest_to_simultaneous_arrival_first():
+    got = [(c.low, c.high) for c in candidates([0.5, -0.25, 0.0, 0.25, -0.5], 0.5)]
+    assert got == [(-0.5, 0.5), (-0.75, 0.25), (-0.25, 0.75), (-1.0, 0.0), (0.0, 1.0)]
+
+
+def test_the_criterion_is_80_to_100_percent_collisions_and_contact_within_1_s():
+    assert meets_criterion(0.8, 1.0) and meets_criterion(1.0, 0.2)
+    assert not meets_criterion(0.79, 0.2) and not meets_criterion(0.9, 1.01) and not meets_criterion(0.9, math.inf)
+
+
+def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys):
+    assert main(["no_such_scenario", "--trials", "3"]) == 2
+    assert main(["merge", "--trials", "0"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 2 and all(line.startswith("python -m lavqa_sumo.calibrate_gaps: error:") for line in err)
+
+
+def test_the_calibration_tables():
+    cov = pd.DataFrame(
+        {
+            "scenario": ["a"] * 4,
+            "horizon_s": [0.4, 0.4, 1.0, 1.0],
+            "inside_95": [True, False, True, True],
+            "nearest_mode_error_m": [0.1, 0.3, 0.2, 0.2],
+            "position_sd_m": [0.1, 0.1, 0.2, 0.2],
+        }
+    )
+    leads = pd.DataFrame(
+        {"scenario": ["a", "a"], "trial": [0, 1], "perceived_tau_s": [0.0, 0.0], "lead_time_s": [0.4, math.nan]}
+    )
+    md = calibration_markdown(cov, leads, 0.3, 0.4)
+    assert "| a | 0.4 | 2 | 50.0% |" in md and "| a | 1 | 2 | 100.0% |" in md
+    assert "| a | 0 | 2 | 1 | 0.40 | 0.40-0.40 |" in md
+
+
+def test_the_yields_table_counts_brakes_before_the_maneuver_and_their_lead():
+    t = pd.DataFrame(
+        {
+            "scenario": ["a"] * 3,
+            "method": ["lavqa"] * 3,
+            "braked": [True, True, False],
+            "brake_time_s": [4.0, 6.0, math.nan],
+            "maneuver_start_s": [5.0, 5.0, 5.0],
+            "collided": [False, True, True],
+            "collision_time_s": [math.nan, 6.5, 7.0],
+        }
+    )
+    row = brake_table(t).splitlines()[-1]
+    assert row == "| a | lavqa | 3 | 67% | 50% | 1 | 0.50 s (0.50-0.50) |"
