@@ -26,7 +26,7 @@ from lavqa_sumo.scenario.schema import (
     VehicleType,
     draw_start_conditions,
 )
-from lavqa_sumo.sim.network import network_topology, route_gap_m
+from lavqa_sumo.sim.network import network_topology, route_gap_m, route_junctions
 
 __all__ = [
     "BUILTIN_SCENARIOS",
@@ -210,6 +210,19 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
             )
     elif len(ego_edges) < 2:
         raise InputError(f'{path}: maneuver.kind: "turn" needs an ego route through a junction (two edges or more)')
+    turn_junction = None
+    if m.kind == "turn":
+        passed = route_junctions(network, ego_edges)
+        if m.junction is not None:
+            if m.junction not in {j for j, _ in passed}:
+                raise InputError(
+                    f"{path}: maneuver.junction: the ego's route does not pass junction {m.junction!r} "
+                    f"(it passes: {', '.join(j for j, _ in passed)})"
+                )
+            turn_junction = m.junction
+        else:
+            turning = [j for j, d in passed if d != "s"]
+            turn_junction = turning[0] if turning else passed[0][0]
     return Scenario(
         spec=spec,
         source=path,
@@ -221,6 +234,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         obstacle_type=obstacle_type,
         edge_lengths_m=dict(lengths),
         edge_speeds_mps=dict(speeds),
+        turn_junction=turn_junction,
     )
 
 

@@ -41,8 +41,16 @@ class _VehicleSpec:
     """The route as a list of edge ids."""
     depart_pos_m: Range = Range(0.0, 0.0)
     """Start position of the front bumper along the first edge [m]."""
+    depart_lane: str = "best"
+    """SUMO's ``departLane``: ``"best"`` (the lane that leads furthest along its route, the default),
+    ``"first"`` (the rightmost), or a lane index (``"2"``)."""
 
     def __post_init__(self):
+        check(
+            self.depart_lane in ("best", "first") or self.depart_lane.isdigit(),
+            "depart_lane",
+            f'must be "best", "first" or a lane index, got {self.depart_lane!r}',
+        )
         check(self.route is None or self.edges is None, "route", "give route or edges, not both")
         check(self.edges is None or len(self.edges) > 0, "edges", "must not be empty")
         check(self.depart_pos_m.low >= 0, "depart_pos_m", "must be >= 0")
@@ -105,7 +113,9 @@ class ManeuverSpec:
     """``[maneuver]``: what the ego does at the conflict.
 
     ``kind = "turn"``: the turn is the ego's route through a junction; the maneuver spans the ego's time
-    on the junction's internal lanes.
+    on the junction's internal lanes. The junction is ``junction``, or else the first on the route where
+    the route turns (its connection is not straight: intermediate nodes, lane-count changes and straight
+    crossings are passed through), or else the first junction on the route.
     ``kind = "lane_change"``: on ``edge`` at lane position ``pos_m`` the ego changes ``lane_offset``
     lanes (+1 = one lane to the left, which on a one-lane edge whose lane has an opposite ``<neigh>`` is
     the lane of oncoming traffic) over ``duration_s``.
@@ -117,6 +127,8 @@ class ManeuverSpec:
     situation: str = ""
     """Which visual-question template the ego asks with (``merge``, ``right_turn``, ``left_turn``,
     ``generic``; :data:`lavqa_sumo.decision.vqa.TEMPLATES`); empty: ``merge`` for a lane change, else ``generic``."""
+    junction: str | None = None
+    """``turn`` only: the id of the junction where the ego turns (default: found from the route)."""
     edge: str | None = None
     pos_m: float | None = None
     lane_offset: int = 1
@@ -139,6 +151,8 @@ class ManeuverSpec:
             check(self.lane_offset != 0, "lane_offset", "must not be 0")
         else:
             check(self.edge is None and self.pos_m is None, "edge", 'only for kind = "lane_change"')
+        if self.kind == "lane_change":
+            check(self.junction is None, "junction", 'only for kind = "turn"')
         check(0 < self.duration_s <= 30, "duration_s", "must be in (0, 30]")
         check(
             self.situation == "" or self.situation in TEMPLATES,
@@ -215,6 +229,9 @@ class Scenario:
     edge_lengths_m: dict = field(repr=False, compare=False, hash=False)
     edge_speeds_mps: dict = field(default_factory=dict, repr=False, compare=False, hash=False)
     """Edge id -> its fastest lane's speed limit [m/s]."""
+    turn_junction: str | None = None
+    """``turn``: the junction whose internal lanes are the maneuver (``ManeuverSpec.junction`` or the
+    first where the ego's route turns)."""
 
     def obstacle_speed_limit_mps(self) -> float:
         """The fastest the obstacle may drive: its type's ``maxSpeed`` and its route's speed limits."""

@@ -54,6 +54,8 @@ class VehicleSpawn:
     speed_profile_mps: tuple[float, ...] = ()
     """Obstacles: its speed on each step from insertion on (a driver model; the last one is held after
     its end); empty: it keeps its depart speed."""
+    depart_lane: str = "best"
+    """SUMO's ``departLane`` (``best``, ``first`` or a lane index)."""
 
 
 @dataclass(frozen=True)
@@ -73,6 +75,9 @@ class TrialSetup:
     obstacles: tuple[VehicleSpawn, ...] = ()
     ego_autopilot: bool = False
     lane_change_duration_s: float = 2.5
+    ego_strategic_lane_changes: bool = False
+    """Autopilot only: the ego makes SUMO's strategic lane changes (to reach the lane its route needs,
+    e.g. a dedicated turn lane); otherwise only commanded ones."""
 
 
 @dataclass(frozen=True)

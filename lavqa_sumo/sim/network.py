@@ -225,6 +225,19 @@ def network_topology(net_path) -> NetworkTopology:
     return _topology(str(p), p.stat().st_mtime_ns)
 
 
+def route_junctions(net_path, edges) -> tuple[tuple[str, str], ...]:
+    """``(junction id, direction)`` of each junction a route passes, in order: the direction of the
+    connection it takes there, as netconvert classifies it (``s`` straight, ``l``/``r`` left/right,
+    ``L``/``R`` partly, ``t`` turnaround; the most common over the connections' lanes)."""
+    net = read_net(net_path)
+    out = []
+    for a, b in zip(edges, edges[1:]):
+        ea, eb = net.getEdge(a), net.getEdge(b)
+        dirs = [c.getDirection() for c in ea.getConnections(eb)] or ["s"]
+        out.append((ea.getToNode().getID(), max(set(dirs), key=dirs.count)))
+    return tuple(out)
+
+
 def route_gap_m(topology: NetworkTopology, edges_a, edges_b) -> float | None:
     """Smallest distance [m] between the lanes of two routes (shapely's exact distance of their lane
     shapes); None where a route has no lane shapes."""

@@ -33,6 +33,8 @@ SPEED_MODE_IGNORE_ALL = 32
 # does not slow for a minor link, since deciding that is the operator's job (issue 12, item 5).
 SPEED_MODE_AUTOPILOT = 23
 LANE_CHANGE_MODE_TRACI_ONLY = 0
+# laneChangeMode 1: SUMO's strategic lane changes only (to stay on a lane that leads along the route)
+LANE_CHANGE_MODE_STRATEGIC = 1
 # moveToXY keepRoute=2: place the vehicle exactly at the given position, even between lanes.
 KEEP_ROUTE_EXACT = 2
 
@@ -108,7 +110,7 @@ class SumoSimulation:
                     route_id,
                     typeID=spawn.type_id,
                     depart=f"{spawn.depart_time_s:.6f}",
-                    departLane="first",
+                    departLane=spawn.depart_lane,
                     departPos=f"{spawn.depart_pos_m:.6f}",
                     departSpeed=f"{spawn.depart_speed_mps:.6f}",
                 )
@@ -170,7 +172,8 @@ class SumoSimulation:
             ls.vehicle.setSpeedMode(
                 vid, SPEED_MODE_IGNORE_ALL if (vid != EGO_ID or not self._setup.ego_autopilot) else SPEED_MODE_AUTOPILOT
             )
-            ls.vehicle.setLaneChangeMode(vid, LANE_CHANGE_MODE_TRACI_ONLY)
+            strategic = vid == EGO_ID and self._setup.ego_autopilot and self._setup.ego_strategic_lane_changes
+            ls.vehicle.setLaneChangeMode(vid, LANE_CHANGE_MODE_STRATEGIC if strategic else LANE_CHANGE_MODE_TRACI_ONLY)
             if vid in self._pending_obstacles:
                 spawn = self._pending_obstacles.pop(vid)
                 ls.vehicle.setSpeed(vid, spawn.depart_speed_mps)

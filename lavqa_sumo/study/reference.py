@@ -42,11 +42,21 @@ def record_reference(
         routes=scenario.routes,
         seed=0,
         step_s=step_s,
-        ego=VehicleSpawn(EGO_ID, scenario.ego_type.id, scenario.ego_edges, 0.0, ego_depart_pos_m, ego_depart_speed_mps),
+        ego=VehicleSpawn(
+            EGO_ID,
+            scenario.ego_type.id,
+            scenario.ego_edges,
+            0.0,
+            ego_depart_pos_m,
+            ego_depart_speed_mps,
+            depart_lane=scenario.spec.ego.depart_lane,
+        ),
         obstacles=(),
         ego_autopilot=True,
         lane_change_duration_s=m.duration_s,
+        ego_strategic_lane_changes=m.kind == "turn",  # a lane change maneuver is commanded
     )
+    turn_prefix = f":{scenario.turn_junction}_" if scenario.turn_junction is not None else ":"
     change_at_m = m.pos_m if m.pos_m is not None else 0.0  # lane_change: pos_m is required
     post_steps = int(round(m.post_maneuver_s / step_s))
     lc_steps = int(round(m.duration_s / step_s))
@@ -66,10 +76,11 @@ def record_reference(
                     start, end = k, k + lc_steps
                     sim.command_ego(ChangeLane(m.lane_offset))
             else:
-                internal = ego.edge_id.startswith(":")
-                if start is None and internal:
+                # the maneuver: the ego's time on the internal lanes of the junction where it turns
+                on_turn = ego.edge_id.startswith(turn_prefix)
+                if start is None and on_turn:
                     start = k
-                elif start is not None and end is None and not internal:
+                elif start is not None and end is None and not on_turn:
                     end = k
             if end is not None and k >= end + post_steps:
                 break
@@ -77,7 +88,7 @@ def record_reference(
     finally:
         sim.close()
     if start is None or end is None or len(rows) <= end:
-        where = f"edge {m.edge!r} pos {m.pos_m}" if m.kind == "lane_change" else "a junction"
+        where = f"edge {m.edge!r} pos {m.pos_m}" if m.kind == "lane_change" else f"junction {scenario.turn_junction!r}"
         raise SimulationError(
             f"{scenario.source}: the ego never completed its maneuver at {where} "
             f"(recorded {len(rows) * step_s:.1f} s without the obstacle)"
@@ -92,7 +103,12 @@ def record_reference(
     if not Path(scenario.network).is_file():  # a stand-in simulator's scenario without a network
         return ref
     zone = footprint_conflict(ref, scenario)
-    return dataclasses.replace(ref, conflict_step=zone.step) if zone is not None else ref
+    if zone is None:
+        raise SimulationError(
+            f"{scenario.source}: the ego's reference never enters the obstacle's lanes: no conflict can "
+            "arise (check the routes, or maneuver.junction)"
+        )
+    return dataclasses.replace(ref, conflict_step=zone.step)
 
 
 def reference_for(

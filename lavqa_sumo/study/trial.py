@@ -164,6 +164,7 @@ def trial_setup(
                 start.obstacle_depart_pos_m,
                 start.obstacle_speed_mps,
                 obstacle_speed_profile(scenario, start, seed, n_steps, step_s),
+                depart_lane=scenario.spec.obstacle.depart_lane,
             ),
         )
     setup = TrialSetup(
@@ -171,7 +172,15 @@ def trial_setup(
         routes=scenario.routes,
         seed=seed,
         step_s=step_s,
-        ego=VehicleSpawn(EGO_ID, et.id, scenario.ego_edges, 0.0, start.ego_depart_pos_m, start.ego_depart_speed_mps),
+        ego=VehicleSpawn(
+            EGO_ID,
+            et.id,
+            scenario.ego_edges,
+            0.0,
+            start.ego_depart_pos_m,
+            start.ego_depart_speed_mps,
+            depart_lane=scenario.spec.ego.depart_lane,
+        ),
         obstacles=obstacles,
         ego_autopilot=False,
         lane_change_duration_s=scenario.spec.maneuver.duration_s,
