@@ -223,6 +223,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         else:
             turning = [j for j, d in passed if d != "s"]
             turn_junction = turning[0] if turning else passed[0][0]
+    traffic_routes, traffic_additional = _traffic_files(path, spec.traffic)
     return Scenario(
         spec=spec,
         source=path,
@@ -235,7 +236,32 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         edge_lengths_m=dict(lengths),
         edge_speeds_mps=dict(speeds),
         turn_junction=turn_junction,
+        traffic_routes=traffic_routes,
+        traffic_additional=traffic_additional,
     )
+
+
+def _traffic_files(path: Path, traffic) -> tuple[tuple[Path, ...], tuple[Path, ...]]:
+    """``[traffic]``'s route and additional files, resolved and checked (a ``sumocfg``'s own lists
+    added, relative to it)."""
+    routes = [(path.parent / r).resolve() for r in traffic.routes]
+    additional = [(path.parent / a).resolve() for a in traffic.additional]
+    if traffic.sumocfg is not None:
+        cfg = (path.parent / traffic.sumocfg).resolve()
+        if not cfg.is_file():
+            raise InputError(f"{path}: traffic.sumocfg: file not found: {cfg}")
+        try:
+            root = ET.parse(cfg).getroot()
+        except ET.ParseError as exc:
+            raise InputError(f"{cfg}: not XML: {exc}") from None
+        for tag, into in (("route-files", routes), ("additional-files", additional)):
+            for elem in root.iter(tag):
+                into += [(cfg.parent / f.strip()).resolve() for f in elem.get("value", "").split(",") if f.strip()]
+    for key, files in (("routes", routes), ("additional", additional)):
+        for f in files:
+            if not f.is_file():
+                raise InputError(f"{path}: traffic.{key}: file not found: {f}")
+    return tuple(routes), tuple(additional)
 
 
 def display_path(path: Path) -> str:

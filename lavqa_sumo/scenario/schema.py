@@ -163,6 +163,26 @@ class ManeuverSpec:
 
 
 @dataclass(frozen=True)
+class TrafficSpec:
+    """``[traffic]``: the network's own demand beside the ego and its obstacle (paths relative to the
+    scenario file). Those road users drive by SUMO's own models and traffic lights; the ego's reference is
+    recorded without them (its plan is the free-flow path, as the paper records it without the
+    obstacle), and the designated obstacle stays the one the question is about."""
+
+    routes: tuple[str, ...] = ()
+    """Route files with vehicles, flows and persons."""
+    additional: tuple[str, ...] = ()
+    """Additional files (``tlLogic`` programs, detectors, ...)."""
+    sumocfg: str | None = None
+    """A ``.sumocfg`` whose ``route-files`` and ``additional-files`` are added to the above."""
+    warmup_s: float = 0.0
+    """Simulated time before the ego and its obstacle enter, so the demand has filled the network [s]."""
+
+    def __post_init__(self):
+        check(0 <= self.warmup_s <= 3600, "warmup_s", "must be in [0, 3600] s")
+
+
+@dataclass(frozen=True)
 class TrialTiming:
     """``[trial]``: time limits of one trial."""
 
@@ -185,6 +205,7 @@ class ScenarioSpec:
     obstacle: ObstacleSpec = ObstacleSpec()
     maneuver: ManeuverSpec = ManeuverSpec()
     trial: TrialTiming = TrialTiming()
+    traffic: TrafficSpec = TrafficSpec()
     perception: PerceptionSpec = PerceptionSpec()
     tracking: TrackingSpec = TrackingSpec()
     prediction: PredictionSpec = PredictionSpec()
@@ -229,6 +250,10 @@ class Scenario:
     edge_lengths_m: dict = field(repr=False, compare=False, hash=False)
     edge_speeds_mps: dict = field(default_factory=dict, repr=False, compare=False, hash=False)
     """Edge id -> its fastest lane's speed limit [m/s]."""
+    traffic_routes: tuple = ()
+    """``[traffic]``'s route files, resolved (absolute paths)."""
+    traffic_additional: tuple = ()
+    """``[traffic]``'s additional files, resolved."""
     turn_junction: str | None = None
     """``turn``: the junction whose internal lanes are the maneuver (``ManeuverSpec.junction`` or the
     first where the ego's route turns)."""

@@ -75,6 +75,12 @@ class TrialSetup:
     obstacles: tuple[VehicleSpawn, ...] = ()
     ego_autopilot: bool = False
     lane_change_duration_s: float = 2.5
+    extra_routes: tuple[Path, ...] = ()
+    """Further route files: background demand (vehicles, flows, persons) driven by SUMO itself."""
+    additional: tuple[Path, ...] = ()
+    """SUMO additional files (signal programs, ...)."""
+    warmup_s: float = 0.0
+    """Simulated time before the ego and the obstacles are inserted; step 0 is their insertion."""
     ego_strategic_lane_changes: bool = False
     """Autopilot only: the ego makes SUMO's strategic lane changes (to reach the lane its route needs,
     e.g. a dedicated turn lane); otherwise only commanded ones."""
@@ -95,6 +101,8 @@ class VehicleState:
     lane_pos_m: float
     distance_m: float
     """Distance driven since insertion (odometer) [m]."""
+    vclass: str = "passenger"
+    """SUMO's vehicle class (``pedestrian`` for a person)."""
 
     @property
     def pose(self) -> tuple[float, float, float]:
@@ -123,6 +131,7 @@ class World:
     step: int
     ego: VehicleState | None
     obstacles: tuple[VehicleState, ...]
+    """Every other road user: the designated obstacles, background vehicles and persons."""
     collisions: tuple[SumoCollision, ...]
     """Collisions the simulator reported during the step that led here."""
 

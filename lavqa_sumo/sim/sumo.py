@@ -84,6 +84,7 @@ class SumoSimulation:
         self._sizes: dict[str, tuple[float, float]] = {}
         self._pending_obstacles = {o.vehicle_id: o for o in setup.obstacles}
         self._profiles: dict[str, tuple[tuple[float, ...], int]] = {}
+        self._classes: dict[str, str] = {}
         fd, self._error_log = tempfile.mkstemp(prefix="lavqa_sumo_", suffix=".log")
         os.close(fd)
         args = [
@@ -91,7 +92,8 @@ class SumoSimulation:
             "-n",
             str(setup.network),
             "-r",
-            str(setup.routes),
+            ",".join(str(r) for r in (setup.routes, *setup.extra_routes)),
+            *(["-a", ",".join(str(a) for a in setup.additional)] if setup.additional else []),
             *sumo_options(setup.step_s, setup.seed, setup.lane_change_duration_s),
             "--no-warnings",
             "true",
@@ -100,7 +102,12 @@ class SumoSimulation:
         ]
         self._guard(self._ls.start, args)
         self._running = True
+        self._ours = {setup.ego.vehicle_id, *(o.vehicle_id for o in setup.obstacles)}
         try:
+            t0 = 0.0
+            if setup.warmup_s > 0:  # the demand fills the network first; step 0 is the ego's insertion
+                self._guard(self._ls.simulationStep, float(setup.warmup_s))
+                t0 = float(self._ls.simulation.getTime())
             for spawn in (setup.ego, *setup.obstacles):
                 route_id = f"route_{spawn.vehicle_id}"
                 self._guard(self._ls.route.add, route_id, list(spawn.edges))
@@ -109,7 +116,7 @@ class SumoSimulation:
                     spawn.vehicle_id,
                     route_id,
                     typeID=spawn.type_id,
-                    depart=f"{spawn.depart_time_s:.6f}",
+                    depart=f"{t0 + spawn.depart_time_s:.6f}",
                     departLane=spawn.depart_lane,
                     departPos=f"{spawn.depart_pos_m:.6f}",
                     departSpeed=f"{spawn.depart_speed_mps:.6f}",
@@ -143,8 +150,38 @@ class SumoSimulation:
                 msg = f"{msg}: {detail}"
             raise SimulationError(f"SUMO: {msg}") from None
 
+    def _persons(self) -> tuple[VehicleState, ...]:
+        """Every person in the network, as a road user of class ``pedestrian`` (SUMO's position is the
+        person's front, like a vehicle's)."""
+        p = self._ls.person
+        out = []
+        for pid in p.getIDList():
+            length, width = p.getLength(pid), p.getWidth(pid)
+            xf, yf = p.getPosition(pid)
+            heading = float(compass_to_heading(p.getAngle(pid)))
+            x, y = front_to_centre(xf, yf, heading, length)
+            out.append(
+                VehicleState(
+                    pid,
+                    float(x),
+                    float(y),
+                    heading,
+                    p.getSpeed(pid),
+                    length,
+                    width,
+                    p.getRoadID(pid),
+                    0.0,
+                    0.0,
+                    "pedestrian",
+                )
+            )
+        return tuple(out)
+
     def _state(self, vid: str) -> VehicleState:
         v = self._ls.vehicle
+        if vid not in self._sizes:  # departed during the warm-up
+            self._sizes[vid] = (v.getLength(vid), v.getWidth(vid))
+            self._classes[vid] = v.getVehicleClass(vid)
         length, width = self._sizes[vid]
         xf, yf = v.getPosition(vid)
         heading = float(compass_to_heading(v.getAngle(vid)))
@@ -160,6 +197,7 @@ class SumoSimulation:
             v.getRoadID(vid),
             v.getLanePosition(vid),
             v.getDistance(vid),
+            self._classes.get(vid, "passenger"),
         )
 
     def _advance(self, first: bool = False) -> World:
@@ -169,6 +207,9 @@ class SumoSimulation:
             self._step += 1
         for vid in ls.simulation.getDepartedIDList():
             self._sizes[vid] = (ls.vehicle.getLength(vid), ls.vehicle.getWidth(vid))
+            self._classes[vid] = ls.vehicle.getVehicleClass(vid)
+            if vid not in self._ours:
+                continue  # background demand drives by SUMO's own models
             ls.vehicle.setSpeedMode(
                 vid, SPEED_MODE_IGNORE_ALL if (vid != EGO_ID or not self._setup.ego_autopilot) else SPEED_MODE_AUTOPILOT
             )
@@ -187,7 +228,7 @@ class SumoSimulation:
                 del self._profiles[vid]
         ids = ls.vehicle.getIDList()
         ego = self._state(EGO_ID) if EGO_ID in ids else None
-        obstacles = tuple(self._state(vid) for vid in ids if vid != EGO_ID)
+        obstacles = tuple(self._state(vid) for vid in ids if vid != EGO_ID) + self._persons()
         collisions = tuple(
             SumoCollision(self._step, c.collider, c.victim, c.type, c.lane) for c in ls.simulation.getCollisions()
         )

@@ -17,6 +17,7 @@ duration plus ``trial.extra_time_s``).
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -107,6 +108,52 @@ class _LazyTracked:
         return self._tracked
 
 
+NEAR_MISS_M = 1.0
+"""A road user whose footprint came within this distance of the ego's without touching it is a near miss [m]."""
+
+
+class _OtherRoadUsers:
+    """The collision judge for every road user other than the designated obstacle (background vehicles,
+    cyclists, pedestrians): their footprints against the ego's each step, with a distance prefilter."""
+
+    def __init__(self, ego_size):
+        self.ego_size = tuple(ego_size)
+        self.first_contact_step: int | None = None
+        self.first_contact_id = ""
+        self.first_contact_class = ""
+        self.closest: dict[str, tuple[float, str]] = {}
+        """Road user id -> (its closest footprint distance to the ego [m], its class)."""
+
+    def observe(self, step: int, ego, users) -> None:
+        if ego is None:
+            return
+        reach = 0.5 * float(np.hypot(*self.ego_size))
+        for u in users:
+            if u.vehicle_id == OBSTACLE_ID:
+                continue
+            gap = float(np.hypot(u.x_m - ego.x_m, u.y_m - ego.y_m)) - reach - 0.5 * float(np.hypot(*u.size))
+            if gap > NEAR_MISS_M:
+                continue  # cannot touch, nor come near
+            e, o = np.asarray([ego.pose]), np.asarray([u.pose])
+            d = float(rectangles_distance(e, ego.size, o, u.size)[0])
+            if u.vehicle_id not in self.closest or d < self.closest[u.vehicle_id][0]:
+                self.closest[u.vehicle_id] = (d, u.vclass)
+            if self.first_contact_step is None and bool(rectangles_overlap(e, ego.size, o, u.size)[0]):
+                self.first_contact_step, self.first_contact_id, self.first_contact_class = step, u.vehicle_id, u.vclass
+
+    def near_misses(self, obstacle_distance_m, obstacle_class: str) -> dict[str, int]:
+        """Road users (the obstacle included) whose footprint came within :data:`NEAR_MISS_M` of the ego's
+        without touching it, by class."""
+        out: dict[str, int] = {}
+        d_obs = obstacle_distance_m[~np.isnan(obstacle_distance_m)]
+        if d_obs.size and 0.0 < d_obs.min() <= NEAR_MISS_M:
+            out[obstacle_class] = 1
+        for d, cls in self.closest.values():
+            if 0.0 < d <= NEAR_MISS_M:
+                out[cls] = out.get(cls, 0) + 1
+        return out
+
+
 def _risk_function(ref, state, limits, ego_size, tracked: _LazyTracked, licp_spec, prediction):
     """``risk(tau_s, plan)``: LICP(t, tau) against the tracked obstacle at this step, memoised."""
     memo = {}
@@ -170,6 +217,9 @@ def trial_setup(
     setup = TrialSetup(
         network=scenario.network,
         routes=scenario.routes,
+        extra_routes=tuple(scenario.traffic_routes),
+        additional=tuple(scenario.traffic_additional),
+        warmup_s=scenario.spec.traffic.warmup_s,
         seed=seed,
         step_s=step_s,
         ego=VehicleSpawn(
@@ -271,6 +321,8 @@ def run_trial(simulator: Simulator, scenario: Scenario, config: TrialConfig) -> 
     plan = EgoPlan.CONTINUE
     op_licp = LICPSpec(horizon_steps=max(1, int(round(operator.horizon_s / step_s))), step_s=step_s)
     no_scene = Scene()
+    others = _OtherRoadUsers(ego_size=(et.length_m, et.width_m))
+    obstacle_class = scenario.obstacle_type.vclass
     sim = simulator.start(setup)
     try:
         world = sim.world()
@@ -280,7 +332,8 @@ def run_trial(simulator: Simulator, scenario: Scenario, config: TrialConfig) -> 
                 raise SimulationError(f"step {k}: the ego is no longer in the simulation")
             ego_rows.append(ego.pose)
             ego_size = ego.size
-            obs = world.obstacles[0] if world.obstacles else None
+            obs = next((o for o in world.obstacles if o.vehicle_id == OBSTACLE_ID), None)
+            others.observe(k, ego, world.obstacles)
             if obs is not None:
                 obs_size = obs.size
             obs_rows.append(obs.pose if obs is not None else nan3)
@@ -345,7 +398,15 @@ def run_trial(simulator: Simulator, scenario: Scenario, config: TrialConfig) -> 
         overlap[present] = rectangles_overlap(ego_pose[present], ego_size, obstacle_pose[present], obs_size)
         distance[present] = rectangles_distance(ego_pose[present], ego_size, obstacle_pose[present], obs_size)
     hit_steps = np.flatnonzero(overlap)
-    collided = hit_steps.size > 0
+    k_obstacle = int(hit_steps[0]) if hit_steps.size else None
+    k_other = others.first_contact_step
+    collided = k_obstacle is not None or k_other is not None
+    if k_other is not None and (k_obstacle is None or k_other < k_obstacle):
+        k_hit, hit_with, hit_class = k_other, others.first_contact_id, others.first_contact_class
+    elif k_obstacle is not None:
+        k_hit, hit_with, hit_class = k_obstacle, OBSTACLE_ID, obstacle_class
+    else:
+        k_hit, hit_with, hit_class = None, "", ""
     row = {
         "scenario": scenario.name,
         "method": method,
@@ -353,7 +414,10 @@ def run_trial(simulator: Simulator, scenario: Scenario, config: TrialConfig) -> 
         "trial": int(trial),
         "seed": int(seed),
         "collided": bool(collided),
-        "collision_time_s": float(hit_steps[0] * step_s) if collided else np.nan,
+        "collision_time_s": float(k_hit * step_s) if k_hit is not None else np.nan,
+        "collision_with": hit_with,
+        "collision_with_class": hit_class,
+        "near_misses": json.dumps(others.near_misses(distance, obstacle_class), sort_keys=True),
         "min_distance_m": float(np.nanmin(distance)) if present.any() else np.nan,
         "completed": bool(completed_step is not None and not collided),
         "time_to_complete_s": float(completed_step * step_s) if completed_step is not None and not collided else np.nan,
