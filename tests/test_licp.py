@@ -132,6 +132,16 @@ def test_several_obstacles_combine_as_any_and_closest_only_keeps_one():
     assert closest == pytest.approx(one)
 
 
+def test_over_a_horizon_the_users_combine_step_by_step_then_the_maximum_is_taken():
+    users = [oncoming(x=30.0), oncoming(x=36.0, y=-1.0), oncoming(x=44.0, y=-2.2, speed=12.0)]
+    ref = reference()
+    singles = [licp(1.0, [u], ref).per_step for u in users]
+    together = licp(1.0, users, ref)
+    expected = 1 - np.prod([1 - s for s in singles], axis=0)
+    assert np.allclose(together.per_step, expected) and together.value == pytest.approx(expected.max())
+    assert together.value > max(s.max() for s in singles)  # any of them: more than the riskiest alone
+
+
 def test_the_plan_during_the_latency_moves_the_ego():
     ob = oncoming(x=45.0)
     ref = reference()

@@ -9,6 +9,7 @@ import subprocess
 import pytest
 
 from lavqa_sumo.core.config import InputError
+from lavqa_sumo.decision.methods import OperatorSpec
 from lavqa_sumo.scenario.load import load_scenario
 from lavqa_sumo.sim.netbuild import NETCONVERT_OPTIONS, sumo_binary
 from lavqa_sumo.sim.sumo import SumoSimulation
@@ -142,6 +143,20 @@ def test_background_demand_from_a_sumocfg_is_driven_by_sumo_after_its_warm_up(cr
     assert result.failed == 0 and {"collision_with", "collision_with_class", "near_misses"} <= set(
         result.trials.columns
     )
+
+
+def test_the_operator_perceives_the_pedestrian_the_sensor_sees(crossing, simulator):
+    # the designated obstacle comes only at 30 s: what the operator sees is the walker, when in range
+    sc = _scenario(crossing, "seen", 3.0)
+    spec = OperatorSpec(horizon_s=1.0)
+    row = run_trial(simulator, sc, TrialConfig(method="lavqa", latency_ms=200.0, trial=0, seed=1, operator=spec)).row
+    assert row["questions"] > 0 and row["peak_perceived_risk"] > 0.3 and row["braked"]
+    # with a 1 m sensor range the walker is tracked only at the contact: no question in time, it is hit
+    text = SCENARIO.replace("[maneuver]", "[perception]\nrange_m = 1.0\n\n[maneuver]")
+    sc = _scenario(crossing, "unseen", 3.0, text)
+    row = run_trial(simulator, sc, TrialConfig(method="lavqa", latency_ms=200.0, trial=0, seed=1, operator=spec)).row
+    assert row["collided"] and row["collision_with"] == "walker" and not row["completed"]
+    assert row["questions"] == 0 or row["first_question_s"] >= row["collision_time_s"] - 0.05
 
 
 def test_a_missing_demand_file_is_one_line(crossing):

@@ -45,8 +45,12 @@ class PerceptionSpec:
     position_sd_m: float = 0.3
     heading_sd_rad: float = 0.05
     speed_sd_mps: float = 0.3
+    range_m: float = float("inf")
+    """Sensor range for the road users other than the designated obstacle [m] (that one is always
+    seen): each within range is observed and tracked, its track retired when it leaves."""
 
     def __post_init__(self):
+        check(self.range_m > 0, "range_m", "must be > 0 (inf: every road user)")
         check(0 < self.position_sd_m <= 10, "position_sd_m", "must be in (0, 10]")
         check(0 < self.heading_sd_rad <= 1, "heading_sd_rad", "must be in (0, 1]")
         check(0 < self.speed_sd_mps <= 10, "speed_sd_mps", "must be in (0, 10]")

@@ -18,6 +18,7 @@ duration plus ``trial.extra_time_s``).
 from __future__ import annotations
 
 import json
+import zlib
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -98,14 +99,67 @@ class TrialResult:
 class _LazyTracked:
     """The tracker's state at one step; its map-matched paths are looked up only if the risk is asked."""
 
-    def __init__(self, mean5, cov5, size, graph):
-        self.mean5, self.cov5, self.size, self._graph, self._tracked = mean5, cov5, size, graph, None
+    def __init__(self, mean5, cov5, size, graph, on_roads: bool = True):
+        self.mean5, self.cov5, self.size, self._graph = mean5, cov5, size, graph
+        self._tracked: TrackedObstacle | None = None
+        self.on_roads = on_roads
+        """False for a pedestrian: predicted at constant velocity, not along the road network."""
 
     def get(self) -> TrackedObstacle:
         if self._tracked is None:
-            lane = self._graph.match(*self.mean5[:3])
+            lane = self._graph.match(*self.mean5[:3]) if self.on_roads else None
             self._tracked = TrackedObstacle(self.mean5, self.cov5, self.size, self._graph.paths(lane) if lane else ())
         return self._tracked
+
+
+class _OtherTracks:
+    """Every road user other than the designated obstacle within the sensor range
+    (``perception.range_m``): observed with noise and tracked, one EKF each (association by SUMO id), its
+    track born when it comes into range and retired when it leaves. Each has its own noise stream of the
+    trial's seed, so the designated obstacle's observations are the same with or without them.
+    Pedestrians are predicted at constant velocity; vehicles and cyclists along the network."""
+
+    def __init__(self, seed: int, spec, graph):
+        self.seed, self.spec, self.graph = int(seed), spec, graph
+        self.trackers: dict[str, CTRVTracker] = {}
+        self.rngs: dict[str, np.random.Generator] = {}
+        self.info: dict[str, tuple] = {}
+
+    def update(self, ego, users, step_s: float) -> None:
+        seen = set()
+        for u in users:
+            if u.vehicle_id == OBSTACLE_ID or np.hypot(u.x_m - ego.x_m, u.y_m - ego.y_m) > self.spec.perception.range_m:
+                continue
+            uid = u.vehicle_id
+            rng = self.rngs.get(uid)
+            if rng is None:
+                rng = self.rngs[uid] = np.random.default_rng(
+                    np.random.SeedSequence([self.seed, 3, zlib.crc32(uid.encode("utf-8"))])
+                )
+            z = observe(u.x_m, u.y_m, u.heading_rad, u.speed_mps, self.spec.perception, rng)
+            tr = self.trackers.get(uid)
+            if tr is None:
+                self.trackers[uid] = CTRVTracker(z, self.spec.perception, self.spec.tracking)
+            else:
+                tr.step(z, step_s)
+            self.info[uid] = (u.size, u.vclass)
+            seen.add(uid)
+        for uid in [uid for uid in self.trackers if uid not in seen]:
+            del self.trackers[uid]
+
+    def relevant(self, ego_xy, ego_speed_mps: float, ego_size, within_s: float) -> list[_LazyTracked]:
+        """The tracks that could reach the ego within ``within_s`` (a prefilter on distance and speeds),
+        so the risk's cost grows with the road users that matter, not with the network."""
+        reach_ego = 0.5 * float(np.hypot(*ego_size))
+        out = []
+        for uid, tr in self.trackers.items():
+            size, vclass = self.info[uid]
+            x = tr.x
+            gap = float(np.hypot(x[0] - ego_xy[0], x[1] - ego_xy[1])) - reach_ego - 0.5 * float(np.hypot(*size))
+            if gap > (max(float(x[3]), 0.0) + ego_speed_mps) * within_s + 1.0:
+                continue
+            out.append(_LazyTracked(x.copy(), tr.P.copy(), size, self.graph, on_roads=vclass != "pedestrian"))
+        return out
 
 
 NEAR_MISS_M = 1.0
@@ -154,16 +208,23 @@ class _OtherRoadUsers:
         return out
 
 
-def _risk_function(ref, state, limits, ego_size, tracked: _LazyTracked, licp_spec, prediction):
-    """``risk(tau_s, plan)``: LICP(t, tau) against the tracked obstacle at this step, memoised."""
+def _risk_function(ref, state, limits, ego_size, users, licp_spec, prediction):
+    """``risk(tau_s, plan)``: LICP(t, tau) against the tracked road users at this step, memoised;
+    ``users(within_s)`` gives those that could reach the ego within ``tau + horizon``."""
     memo = {}
+    horizon_s = licp_spec.horizon_steps * licp_spec.step_s
 
     def risk(tau_s: float, plan: EgoPlan) -> float:
         key = (round(tau_s / licp_spec.step_s), plan)
         if key not in memo:
-            memo[key] = latency_induced_collision_probability(
-                tau_s, ref, state, plan, limits, ego_size, [tracked.get()], licp_spec, prediction
-            ).value
+            obstacles = [u.get() for u in users(tau_s + horizon_s)]
+            memo[key] = (
+                latency_induced_collision_probability(
+                    tau_s, ref, state, plan, limits, ego_size, obstacles, licp_spec, prediction
+                ).value
+                if obstacles
+                else 0.0
+            )
         return memo[key]
 
     return risk
@@ -322,6 +383,7 @@ def run_trial(simulator: Simulator, scenario: Scenario, config: TrialConfig) -> 
     op_licp = LICPSpec(horizon_steps=max(1, int(round(operator.horizon_s / step_s))), step_s=step_s)
     no_scene = Scene()
     others = _OtherRoadUsers(ego_size=(et.length_m, et.width_m))
+    other_tracks = _OtherTracks(seed, spec, graph) if (track and graph is not None) else None
     obstacle_class = scenario.obstacle_type.vclass
     sim = simulator.start(setup)
     try:
@@ -351,19 +413,33 @@ def run_trial(simulator: Simulator, scenario: Scenario, config: TrialConfig) -> 
                 tracked = None
                 if tracker is not None and graph is not None and obs is not None:
                     tracked = _LazyTracked(tracker.x.copy(), tracker.P.copy(), obs.size, graph)
+                if other_tracks is not None:
+                    other_tracks.update(ego, world.obstacles, step_s)
+
+                def users(within_s, tracked=tracked, ego=ego, state=state):
+                    """The designated obstacle's track and every other that could reach the ego in time."""
+                    out = [tracked] if tracked is not None else []
+                    if other_tracks is not None:
+                        out += other_tracks.relevant((ego.x_m, ego.y_m), state.v_mps, ego.size, within_s)
+                    return out
+
                 if risk_taus_s:
                     row = nan_tau  # not evaluated at this step
-                    if tracker is None:
-                        row = np.zeros(len(risk_taus_s))  # no obstacle in the network: no risk
-                    elif k % risk_every_steps == 0 and tracked is not None:
-                        row = np.array(
-                            [
+                    if tracker is None and not (other_tracks and other_tracks.trackers):
+                        row = np.zeros(len(risk_taus_s))  # nobody in the network: no risk
+                    elif k % risk_every_steps == 0 and (tracked is not None or other_tracks is not None):
+                        h_s = licp_spec.horizon_steps * licp_spec.step_s
+                        vals = []
+                        for tau in risk_taus_s:
+                            obstacles = [u.get() for u in users(tau + h_s)]
+                            vals.append(
                                 latency_induced_collision_probability(
-                                    tau, ref, state, plan, limits, ego.size, [tracked.get()], licp_spec, spec.prediction
+                                    tau, ref, state, plan, limits, ego.size, obstacles, licp_spec, spec.prediction
                                 ).value
-                                for tau in risk_taus_s
-                            ]
-                        )
+                                if obstacles
+                                else 0.0
+                            )
+                        row = np.array(vals)
                     licp_rows.append(row)
             sumo_hits.extend(c for c in world.collisions if EGO_ID in (c.collider, c.victim))
             if state.s_m >= ref.end_s_m - 1e-9:
@@ -378,7 +454,20 @@ def run_trial(simulator: Simulator, scenario: Scenario, config: TrialConfig) -> 
                 scene = Scene(
                     (obs.vehicle_id,),
                     (sd,),
-                    _risk_function(ref, state, limits, ego.size, tracked, op_licp, spec.prediction),
+                    _risk_function(ref, state, limits, ego.size, users, op_licp, spec.prediction),
+                )
+            elif policy.needs_scene and other_tracks is not None and other_tracks.trackers:
+                # the designated obstacle is not there (yet): the question is about the closest other one
+                closest = min(
+                    other_tracks.trackers,
+                    key=lambda u: np.hypot(
+                        other_tracks.trackers[u].x[0] - ego.x_m, other_tracks.trackers[u].x[1] - ego.y_m
+                    ),
+                )
+                scene = Scene(
+                    (closest,),
+                    (0.0,),
+                    _risk_function(ref, state, limits, ego.size, users, op_licp, spec.prediction),
                 )
             plan = policy.plan(k, state, scene)
             state = longitudinal_step(state, plan, ref, limits, step_s)
