@@ -85,7 +85,68 @@ def _parser():
         action="store_true",
         help="only the LICOM benchmark: a 200 x 200 grid at 0.5 m per scenario and latency 0.5-2.5 s",
     )
+    p.add_argument(
+        "--road-users",
+        nargs="+",
+        type=int,
+        metavar="N",
+        help="only the scaling benchmark: a trial with N parked road users beside the designated obstacle, "
+        "all within sensor range, against bare SUMO on the same traffic (e.g. 1 10 50)",
+    )
     return p
+
+
+def parked_users_routes(scenario, n: int) -> str:
+    """A route file of ``n`` vehicles parked along the edges that neither the ego's nor the obstacle's
+    route uses, 5 m apart from 10 m on (static road users within range: tracked every step, their risk
+    pruned by the reachability prefilter)."""
+    from lavqa_sumo.sim.network import network_topology
+
+    topo = network_topology(scenario.network)
+    used = set(scenario.ego_edges) | set(scenario.obstacle_edges)
+    free = [e for e in topo.edge_lengths_m if e not in used and not e.startswith(":")]
+    slots = [(e, pos) for e in free for pos in np.arange(10.0, topo.edge_lengths_m[e] - 10.0, 5.0)]
+    if len(slots) < n:
+        raise InputError(f"--road-users: {scenario.name} has room for {len(slots)} parked vehicles, not {n}")
+    lines = ["<routes>", '    <vType id="parked" vClass="passenger" length="4.0" width="1.8" minGap="0.5"/>']
+    for i, (e, pos) in enumerate(slots[:n]):
+        lines += [
+            f'    <vehicle id="user{i}" type="parked" depart="0" departPos="{pos:.1f}" departSpeed="0">',
+            f'        <route edges="{e}"/>',
+            f'        <stop lane="{e}_0" endPos="{pos:.1f}" duration="3600"/>',
+            "    </vehicle>",
+        ]
+    return "\n".join(lines + ["</routes>"]) + "\n"
+
+
+def road_users_benchmark(sim, scenario, counts, trials: int, base_seed: int, latency_ms: float, operator) -> None:
+    """Print, per count of road users, the mean wall time of a ``lavqa`` trial and of bare SUMO replaying
+    its ego commands on the same traffic, and their ratio."""
+    import dataclasses
+    import tempfile
+
+    from lavqa_sumo.study.trial import TrialConfig, replay_commands, run_trial, trial_seed
+
+    print(f"{'road users':>10}{'wall / trial':>14}{'bare SUMO / trial':>20}{'ratio':>8}  ({scenario.name}, lavqa)")
+    with tempfile.TemporaryDirectory() as tmp:
+        for n in counts:
+            path = Path(tmp) / f"users{n}.rou.xml"
+            path.write_text(parked_users_routes(scenario, n))
+            sc = dataclasses.replace(scenario, traffic_routes=(path,))
+            wall, bare = [], []
+            for i in range(trials):
+                seed = trial_seed(base_seed, sc.name, i)
+                run_trial(sim, sc, TrialConfig(method="proceed", latency_ms=0, trial=i, seed=seed))  # warm caches
+                t0 = time.perf_counter()
+                r = run_trial(
+                    sim, sc, TrialConfig(method="lavqa", latency_ms=latency_ms, trial=i, seed=seed, operator=operator)
+                )
+                wall.append(time.perf_counter() - t0)
+                t0 = time.perf_counter()
+                replay_commands(sim, sc, r, seed)
+                bare.append(time.perf_counter() - t0)
+            w, b = float(np.mean(wall)), float(np.mean(bare))
+            print(f"{n + 1:>10}{w * 1000:>11.1f} ms{b * 1000:>17.1f} ms{w / b:>7.1f}x")
 
 
 def licom_benchmark(sim, scenarios, base_seed: int, repeats: int = 7) -> list[dict]:
@@ -175,6 +236,18 @@ def main(argv: list[str] | None = None) -> int:
     from lavqa_sumo.study.trial import TrialConfig, replay_commands, run_trial, trial_seed
 
     sim = process_simulator()
+    if args.road_users:
+        try:
+            for n in args.road_users:
+                if not 0 <= n <= 500:
+                    raise InputError(f"--road-users: each must be in [0, 500], got {n}")
+                parked_users_routes(scenarios[0], n)
+        except InputError as exc:
+            print(f"{prog}: error: {exc}", file=sys.stderr)
+            return 2
+        counts = [max(0, n - 1) for n in args.road_users]  # the designated obstacle is one of them
+        road_users_benchmark(sim, scenarios[0], counts, args.trials, args.seed, args.latency_ms, operator)
+        return 0
     if args.licom:
         licom_benchmark(sim, scenarios, args.seed)
         return 0

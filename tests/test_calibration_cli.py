@@ -58,3 +58,21 @@ def test_the_yields_table_counts_brakes_before_the_maneuver_and_their_lead():
     )
     row = brake_table(t).splitlines()[-1]
     assert row == "| a | lavqa | 3 | 67% | 50% | 1 | 0.50 s (0.50-0.50) |"
+
+
+def test_the_scaling_benchmark_parks_its_road_users_off_the_two_routes(tmp_path):
+    import xml.etree.ElementTree as ET
+
+    from lavqa_sumo.bench import main as bench_main
+    from lavqa_sumo.bench import parked_users_routes
+    from lavqa_sumo.scenario.load import load_scenario
+
+    sc = load_scenario("left_turn")
+    root = ET.fromstring(parked_users_routes(sc, 12))
+    vehicles = root.findall("vehicle")
+    assert len(vehicles) == 12
+    edges = {v.find("route").get("edges") for v in vehicles}
+    assert edges and not edges & (set(sc.ego_edges) | set(sc.obstacle_edges))
+    stops = [(v.find("stop").get("lane"), float(v.find("stop").get("endPos"))) for v in vehicles]
+    assert len(set(stops)) == 12  # one place each
+    assert bench_main(["--scenario", "left_turn", "--road-users", "1000"]) == 2
