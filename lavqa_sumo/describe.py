@@ -22,7 +22,7 @@ __all__ = ["describe_rows", "main"]
 def describe_rows(names: list[str]) -> list[dict]:
     from lavqa_sumo.sim.sumo import process_simulator
     from lavqa_sumo.study.arrival import contact_point
-    from lavqa_sumo.study.reference import footprint_conflict, reference_for
+    from lavqa_sumo.study.reference import reference_for
 
     sim = process_simulator()
     rows = []
@@ -30,7 +30,6 @@ def describe_rows(names: list[str]) -> list[dict]:
         sc = load_scenario(name)
         e, o = sc.spec.ego, sc.spec.obstacle
         ref = reference_for(sim, sc, e.depart_pos_m.mid, e.depart_speed_mps.mid)
-        zone = footprint_conflict(ref, sc)
         contact = contact_point(sc, ref)
         start_s_m = float(ref.s_m[ref.maneuver_start_step])
         maneuver_speed = ref.speed_mps[ref.maneuver_start_step : ref.maneuver_end_step + 1]
@@ -48,13 +47,14 @@ def describe_rows(names: list[str]) -> list[dict]:
                 "speed in maneuver [m/s]": f"{maneuver_speed.min():.1f}",
                 "max lateral acceleration [m/s^2] (paper <= ~4)": f"{ref.lateral_acceleration_mps2().max():.1f}",
                 "after [s] (paper 2)": f"{ref.duration_s - ref.maneuver_end_s:.2f}",
-                "conflict zone: footprint in the obstacle's lanes [m / s from start]": "never"
-                if zone is None
-                else f"{zone.s_m:.1f} / {zone.time_s:.2f}",
+                # the recording refuses a reference without one (ReferenceTrajectory.conflict_step)
+                "conflict zone: footprint in the obstacle's lanes [m / s from start]": (
+                    f"{ref.conflict_s_m:.1f} / {ref.conflict_time_s:.2f}"
+                ),
                 "contact point [s from start]": "never" if contact is None else f"{contact[0] * ref.step_s:.2f}",
-                "conflict after maneuver start [m / s]": "never"
-                if zone is None
-                else f"{zone.s_m - start_s_m:.1f} / {zone.time_s - ref.maneuver_start_s:.2f}",
+                "conflict after maneuver start [m / s]": (
+                    f"{ref.conflict_s_m - start_s_m:.1f} / {ref.conflict_time_s - ref.maneuver_start_s:.2f}"
+                ),
                 **_obstacle_start(sc, ref),
                 "obstacle speed [m/s]": f"{o.speed_mps.low:g}-{o.speed_mps.high:g}",
             }

@@ -53,6 +53,14 @@ def scenario_dir(tmp_path, root):
     return tmp_path
 
 
+def sweep_argv(scenario, out, *extra, latency_ms="200", trials="1", methods=("proceed",)) -> list[str]:
+    """The command line of a small sweep: one worker, quiet, the given scenario and output folder."""
+    return [
+        *("--scenario", str(scenario), "--latency-ms", latency_ms, "--trials", trials, "--methods", *methods),
+        *("--workers", "1", "--out", str(out), "--quiet", *extra),
+    ]
+
+
 SUMO_FILES = {
     "test_sumo_trials.py",
     "test_sumo_risk.py",

@@ -10,7 +10,7 @@ import time
 
 import pandas as pd
 import pytest
-from conftest import MERGE_SCENARIO
+from conftest import MERGE_SCENARIO, sweep_argv
 from fakes import work_or_die
 
 from lavqa_sumo.study.executor import run_isolated
@@ -200,24 +200,7 @@ def own(scenario_dir):
 
 def _bad_run(own, capsys, *extra):
     out = own / "out"
-    rc = main(
-        [
-            "--scenario",
-            str(own / "s.toml"),
-            "--latency-ms",
-            "300",
-            "--trials",
-            "1",
-            "--methods",
-            "proceed",
-            "--workers",
-            "1",
-            "--out",
-            str(out),
-            "--quiet",
-            *extra,
-        ]
-    )
+    rc = main(sweep_argv(own / "s.toml", out, *extra, latency_ms="300"))
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 2 and len(err) == 1, err
     assert not out.exists()  # nothing started, nothing written
@@ -322,22 +305,7 @@ def test_a_sumo_exception_comes_back_as_an_error_record_with_sumos_message(scena
 
 
 def test_an_edited_input_file_counts_as_another_configuration(own, capsys):
-    args = [
-        "--scenario",
-        str(own / "s.toml"),
-        "--latency-ms",
-        "300",
-        "--trials",
-        "1",
-        "--methods",
-        "proceed",
-        "--workers",
-        "1",
-        "--out",
-        str(own / "out"),
-        "--quiet",
-        "--no-figures",
-    ]
+    args = sweep_argv(own / "s.toml", own / "out", "--no-figures", latency_ms="300")
     assert main(args) == 0
     with open(own / "merge.rou.xml", "a") as f:
         f.write("<!-- edited -->\n")

@@ -6,6 +6,7 @@ import sys
 
 import pandas as pd
 import pytest
+from conftest import sweep_argv
 
 from lavqa_sumo.sweep import main
 
@@ -338,27 +339,7 @@ def test_lookahead_reads_a_sweep_and_prints_its_table(tmp_path, capsys):
     from lavqa_sumo.lookahead import main as lookahead
 
     out = tmp_path / "p"
-    assert (
-        main(
-            [
-                "--scenario",
-                "left_turn",
-                "--latency-ms",
-                "200",
-                "--trials",
-                "4",
-                "--methods",
-                "proceed",
-                "--workers",
-                "1",
-                "--out",
-                str(out),
-                "--quiet",
-                "--no-figures",
-            ]
-        )
-        == 0
-    )
+    assert main(sweep_argv("left_turn", out, "--no-figures", trials="4")) == 0
     hits = int(pd.read_csv(out / "trials.csv").collided.sum())
     assert hits > 0
     capsys.readouterr()
@@ -371,27 +352,7 @@ def test_lookahead_reads_a_sweep_and_prints_its_table(tmp_path, capsys):
 
 def test_without_config_the_sweep_reads_the_paper_study_file(tmp_path):
     out = tmp_path / "d"
-    assert (
-        main(
-            [
-                "--scenario",
-                "left_turn",
-                "--latency-ms",
-                "200",
-                "--trials",
-                "1",
-                "--methods",
-                "proceed",
-                "--workers",
-                "1",
-                "--out",
-                str(out),
-                "--quiet",
-                "--no-figures",
-            ]
-        )
-        == 0
-    )
+    assert main(sweep_argv("left_turn", out, "--no-figures", trials="1")) == 0
     config = json.loads((out / "config.json").read_text())
     assert config["config_file"].endswith("experiments/paper.toml")
     assert config["sweep"]["operator"] == {**config["sweep"]["operator"], "risk_threshold": 0.3, "horizon_s": 0.4}

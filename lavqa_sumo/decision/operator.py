@@ -320,8 +320,6 @@ class RemoteOperator:
     def plan(self, step: int, ego_state: EgoState, scene: Scene) -> EgoPlan:
         self._deliver(step, ego_state)  # answers due now, so the next question can follow at once
         pending_obstacle = self.pending[-1].question.obstacle_id if self.pending else None
-        if self.trigger.cadence:
-            pending_obstacle = None  # several questions may be in flight
         reason = self.trigger.reason(step, ego_state, scene, pending_obstacle, self.executor.current)
         if reason:
             self._ask(step, scene, scene.obstacle_ids[0], reason)

@@ -67,9 +67,13 @@ def contact_point(scenario: Scenario, reference: ReferenceTrajectory) -> tuple[i
     """``(step, s_m)``: the reference step of the ego's contact point in the conflict zone, and the
     obstacle's front arc length along its route (from the start of its first lane) when its footprint
     first overlaps the ego's footprint there (None if their paths never meet)."""
-    zone = footprint_conflict(reference, scenario)
-    if zone is None:
-        return None
+    # the zone's entry, found once when the reference was recorded (else: a reference of one's own)
+    entry = reference.conflict_step
+    if entry is None:
+        zone = footprint_conflict(reference, scenario)
+        if zone is None:
+            return None
+        entry = zone.step
     ot, et = scenario.obstacle_type, scenario.ego_type
     poses = np.ascontiguousarray(reference.pose, dtype=float)
     return _contact(
@@ -78,7 +82,7 @@ def contact_point(scenario: Scenario, reference: ReferenceTrajectory) -> tuple[i
         (ot.length_m, ot.width_m),
         (et.length_m, et.width_m),
         poses.tobytes(),
-        zone.step,
+        entry,
     )
 
 

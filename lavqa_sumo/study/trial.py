@@ -448,27 +448,21 @@ def run_trial(simulator: Simulator, scenario: Scenario, config: TrialConfig) -> 
             if k == max_steps:
                 break
             scene = no_scene
-            if policy.needs_scene and tracked is not None and obs is not None:
-                a, b, c = tracked.cov5[0, 0], tracked.cov5[0, 1], tracked.cov5[1, 1]
-                sd = float(np.sqrt(0.5 * (a + c) + np.hypot(0.5 * (a - c), b)))  # larger axis of the 2x2
-                scene = Scene(
-                    (obs.vehicle_id,),
-                    (sd,),
-                    _risk_function(ref, state, limits, ego.size, users, op_licp, spec.prediction),
-                )
-            elif policy.needs_scene and other_tracks is not None and other_tracks.trackers:
-                # the designated obstacle is not there (yet): the question is about the closest other one
-                closest = min(
-                    other_tracks.trackers,
-                    key=lambda u: np.hypot(
-                        other_tracks.trackers[u].x[0] - ego.x_m, other_tracks.trackers[u].x[1] - ego.y_m
-                    ),
-                )
-                scene = Scene(
-                    (closest,),
-                    (0.0,),
-                    _risk_function(ref, state, limits, ego.size, users, op_licp, spec.prediction),
-                )
+            if policy.needs_scene:
+                about = None  # the question is about the designated obstacle, else the closest other user
+                if tracked is not None and obs is not None:
+                    about, cov = obs.vehicle_id, tracked.cov5
+                elif other_tracks is not None and other_tracks.trackers:
+                    about = min(
+                        other_tracks.trackers,
+                        key=lambda u: np.hypot(*(other_tracks.trackers[u].x[:2] - (ego.x_m, ego.y_m))),
+                    )
+                    cov = other_tracks.trackers[about].P
+                if about is not None:
+                    a, b, c = cov[0, 0], cov[0, 1], cov[1, 1]
+                    sd = float(np.sqrt(0.5 * (a + c) + np.hypot(0.5 * (a - c), b)))  # larger axis of the 2x2
+                    risk = _risk_function(ref, state, limits, ego.size, users, op_licp, spec.prediction)
+                    scene = Scene((about,), (sd,), risk)
             plan = policy.plan(k, state, scene)
             state = longitudinal_step(state, plan, ref, limits, step_s)
             x, y, h = ref.pose_at(state.s_m)
