@@ -27,8 +27,9 @@ from pathlib import Path
 import numpy as np
 
 from lavqa_sumo.core.config import InputError
+from lavqa_sumo.core.resources import PAPER_SCENARIOS
 from lavqa_sumo.decision.methods import OperatorSpec, method_names
-from lavqa_sumo.scenario.load import BUILTIN_SCENARIOS, load_scenario
+from lavqa_sumo.scenario.load import load_scenario
 from lavqa_sumo.sim.boundary import STEP_S
 
 __all__ = ["main", "risk_throughput", "licom_benchmark"]
@@ -74,7 +75,7 @@ def _cpu_name() -> str:
 
 def _parser():
     p = argparse.ArgumentParser(prog="python -m lavqa_sumo.bench", description=__doc__.splitlines()[0])
-    p.add_argument("--scenario", nargs="+", default=list(BUILTIN_SCENARIOS), metavar="NAME_OR_FILE")
+    p.add_argument("--scenario", nargs="+", default=list(PAPER_SCENARIOS), metavar="NAME_OR_FILE")
     p.add_argument("--trials", type=int, default=6, help="trials per scenario (default: 6)")
     p.add_argument("--latency-ms", type=float, default=300.0, help="tau (default: 300)")
     p.add_argument("--methods", nargs="+", default=list(method_names()), metavar="METHOD")

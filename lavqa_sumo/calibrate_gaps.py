@@ -4,8 +4,10 @@ The criterion, fixed before any run (README, "Calibration"): among candidate ran
 ``[centre - half_width, centre + half_width]`` of ``[obstacle] arrival_gap_s``, the widest half width
 first (0.5 s, then 0.25 s) and within it in order of ``|centre|`` (the conflict closest to simultaneous
 arrival first), the first for which the ``proceed``
-trials of the calibration seed (a) collide in 80-100% of trials and (b) make first contact at most 1 s
-(median) after the ego's front enters the obstacle's corridor (the conflict zone). Only ``proceed`` runs:
+trials of the calibration seed (a) collide with the designated obstacle in 80-100% of trials and (b) make
+that first contact at most 1 s (median) after the ego's front enters the obstacle's corridor (the
+conflict zone). A trial whose first contact is another road user (a scenario with background demand)
+counts as not colliding with the obstacle: the gap times the obstacle, not the traffic around it. Only ``proceed`` runs:
 no operator result is seen, and the evaluation seed is never used. The chosen range is then written into
 the scenario's TOML by hand, with the seed in a comment, and frozen.
 """
@@ -80,7 +82,7 @@ def main(argv: list[str] | None = None) -> int:
                 except InputError as exc:
                     print(f"{PROG}: {sc.name} {cand.low:g}..{cand.high:g}: {exc}", file=sys.stderr)
                     break
-                if r.row["collided"]:
+                if r.row["collided"] and r.row["collision_with"] == "obstacle":
                     hits += 1
                     after.append(r.row["collision_time_s"] - r.reference.conflict_time_s)
             else:

@@ -69,7 +69,7 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     import pandas as pd
 
-    from lavqa_sumo.core.resources import BUILTIN_SCENARIOS
+    from lavqa_sumo.core.resources import PAPER_SCENARIOS
     from lavqa_sumo.decision.methods import OperatorSpec
     from lavqa_sumo.scenario.load import load_scenario
     from lavqa_sumo.sim.sumo import process_simulator
@@ -82,7 +82,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{PROG}: error: --horizons-s: each must be in (0, 10] s", file=sys.stderr)
         return 2
     try:
-        scenarios = [load_scenario(s) for s in (args.scenario or BUILTIN_SCENARIOS)]
+        scenarios = [load_scenario(s) for s in (args.scenario or PAPER_SCENARIOS)]
     except InputError as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return 2

@@ -57,7 +57,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{p.prog}: error: {exc}", file=sys.stderr)
         return 2
     from lavqa_sumo.sim.sumo import process_simulator
-    from lavqa_sumo.study.analysis import map_at, tracked_trial
+    from lavqa_sumo.study.analysis import footprints_at, map_at, tracked_trial
     from lavqa_sumo.study.trial import trial_seed
 
     st = tracked_trial(
@@ -86,7 +86,7 @@ def main(argv: list[str] | None = None) -> int:
         f"method {args.method}, "
         f"seed {args.seed}, time_s {args.time_s:g}, latency_s {args.latency_s:g}"
     )
-    add, cfg = write_sumo_gui(m, scenario.network, Path(args.out), name, note)
+    add, cfg = write_sumo_gui(m, scenario.network, Path(args.out), name, note, footprints_at(st, k))
     print(f"wrote {add} and {cfg}: sumo-gui -c {cfg}")
     return 0
 

@@ -18,7 +18,7 @@ from pathlib import Path
 
 from lavqa_sumo.core.config import FieldError, InputError
 from lavqa_sumo.core.progress import Progress
-from lavqa_sumo.core.resources import BUILTIN_SCENARIOS, paper_study_file
+from lavqa_sumo.core.resources import BUILTIN_SCENARIOS, PAPER_SCENARIOS, paper_study_file
 from lavqa_sumo.decision.methods import TRIGGERS, YIELD_DECELS, YIELD_MODES, method_names
 from lavqa_sumo.study.report import format_ratio
 from lavqa_sumo.study.sweep import FigureOptions, SweepConfig, run_sweep, sweep_config_from_file
@@ -52,7 +52,7 @@ def parser() -> argparse.ArgumentParser:
         nargs="+",
         metavar="NAME_OR_FILE",
         help=f"built-in scenario ({', '.join(BUILTIN_SCENARIOS)}) or scenario .toml file "
-        f"(default: the three built-ins)",
+        f"(default: the paper's three, {', '.join(PAPER_SCENARIOS)})",
     )
     g.add_argument(
         "--latency-ms",

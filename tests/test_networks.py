@@ -54,4 +54,6 @@ def test_sumocfg_runs_in_the_sumo_binary(name, root, tmp_path):
     )
     assert proc.returncode == 0, proc.stderr
     trips = {t.get("id") for t in ET.parse(tripinfo).getroot().iter("tripinfo")}
-    assert trips == {"ego", "obstacle"}  # both demo vehicles drove their routes to the end
+    assert {"ego", "obstacle"} <= trips  # both demo vehicles drove their routes to the end
+    if not load_scenario(name).traffic_routes:
+        assert trips == {"ego", "obstacle"}  # and nobody else is in a scenario without its own demand

@@ -1,3 +1,5 @@
+import json
+
 import pytest
 from scipy.stats import binomtest
 
@@ -85,3 +87,39 @@ def test_the_summary_pairs_each_method_with_the_baseline_by_trial():
     assert s.loc["lavqa", "mcnemar_p"] == pytest.approx(0.375)  # 2 * (1 + 5) / 32
     assert s.loc["lavqa", "ratio_ci_low"] <= s.loc["lavqa", "reduction_ratio"] <= s.loc["lavqa", "ratio_ci_high"]
     assert s.loc["baseline"][["mcnemar_p", "ratio_ci_low", "ratio_ci_high"]].isna().all()
+
+
+def _whom_trials(withs):
+    import pandas as pd
+
+    return pd.DataFrame(
+        {
+            "scenario": "s",
+            "latency_ms": 300.0,
+            "method": "proceed",
+            "trial": i,
+            "collided": bool(w),
+            "collision_with": w.split(":")[0] if w else "",
+            "collision_with_class": w.split(":")[1] if w else "",
+            "sumo_collision": bool(w),
+            "completed": not w,
+            "time_to_complete_s": 10.0,
+            "min_distance_m": 0.0,
+            "error": "",
+        }
+        for i, w in enumerate(withs)
+    )
+
+
+def test_the_summary_says_whom_the_ego_hit_first_where_anyone_but_the_obstacle_was_hit():
+    from lavqa_sumo.study.report import summary_markdown
+    from lavqa_sumo.study.sweep import summarise
+
+    withs = ["obstacle:passenger", "bg.1:passenger", "", "walker:pedestrian", "obstacle:passenger", "bg.2:passenger"]
+    s = summarise(_whom_trials(withs)).iloc[0]
+    assert s["collisions"] == 5 and s["collisions_obstacle"] == 2
+    assert json.loads(s["collisions_others"]) == {"passenger": 2, "pedestrian": 1}
+    assert "| obstacle 2, passenger 2, pedestrian 1 |" in summary_markdown(summarise(_whom_trials(withs)))
+    # only the obstacle hit (the paper's scenarios): the summary keeps its columns
+    only = summarise(_whom_trials(["obstacle:passenger", ""]))
+    assert "collisions_others" not in only and "Hit first" not in summary_markdown(only)

@@ -1,10 +1,12 @@
-"""Closed-loop trials on real SUMO (libsumo): references, replay, genuine conflicts, determinism."""
+"""Closed-loop trials on real SUMO (libsumo): references, replay, genuine conflicts, determinism (the
+paper's three scenarios; the signalized crossing has its own, tests/test_sumo_signalized.py)."""
 
 import numpy as np
 import pytest
 from conftest import MERGE_SCENARIO
 
-from lavqa_sumo.scenario.load import BUILTIN_SCENARIOS, draw_start_conditions
+from lavqa_sumo.core.resources import PAPER_SCENARIOS
+from lavqa_sumo.scenario.load import draw_start_conditions
 from lavqa_sumo.study import reference as reference_mod
 from lavqa_sumo.study.trial import TrialConfig, obstacle_speed_profile, run_trial, trial_seed
 
@@ -23,7 +25,7 @@ def proceed_runs(simulator, scenarios):
             )
             for i in range(N_TRIALS)
         ]
-        for name in BUILTIN_SCENARIOS
+        for name in PAPER_SCENARIOS
     }
 
 
@@ -31,7 +33,7 @@ def proceed_runs(simulator, scenarios):
 END_HEADING = {"merge": 0.0, "right_turn": 0.0, "left_turn": np.pi}
 
 
-@pytest.mark.parametrize("name", BUILTIN_SCENARIOS)
+@pytest.mark.parametrize("name", PAPER_SCENARIOS)
 def test_reference_matches_the_papers_setup(simulator, scenarios, name):
     sc = scenarios[name]
     ref = reference_mod.reference_for(simulator, sc, sc.spec.ego.depart_pos_m.mid, sc.spec.ego.depart_speed_mps.mid)
@@ -58,7 +60,7 @@ def test_reference_matches_the_papers_setup(simulator, scenarios, name):
     assert np.all(np.diff(ref.s_m) >= 0)
 
 
-@pytest.mark.parametrize("name", BUILTIN_SCENARIOS)
+@pytest.mark.parametrize("name", PAPER_SCENARIOS)
 def test_commanded_ego_replays_its_reference_without_the_obstacle(simulator, scenarios, name):
     r = run_trial(
         simulator,
@@ -75,7 +77,7 @@ def test_commanded_ego_replays_its_reference_without_the_obstacle(simulator, sce
     assert r.row["time_to_complete_s"] == pytest.approx(ref.duration_s)
 
 
-@pytest.mark.parametrize("name", BUILTIN_SCENARIOS)
+@pytest.mark.parametrize("name", PAPER_SCENARIOS)
 def test_without_the_obstacle_nothing_collides(simulator, scenarios, name):
     rows = [
         run_trial(
@@ -90,7 +92,7 @@ def test_without_the_obstacle_nothing_collides(simulator, scenarios, name):
     assert all(r["completed"] for r in rows)
 
 
-@pytest.mark.parametrize("name", BUILTIN_SCENARIOS)
+@pytest.mark.parametrize("name", PAPER_SCENARIOS)
 def test_an_ego_that_always_proceeds_collides_in_most_trials(proceed_runs, name):
     rows = [r.row for r in proceed_runs[name]]
     rate = np.mean([r["collided"] for r in rows])
@@ -100,7 +102,7 @@ def test_an_ego_that_always_proceeds_collides_in_most_trials(proceed_runs, name)
     assert all((r["min_distance_m"] == 0.0) == r["collided"] for r in rows)
 
 
-@pytest.mark.parametrize("name", BUILTIN_SCENARIOS)
+@pytest.mark.parametrize("name", PAPER_SCENARIOS)
 def test_sumos_own_collision_reports_agree_with_the_footprints(proceed_runs, name):
     rows = [r.row for r in proceed_runs[name]]
     both = [r for r in rows if r["sumo_collision"] and r["collided"]]
@@ -121,7 +123,7 @@ def test_sumos_own_collision_reports_agree_with_the_footprints(proceed_runs, nam
         assert {r["sumo_collision_type"] for r in both} <= {"junction", "collision"}
 
 
-@pytest.mark.parametrize("name", BUILTIN_SCENARIOS)
+@pytest.mark.parametrize("name", PAPER_SCENARIOS)
 def test_the_obstacle_does_not_yield(proceed_runs, scenarios, name):
     r = next(r for r in proceed_runs[name] if r.row["collided"])
     present = ~np.isnan(r.obstacle_pose[:, 0])
@@ -157,7 +159,7 @@ def test_trial_seeds_pair_methods_and_differ_between_trials():
     assert trial_seed(1, "merge", 5) != trial_seed(2, "merge", 5)
 
 
-@pytest.mark.parametrize("name", BUILTIN_SCENARIOS)
+@pytest.mark.parametrize("name", PAPER_SCENARIOS)
 def test_start_conditions_are_drawn_inside_their_ranges(scenarios, name):
     sc = scenarios[name]
     rng = np.random.default_rng(0)
@@ -170,7 +172,7 @@ def test_start_conditions_are_drawn_inside_their_ranges(scenarios, name):
         assert o.speed_mps.low <= d.obstacle_speed_mps <= o.speed_mps.high
 
 
-@pytest.mark.parametrize("name", BUILTIN_SCENARIOS)
+@pytest.mark.parametrize("name", PAPER_SCENARIOS)
 def test_the_footprint_conflict_is_the_first_overlap_with_the_obstacles_lanes(simulator, scenarios, name):
     from shapely.geometry import LineString, Polygon
     from shapely.ops import unary_union

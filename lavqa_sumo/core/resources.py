@@ -12,9 +12,20 @@ from functools import lru_cache
 from importlib import resources
 from pathlib import Path
 
-__all__ = ["BUILTIN_SCENARIOS", "DATA_FOLDERS", "data_root", "builtin_scenario_file", "paper_study_file"]
+__all__ = [
+    "BUILTIN_SCENARIOS",
+    "PAPER_SCENARIOS",
+    "DATA_FOLDERS",
+    "data_root",
+    "builtin_scenario_file",
+    "paper_study_file",
+]
 
-BUILTIN_SCENARIOS = ("merge", "right_turn", "left_turn")
+PAPER_SCENARIOS = ("merge", "right_turn", "left_turn")
+"""The paper's three conflict situations: the default study (``experiments/paper.toml``)."""
+BUILTIN_SCENARIOS = (*PAPER_SCENARIOS, "signalized")
+"""Every scenario known by name: the paper's and the signalized crossing with background traffic
+(issue 13; its own study, ``experiments/signalized_study.toml``)."""
 DATA_FOLDERS = ("networks", "routes", "experiments")
 
 

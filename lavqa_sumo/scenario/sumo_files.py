@@ -14,8 +14,10 @@ __all__ = ["demo_routes_text", "sumocfg_text"]
 
 
 def demo_routes_text(scenario: Scenario) -> str:
-    """Route file with one ego and one obstacle at the middle of the scenario's start ranges."""
+    """Route file with one ego and one obstacle at the middle of the scenario's start ranges (entering
+    after the scenario's warm-up, on their depart lanes)."""
     e, o = scenario.spec.ego, scenario.spec.obstacle
+    t0 = scenario.spec.traffic.warmup_s
     root = ET.Element("routes")
     root.append(
         ET.Comment(
@@ -28,7 +30,8 @@ def demo_routes_text(scenario: Scenario) -> str:
         "vehicle",
         id="ego",
         type=scenario.ego_type.id,
-        depart="0.00",
+        depart=f"{t0:.2f}",
+        departLane=e.depart_lane,
         departPos=f"{e.depart_pos_m.mid:.2f}",
         departSpeed=f"{e.depart_speed_mps.mid:.2f}",
     ).append(ET.Element("route", edges=" ".join(scenario.ego_edges)))
@@ -37,7 +40,8 @@ def demo_routes_text(scenario: Scenario) -> str:
         "vehicle",
         id="obstacle",
         type=scenario.obstacle_type.id,
-        depart=f"{o.depart_time_s.mid:.2f}",
+        depart=f"{t0 + o.depart_time_s.mid:.2f}",
+        departLane=o.depart_lane,
         departPos=f"{o.depart_pos_m.mid:.2f}",
         departSpeed=f"{o.speed_mps.mid:.2f}",
     )
@@ -48,7 +52,8 @@ def demo_routes_text(scenario: Scenario) -> str:
 
 
 def sumocfg_text(scenario: Scenario, cfg_dir: Path, demo_routes: Path, step_s: float = STEP_S) -> str:
-    """A ``.sumocfg`` with the trial's SUMO options, the network, the route file and the demo vehicles."""
+    """A ``.sumocfg`` with the trial's SUMO options, the network, the route file, the scenario's own demand
+    and additional files (``[traffic]``) and the demo vehicles."""
 
     def rel(p: Path) -> str:
         return Path(os.path.relpath(p, cfg_dir)).as_posix()
@@ -56,12 +61,17 @@ def sumocfg_text(scenario: Scenario, cfg_dir: Path, demo_routes: Path, step_s: f
     root = ET.Element("configuration")
     inp = ET.SubElement(root, "input")
     ET.SubElement(inp, "net-file", value=rel(scenario.network))
-    ET.SubElement(inp, "route-files", value=f"{rel(scenario.routes)},{rel(demo_routes)}")
+    routes = [scenario.routes, *scenario.traffic_routes, demo_routes]
+    ET.SubElement(inp, "route-files", value=",".join(rel(p) for p in routes))
+    if scenario.traffic_additional:
+        ET.SubElement(inp, "additional-files", value=",".join(rel(p) for p in scenario.traffic_additional))
     opts = sumo_options(step_s, 23423, scenario.spec.maneuver.duration_s)
     other = ET.SubElement(root, "processing")
     for key, value in zip(opts[::2], opts[1::2]):
         ET.SubElement(other, key.lstrip("-"), value=value)
-    ET.SubElement(ET.SubElement(root, "time"), "end", value="30")
+    # 30 s after the ego enters; 60 s with the scenario's own demand, where SUMO's ego waits for its gap
+    end_s = scenario.spec.traffic.warmup_s + (60.0 if scenario.traffic_routes else 30.0)
+    ET.SubElement(ET.SubElement(root, "time"), "end", value=f"{end_s:g}")
     ET.indent(root, space="    ")
     return (
         '<?xml version="1.0" encoding="UTF-8"?>\n<!-- Scenario '

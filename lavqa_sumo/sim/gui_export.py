@@ -2,7 +2,9 @@
 
 The map's on-road cells become SUMO ``<poly>`` elements (type ``licom``), coloured like the figures
 (:data:`CMAP`, green 0 to red 1) in ``levels`` steps; runs of one colour in a row are merged into one
-rectangle. ``python -m lavqa_sumo.sumo_gui`` writes one for a trial's moment.
+rectangle. The road users of that moment (the ego, the obstacle and everyone else) are polygons of
+type ``road_user`` above the map, each with its SUMO id. ``python -m lavqa_sumo.sumo_gui`` writes one
+for a trial's moment.
 """
 
 from __future__ import annotations
@@ -44,8 +46,9 @@ def _comment(text: str):
     return ET.Comment(text)
 
 
-def licom_additional_xml(m, levels: int = 20, layer: float = 5.0, alpha: int = 150, note: str = "") -> str:
-    """The SUMO additional file (text) of a :class:`~lavqa_sumo.risk.licom.LICOM` as coloured polygons."""
+def licom_additional_xml(m, levels: int = 20, layer: float = 5.0, alpha: int = 150, note: str = "", users=()) -> str:
+    """The SUMO additional file (text) of a :class:`~lavqa_sumo.risk.licom.LICOM` as coloured polygons;
+    ``users``: ``(id, "r,g,b", corners (4, 2))`` of each road user to draw above it."""
     import xml.etree.ElementTree as ET
 
     import matplotlib
@@ -73,18 +76,20 @@ def licom_additional_xml(m, levels: int = 20, layer: float = 5.0, alpha: int = 1
             y0 = grid.y_min_m + iy * grid.cell_m
             y1 = y0 + grid.cell_m
             r, g, bl, _ = cmap((lv + 0.5) / levels)
-            ET.SubElement(
-                root,
-                "poly",
-                id=f"licom_{n}",
-                type="licom",
-                color=f"{int(r * 255)},{int(g * 255)},{int(bl * 255)},{alpha}",
-                fill="1",
-                layer=f"{layer:g}",
-                shape=f"{x0:.2f},{y0:.2f} {x1:.2f},{y0:.2f} {x1:.2f},{y1:.2f} {x0:.2f},{y1:.2f} {x0:.2f},{y0:.2f}",
-            )
+            ring = [(x0, y0), (x1, y0), (x1, y1), (x0, y1), (x0, y0)]
+            _poly(root, f"licom_{n}", "licom", f"{int(r * 255)},{int(g * 255)},{int(bl * 255)},{alpha}", layer, ring)
             n += 1
+    for uid, colour, corners in users:
+        _poly(root, f"user_{uid}", "road_user", f"{colour},255", layer + 1, [*map(tuple, corners), tuple(corners[0])])
     return _xml_text(root)
+
+
+def _poly(root, pid: str, kind: str, colour: str, layer: float, ring) -> None:
+    """A filled SUMO ``<poly>`` through the points ``ring``."""
+    import xml.etree.ElementTree as ET
+
+    shape = " ".join(f"{x:.2f},{y:.2f}" for x, y in ring)
+    ET.SubElement(root, "poly", id=pid, type=kind, color=colour, fill="1", layer=f"{layer:g}", shape=shape)
 
 
 def sumocfg_xml(net_file: str, additional_file: str, note: str = "") -> str:
@@ -103,15 +108,16 @@ def sumocfg_xml(net_file: str, additional_file: str, note: str = "") -> str:
     return _xml_text(root)
 
 
-def write_sumo_gui(m, network: Path, out_dir: Path, name: str, note: str = "") -> tuple[Path, Path]:
+def write_sumo_gui(m, network: Path, out_dir: Path, name: str, note: str = "", users=()) -> tuple[Path, Path]:
     """Write ``<name>.licom.add.xml`` and ``<name>.sumocfg`` (network + the polygons) into ``out_dir``;
-    ``note`` (what the map is of) goes into both files as a comment."""
+    ``note`` (what the map is of) goes into both files as a comment; ``users`` as
+    :func:`licom_additional_xml` takes them."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     add = out_dir / f"{name}.licom.add.xml"
     cfg = out_dir / f"{name}.sumocfg"
     net_rel = os.path.relpath(Path(network).resolve(), out_dir.resolve())
     note = note or f"sumo-gui -c {cfg.name}: the network with the LICOM (tau = {m.tau_s:g} s) drawn on it"
-    atomic_write_text(add, licom_additional_xml(m, note=note))
+    atomic_write_text(add, licom_additional_xml(m, note=note, users=users))
     atomic_write_text(cfg, sumocfg_xml(net_rel, add.name, note))
     return add, cfg

@@ -304,46 +304,71 @@ def lane_shapes(net_path, vclass: str = "passenger") -> tuple:
 
 
 @lru_cache(maxsize=64)
-def _route_corridor(path: str, mtime_ns: int, edges: tuple[str, ...]) -> tuple:
+def _route_corridor(path: str, mtime_ns: int, edges: tuple[str, ...], vclass: str) -> tuple:
     net = _read_net(path, mtime_ns)
-    lanes = []
+    lanes: list = []
     for i, eid in enumerate(edges):
         edge = net.getEdge(eid)
-        lanes.extend(edge.getLanes())
+        lanes.extend(lane for lane in edge.getLanes() if lane.allows(vclass))
         if i + 1 < len(edges):  # the junction's internal lanes from this edge to the next
             for conn in edge.getConnections(net.getEdge(edges[i + 1])):
-                lanes.extend(_chain_to_normal(net, conn)[:-1])
+                if conn.getFromLane().allows(vclass):
+                    lanes.extend(_chain_to_normal(net, conn)[:-1])
     seen: dict = {}
     for lane in lanes:
         seen.setdefault(lane.getID(), lane)
     return tuple((np.asarray(lane.getShape(), dtype=float), float(lane.getWidth())) for lane in seen.values())
 
 
-def route_corridor(net_path, edges) -> tuple:
-    """``(shape (N, 2), width_m)`` of every lane a vehicle on the route ``edges`` can be on: the lanes of
-    its edges and the internal lanes of the connections between them (cached per file)."""
+def route_corridor(net_path, edges, vclass: str = "passenger") -> tuple:
+    """``(shape (N, 2), width_m)`` of every lane a vehicle of ``vclass`` on the route ``edges`` can be on:
+    the lanes of its edges it may use (not their sidewalks) and the internal lanes of the connections
+    between them (cached per file)."""
     p = FsPath(net_path).resolve()
     read_net(p)
-    return _route_corridor(str(p), p.stat().st_mtime_ns, tuple(edges))
+    return _route_corridor(str(p), p.stat().st_mtime_ns, tuple(edges), vclass)
+
+
+def _depart_lane(net, edges: tuple[str, ...], depart_lane: str, vclass: str):
+    """The lane of ``edges[0]`` a vehicle inserted with SUMO's ``departLane`` starts on, in an empty
+    network: a lane index as given; ``first`` the rightmost lane it may use; ``best`` the rightmost of
+    those that lead on to the route's next edge without a lane change."""
+    lanes = net.getEdge(edges[0]).getLanes()
+    if depart_lane.isdigit():
+        i = int(depart_lane)
+        if i >= len(lanes):
+            raise ValueError(f"edge {edges[0]!r} has no lane {i}")
+        return lanes[i]
+    usable = [lane for lane in lanes if lane.allows(vclass)] or list(lanes)
+    if depart_lane == "best" and len(edges) > 1:
+        leading = [
+            lane for lane in usable if any(c.getToLane().getEdge().getID() == edges[1] for c in lane.getOutgoing())
+        ]
+        usable = leading or usable
+    return usable[0]
 
 
 @lru_cache(maxsize=64)
-def _route_path(path: str, mtime_ns: int, edges: tuple[str, ...]) -> Path:
+def _route_path(path: str, mtime_ns: int, edges: tuple[str, ...], depart_lane: str, vclass: str) -> Path:
     net = _read_net(path, mtime_ns)
-    lane = net.getEdge(edges[0]).getLanes()[0]
-    lanes = [lane]
+    lanes = [_depart_lane(net, edges, depart_lane, vclass)]
     for nxt in edges[1:]:
         conns = [c for c in lanes[-1].getOutgoing() if c.getToLane().getEdge().getID() == nxt]
         if not conns:  # another lane of the edge leads on: take the first connection of the edge
-            conns = net.getEdge(lanes[-1].getEdge().getID()).getConnections(net.getEdge(nxt))
+            conns = [
+                c
+                for c in net.getEdge(lanes[-1].getEdge().getID()).getConnections(net.getEdge(nxt))
+                if c.getFromLane().allows(vclass)
+            ]
         lanes.extend(_chain_to_normal(net, conns[0]))
     return _path(lanes)
 
 
-def route_path(net_path, edges) -> Path:
-    """The :class:`Path` a vehicle inserted on the first lane of ``edges[0]`` follows along the route: the
-    first lane, then through each junction to the next edge (cached per file); arc length from the start
-    of the first lane, SUMO's ``departPos``."""
+def route_path(net_path, edges, depart_lane: str = "first", vclass: str = "passenger") -> Path:
+    """The :class:`Path` a vehicle of ``vclass`` inserted on ``edges[0]`` with SUMO's ``departLane``
+    (:func:`_depart_lane`) follows along the route: its lane, then through each junction to the next
+    edge, staying on the lanes its connections lead to (cached per file); arc length from the start of
+    the first lane, SUMO's ``departPos``."""
     p = FsPath(net_path).resolve()
     read_net(p)
-    return _route_path(str(p), p.stat().st_mtime_ns, tuple(edges))
+    return _route_path(str(p), p.stat().st_mtime_ns, tuple(edges), depart_lane, vclass)

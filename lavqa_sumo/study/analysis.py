@@ -29,6 +29,8 @@ __all__ = [
     "study_trial",
     "tracked_trial",
     "tracked_at",
+    "others_at",
+    "footprints_at",
     "grid_for",
     "map_at",
     "moment_step",
@@ -90,6 +92,7 @@ def tracked_trial(
             seed=seed,
             track=True,
             operator=operator or OperatorSpec(),
+            record_others=True,
         ),
     )
     return StudyTrial(scenario, trial, seed, r, (), 0)
@@ -111,27 +114,63 @@ def study_trial(simulator, scenario, trial: int, seed: int, operator) -> StudyTr
             track=True,
             risk_taus_s=taus,
             licp_spec=LICPSpec(horizon_steps=h, step_s=STEP_S),
+            record_others=True,
         ),
     )
     return StudyTrial(scenario, trial, seed, r, taus, h)
 
 
 def tracked_at(st: StudyTrial, k: int) -> list[TrackedObstacle]:
-    """The scene state at step ``k``: the tracked obstacle (none before it is seen)."""
-    est = st.result.estimate
-    if est is None or np.isnan(est[k, 0]):
-        return []
+    """The scene state at step ``k``: the tracked obstacle (none before it is seen) and every other road
+    user tracked then (pedestrians predicted at constant velocity, as in the trial)."""
     graph = load_road_graph(st.scenario.network)
-    lane = graph.match(*est[k, :3])
-    ot = st.scenario.obstacle_type
-    return [
-        TrackedObstacle(
-            est[k].copy(),
-            st.result.series("estimate_cov")[k].copy(),
-            (ot.length_m, ot.width_m),
-            graph.paths(lane) if lane else (),
+    out = []
+    est = st.result.estimate
+    if est is not None and not np.isnan(est[k, 0]):
+        lane = graph.match(*est[k, :3])
+        ot = st.scenario.obstacle_type
+        out.append(
+            TrackedObstacle(
+                est[k].copy(),
+                st.result.series("estimate_cov")[k].copy(),
+                (ot.length_m, ot.width_m),
+                graph.paths(lane) if lane else (),
+            )
         )
-    ]
+    for u in others_at(st, k):
+        if u.estimate is None:
+            continue
+        lane = graph.match(*u.estimate[:3]) if u.vclass != "pedestrian" else None
+        out.append(TrackedObstacle(u.estimate, u.estimate_cov, u.size, graph.paths(lane) if lane else ()))
+    return out
+
+
+def others_at(st: StudyTrial, k: int) -> tuple:
+    """Every other road user at step ``k`` (:class:`~lavqa_sumo.study.trial.SeenUser`), if recorded."""
+    others = st.result.others
+    return others[k] if others is not None and k < len(others) else ()
+
+
+USER_RGB = {"ego": "0,110,255", "obstacle": "220,30,30", "pedestrian": "194,24,91", "bicycle": "239,143,0"}
+"""Colours of the road users in the sumo-gui export (any other class: grey)."""
+
+
+def footprints_at(st: StudyTrial, k: int) -> list[tuple]:
+    """``(id, "r,g,b", corners (4, 2))`` of every road user at step ``k``: the ego, the obstacle (when in
+    the network) and everyone else recorded, with their true footprints (for the sumo-gui export)."""
+    from lavqa_sumo.risk.geometry import rectangle_corners
+
+    sc = st.scenario
+    out = [("ego", USER_RGB["ego"], rectangle_corners(st.result.ego_pose[k], ego_size(sc)))]
+    obs = st.result.obstacle_pose[k]
+    if not np.isnan(obs[0]):
+        ot = sc.obstacle_type
+        out.append(("obstacle", USER_RGB["obstacle"], rectangle_corners(obs, (ot.length_m, ot.width_m))))
+    for u in others_at(st, k):
+        out.append(
+            (u.user_id, USER_RGB.get(u.vclass, "120,120,120"), rectangle_corners(np.asarray(u.pose, float), u.size))
+        )
+    return out
 
 
 def ego_size(scenario):

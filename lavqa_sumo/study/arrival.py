@@ -4,13 +4,14 @@ conflict zone ``arrival_gap_s`` after the ego's front would, on the ego's refere
 The conflict zone is where the ego's swept footprint meets the obstacle's lanes; the ego enters it at
 :func:`~lavqa_sumo.study.reference.footprint_conflict`. Where in the zone the two meet is the *contact
 point* (:func:`contact_point`): the first pose of the ego's reference, from its entry into the zone on,
-that the obstacle's footprint, driving along its route path, can overlap, and the obstacle's front
-position (arc length on its route) at which it first does. This holds for a crossing (the obstacle
-meets the ego where the ego enters its lane) and for a head-on merge (the obstacle, coming from ahead,
-meets the ego where it first reaches into its lane, not at the far end of the ego's path). At the
-obstacle's start speed ``v`` its front must then start ``v (t_contact + gap)`` before that point; where
-that lies before the start of its route, it starts at the route's start, later (:func:`arrival_start`).
-With the driver model (a varying speed) the gap is the one the obstacle would have at its start speed.
+that the obstacle's footprint, driving along its route path (from the lane it is inserted on), can
+overlap, and the obstacle's front position (arc length on its route) at which it first does. This
+holds for a crossing (the obstacle meets the ego where the ego enters its lane) and for a head-on
+merge (the obstacle, coming from ahead, meets the ego where it first reaches into its lane, not at the
+far end of the ego's path). At the obstacle's start speed ``v`` its front must then start
+``v (t_contact + gap)`` before that point; where that lies before the start of its route, it starts at
+the route's start, later (:func:`arrival_start`). With the driver model (a varying speed) the gap is
+the one the obstacle would have at its start speed.
 """
 
 from __future__ import annotations
@@ -57,10 +58,16 @@ def _first_contact(path, obstacle_size, ego_poses, ego_size, first_step: int) ->
 
 @lru_cache(maxsize=64)
 def _contact(
-    network: str, edges: tuple, obstacle_size: tuple, ego_size: tuple, poses_key: bytes, first_step: int
+    network: str,
+    edges: tuple,
+    lane: tuple[str, str],
+    obstacle_size: tuple,
+    ego_size: tuple,
+    poses_key: bytes,
+    first_step: int,
 ) -> tuple[int, float] | None:
     poses = np.frombuffer(poses_key, dtype=float).reshape(-1, 3)
-    return _first_contact(route_path(network, edges), obstacle_size, poses, ego_size, first_step)
+    return _first_contact(route_path(network, edges, *lane), obstacle_size, poses, ego_size, first_step)
 
 
 def contact_point(scenario: Scenario, reference: ReferenceTrajectory) -> tuple[int, float] | None:
@@ -79,6 +86,7 @@ def contact_point(scenario: Scenario, reference: ReferenceTrajectory) -> tuple[i
     return _contact(
         str(scenario.network),
         tuple(scenario.obstacle_edges),
+        (scenario.spec.obstacle.depart_lane, ot.vclass),  # the lane it is inserted on, and its class
         (ot.length_m, ot.width_m),
         (et.length_m, et.width_m),
         poses.tobytes(),

@@ -8,8 +8,9 @@ the rerun is the trial of ``trials.csv``.
 * :func:`plot_licom_grid` -> ``licom_across_latencies.png`` (the paper's Figure "LICOM Across Driving
   Scenarios and Latency Levels"): rows are scenarios, columns latencies 0.5 to 2.5 s, at the moment
   3 s before that trial's collision; each panel the map over the network's lanes (sumolib), red
-  unsafe, green safe, with the ego's and the obstacle's footprints, the ego's planned path, and where
-  the ego will be at ``t + tau`` (hollow).
+  unsafe, green safe, with the ego's and the obstacle's footprints, every other road user's (grey
+  vehicles, orange bicycles, magenta pedestrians; hollow out of sensor range), the ego's planned path,
+  and where the ego will be at ``t + tau`` (hollow). The map combines every tracked road user.
 * :func:`plot_perceived` -> ``perceived_collision_probability.png`` (Figure "Perceived Collision
   Probability Across Scenarios and Latencies") and :func:`detection_table` -> ``detection_delays.csv``
   (definitions in :mod:`lavqa_sumo.perceived`).
@@ -35,9 +36,11 @@ from lavqa_sumo.study.analysis import (
     StudyTrial,
     detection_table,
     ego_size,
+    footprints_at,
     grid_for,
     map_at,
     moment_step,
+    others_at,
     perceived_curves,
     representative_trial,
     study_trial,
@@ -105,6 +108,7 @@ def _draw_scene(ax, st: StudyTrial, k: int, m: LICOM, *, tau_s: float, lanes=Non
     if not np.isnan(obs[0]):
         ot = sc.obstacle_type
         ax.add_patch(Polygon(rectangle_corners(obs, (ot.length_m, ot.width_m)), closed=True, fc="k", ec="k", zorder=4))
+    _draw_others(ax, others_at(st, k))
     ax.set_xlim(m.grid.extent[0], m.grid.extent[1])
     ax.set_ylim(m.grid.extent[2], m.grid.extent[3])
     ax.set_aspect("equal")
@@ -112,6 +116,33 @@ def _draw_scene(ax, st: StudyTrial, k: int, m: LICOM, *, tau_s: float, lanes=Non
     ax.set_yticks([])
     if title:
         ax.set_title(title, fontsize=9)
+
+
+USER_COLOURS = {"pedestrian": "#c2185b", "bicycle": "#ef8f00"}
+"""Face colours of the other road users in the figures (any other class: grey); hollow where the
+operator's sensor does not see them (out of ``perception.range_m``)."""
+_USER_MIN_SIZE_M = 0.8  # a pedestrian's 0.25 x 0.6 m is drawn at least this big, to stay visible
+
+
+def _draw_others(ax, users) -> None:
+    """Every other road user's true footprint: background vehicles grey, bicycles orange, pedestrians
+    magenta; hollow if untracked."""
+    from matplotlib.patches import Polygon
+
+    for u in users:
+        colour = USER_COLOURS.get(u.vclass, "#6d6d6d")
+        size = (max(u.size[0], _USER_MIN_SIZE_M), max(u.size[1], _USER_MIN_SIZE_M))
+        seen = u.estimate is not None
+        ax.add_patch(
+            Polygon(
+                rectangle_corners(np.asarray(u.pose, dtype=float), size),
+                closed=True,
+                fc=colour if seen else "none",
+                ec=colour,
+                lw=0.6,
+                zorder=4,
+            )
+        )
 
 
 def plot_licom_grid(studies: list[StudyTrial], path: Path, latencies_s=LICOM_LATENCIES_S) -> dict:
@@ -270,6 +301,7 @@ def write_study_figures(
                 out / "sumo_gui",
                 f"{st.scenario.name}_trial{st.trial}_t{t_s:.2f}s_tau{tau:g}s",
                 note,
+                footprints_at(st, k),
             )
         )
         if gif:

@@ -3,6 +3,10 @@
 The paper (Section "Experimental Setup"): "The reference trajectory of the ego-vehicle is collected by
 running the full simulation without the obstacle vehicle." SUMO drives the ego on its route and every
 step's pose and speed are recorded; :func:`reference_for` caches one recording per start condition.
+
+With the engineer's demand (``[traffic]``) the reference is recorded without it too: the ego's plan is
+its free-flow path, deterministic in its start condition. The signals do run as in the trial (the
+scenario's additional files and the same warm-up), so the ego meets the same signal phase.
 """
 
 from __future__ import annotations
@@ -52,6 +56,9 @@ def record_reference(
             depart_lane=scenario.spec.ego.depart_lane,
         ),
         obstacles=(),
+        # the signals run as in the trial (the engineer's programs, the same warm-up), the demand does not
+        additional=tuple(scenario.traffic_additional),
+        warmup_s=scenario.spec.traffic.warmup_s,
         ego_autopilot=True,
         lane_change_duration_s=m.duration_s,
         ego_strategic_lane_changes=m.kind == "turn",  # a lane change maneuver is commanded
@@ -150,7 +157,9 @@ def footprint_conflict(reference: ReferenceTrajectory, scenario: Scenario) -> Fo
     (``ReferenceTrajectory.conflict_step``), where the ``stop_line`` yield, the look-ahead analysis,
     the figures and ``describe`` read it."""
     size = (scenario.ego_type.length_m, scenario.ego_type.width_m)
-    k = first_corridor_overlap(reference.pose, size, route_corridor(scenario.network, scenario.obstacle_edges))
+    k = first_corridor_overlap(
+        reference.pose, size, route_corridor(scenario.network, scenario.obstacle_edges, scenario.obstacle_type.vclass)
+    )
     if k is None:
         return None
     return FootprintConflict(k, float(reference.s_m[k]), k * reference.step_s)

@@ -164,6 +164,15 @@ def _mcnemar(r) -> str:
     return f"{p:.3g} ({int(r['baseline_only_collisions'])}/{int(r['method_only_collisions'])})"
 
 
+def _whom(r) -> str:
+    """``obstacle 70, passenger 8, pedestrian 2``: the first contacts of a summary row."""
+    import json
+
+    parts = [f"obstacle {int(r['collisions_obstacle'])}"]
+    parts += [f"{k} {v}" for k, v in json.loads(r["collisions_others"] or "{}").items()]
+    return ", ".join(parts)
+
+
 def summary_markdown(summary, title: str = "Collision rates by latency and method") -> str:
     """``summary.md``: per scenario a table like the paper's Tables II-IV, with the paper's numbers beside."""
     if "reduction_ratio" not in summary:
@@ -182,14 +191,20 @@ def summary_markdown(summary, title: str = "Collision rates by latency and metho
         "",
     ]
     order = {m: i for i, m in enumerate(dict.fromkeys(summary["method"]))}
+    whom = "collisions_others" in summary
+    if whom:
+        lines[-2] += (
+            " Hit first: whom the ego's first contact was with, the designated obstacle or another road "
+            "user by its class."
+        )
     for sc, g in summary.groupby("scenario", sort=False):
         g = g.assign(_m=g["method"].map(order)).sort_values(["latency_ms", "_m"], kind="stable")
         lines += [
             f"## {sc}" + (f" (paper: {PAPER_TABLES[sc]})" if sc in PAPER_TABLES else ""),
             "",
             "| Latency (ms) | Method | Collision rate | 95% CI | Reduction ratio | Ratio 95% CI | McNemar p "
-            "(discordant) | Completed | Braked | Deadlocked | Time lost | Paper |",
-            "|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+            "(discordant) | Completed | Braked | Deadlocked | Time lost | Paper |" + (" Hit first |" if whom else ""),
+            "|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|" + ("---|" if whom else ""),
         ]
         for _, r in g.iterrows():
             paper = PAPER_COLLISION_RATES.get((sc, int(r["latency_ms"]), r["method"]))
@@ -201,7 +216,7 @@ def summary_markdown(summary, title: str = "Collision rates by latency and metho
                 f"{_ratio_ci(r)} | {_mcnemar(r)} | {_pct(r['completion_rate'])} | "
                 f"{_pct(r.get('braked_rate', math.nan))} | {_pct(r.get('deadlock_rate', math.nan))} | "
                 f"{'-' if math.isnan(t) else f'{t:.2f} s'} | "
-                f"{_pct(paper) if paper is not None else ''} |"
+                f"{_pct(paper) if paper is not None else ''} |" + (f" {_whom(r)} |" if whom else "")
             )
         lines.append("")
     return "\n".join(lines)

@@ -25,7 +25,7 @@ from typing import Any, Callable
 from lavqa_sumo import __version__
 from lavqa_sumo.core.config import InputError, check, from_mapping, load_toml
 from lavqa_sumo.core.files import atomic_path, atomic_write_text
-from lavqa_sumo.core.resources import BUILTIN_SCENARIOS
+from lavqa_sumo.core.resources import BUILTIN_SCENARIOS, PAPER_SCENARIOS
 from lavqa_sumo.decision.methods import REGISTRY, OperatorSpec
 from lavqa_sumo.scenario.load import Scenario, display_path, load_scenario, scenario_summary
 from lavqa_sumo.sim.boundary import STEP_S
@@ -41,7 +41,7 @@ __all__ = ["SweepConfig", "SweepResult", "FigureOptions", "run_sweep", "load_swe
 class SweepConfig:
     """The sweep's settings: defaults here, overridden by a sweep file (table ``[sweep]``) and flags."""
 
-    scenarios: tuple[str, ...] = BUILTIN_SCENARIOS
+    scenarios: tuple[str, ...] = PAPER_SCENARIOS
     """Built-in scenario names or paths of scenario files."""
     latency_ms: tuple[float, ...] = (200.0, 300.0, 400.0)
     """Decision latencies tau [ms]."""
@@ -185,16 +185,31 @@ def _yield_columns(good) -> dict:
     }
 
 
+def _whom_columns(good) -> dict:
+    """Whom the ego hit first: the designated obstacle, or another road user by its vClass (JSON)."""
+    whom = good.loc[good["collided"].astype(bool), ["collision_with", "collision_with_class"]]
+    others = whom[whom["collision_with"] != "obstacle"]["collision_with_class"].value_counts()
+    return {
+        "collisions_obstacle": int((whom["collision_with"] == "obstacle").sum()),
+        "collisions_others": json.dumps({str(k): int(v) for k, v in sorted(others.items())}, sort_keys=True),
+    }
+
+
 def summarise(trials):
     """``summary.csv``: per scenario, latency and method (pandas DataFrame in, DataFrame out): the
     collision rate with its Wilson interval, SUMO's own count, completion, the reduction ratio and the
-    paired comparison with the baseline (:func:`~lavqa_sumo.study.report.add_paired_statistics`)."""
+    paired comparison with the baseline (:func:`~lavqa_sumo.study.report.add_paired_statistics`). Where
+    the ego hit anyone but the designated obstacle (a scenario with its own demand), also whom it hit
+    first (``collisions_obstacle``, ``collisions_others`` by class)."""
     import pandas as pd
 
     from lavqa_sumo.study.report import add_paired_statistics, add_reduction_ratio
 
     rows = []
     ok = trials[trials["error"].fillna("") == ""]
+    whom = "collision_with" in ok and bool(
+        (ok["collided"].astype(bool) & (ok["collision_with"].fillna("obstacle") != "obstacle")).any()
+    )
     for (sc, lat, m), g in trials.groupby(["scenario", "latency_ms", "method"], sort=False):
         good = ok[(ok["scenario"] == sc) & (ok["latency_ms"] == lat) & (ok["method"] == m)]
         n = len(good)
@@ -219,6 +234,7 @@ def summarise(trials):
                 "mean_time_to_complete_s": float(good["time_to_complete_s"].mean()) if n else float("nan"),
                 "mean_min_distance_m": float(good["min_distance_m"].mean()) if n else float("nan"),
                 **_yield_columns(good),
+                **(_whom_columns(good) if whom else {}),
             }
         )
     return add_paired_statistics(add_reduction_ratio(pd.DataFrame(rows)), trials)

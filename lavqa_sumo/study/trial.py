@@ -45,6 +45,7 @@ __all__ = [
     "trial_setup",
     "trial_seed",
     "OBSTACLE_ID",
+    "SeenUser",
     "STEP_S",
 ]
 
@@ -86,6 +87,9 @@ class TrialResult:
     """(K, len(risk_taus_s)) LICP(t, tau) per step and latency (NaN where not evaluated)."""
     ego_commands: np.ndarray | None = field(default=None, repr=False)
     """(K - 1, 4) the ``PlaceEgo`` command of each step, ``(x, y, heading, speed)`` (for replays)."""
+    others: list | None = field(default=None, repr=False)
+    """Per step, a tuple of :class:`SeenUser`: every road user but the ego and the designated obstacle;
+    with ``TrialConfig.record_others``."""
 
     def series(self, name: str) -> np.ndarray:
         """A recorded series (``estimate``, ``estimate_cov``, ``licp``); an error where the trial's
@@ -94,6 +98,22 @@ class TrialResult:
         if value is None:
             raise ValueError(f"the trial did not record {name} (TrialConfig.track / risk_taus_s)")
         return value
+
+
+@dataclass(frozen=True)
+class SeenUser:
+    """A road user other than the ego and the designated obstacle at one step: its true footprint and,
+    when it is in sensor range, its track."""
+
+    user_id: str
+    vclass: str
+    pose: tuple
+    """``(x_m, y_m, heading_rad)`` of its centre, the truth."""
+    size: tuple
+    """``(length_m, width_m)``."""
+    estimate: np.ndarray | None = None
+    """(5,) its EKF state, None out of sensor range."""
+    estimate_cov: np.ndarray | None = None
 
 
 class _LazyTracked:
@@ -146,6 +166,25 @@ class _OtherTracks:
             seen.add(uid)
         for uid in [uid for uid in self.trackers if uid not in seen]:
             del self.trackers[uid]
+
+    def seen(self, users) -> tuple[SeenUser, ...]:
+        """Every road user but the designated obstacle, with its track where it has one."""
+        out = []
+        for u in users:
+            if u.vehicle_id == OBSTACLE_ID:
+                continue
+            tr = self.trackers.get(u.vehicle_id)
+            out.append(
+                SeenUser(
+                    u.vehicle_id,
+                    u.vclass,
+                    u.pose,
+                    u.size,
+                    None if tr is None else tr.x.copy(),
+                    None if tr is None else tr.P.copy(),
+                )
+            )
+        return tuple(out)
 
     def relevant(self, ego_xy, ego_speed_mps: float, ego_size, within_s: float) -> list[_LazyTracked]:
         """The tracks that could reach the ego within ``within_s`` (a prefilter on distance and speeds),
@@ -327,6 +366,9 @@ class TrialConfig:
     """The remote operator's settings for the operator methods."""
     respond: Callable[[Question, float], str] | None = None
     """Replaces the simulated operator's answer text (``respond(question, perceived_risk)``), for tests."""
+    record_others: bool = False
+    """Also record every other road user per step (its true footprint and, in sensor range, its track),
+    for the figures and the sumo-gui export (implies ``track``)."""
 
 
 def run_trial(simulator: Simulator, scenario: Scenario, config: TrialConfig) -> TrialResult:
@@ -335,6 +377,7 @@ def run_trial(simulator: Simulator, scenario: Scenario, config: TrialConfig) -> 
     with_obstacle, step_s, track = config.with_obstacle, config.step_s, config.track
     risk_taus_s, risk_every_steps, licp_spec = config.risk_taus_s, config.risk_every_steps, config.licp_spec
     operator, respond = config.operator, config.respond
+    record_others = config.record_others
     rng = np.random.default_rng(seed)
     start = draw_start_conditions(scenario, rng)
     ref = reference_for(simulator, scenario, start.ego_depart_pos_m, start.ego_depart_speed_mps, step_s)
@@ -365,19 +408,19 @@ def run_trial(simulator: Simulator, scenario: Scenario, config: TrialConfig) -> 
     completed_step = None
     nan3 = (np.nan, np.nan, np.nan)
     ego_size = obs_size = None
-    track = track or bool(risk_taus_s) or policy.needs_scene
+    track = track or bool(risk_taus_s) or policy.needs_scene or record_others
     risk_taus_s = tuple(float(t) for t in risk_taus_s)
     licp_spec = licp_spec or LICPSpec(step_s=step_s)
     spec = scenario.spec
     # perception noise has its own stream, so tracking never changes a trial's start conditions
     obs_rng = np.random.default_rng(np.random.SeedSequence([int(seed), 1]))
     graph = None
-    if risk_taus_s or policy.needs_scene:
+    if risk_taus_s or policy.needs_scene or record_others:
         from lavqa_sumo.sim.network import load_road_graph  # reads the network once per process
 
         graph = load_road_graph(scenario.network)
     tracker = None
-    est_rows, est_cov_rows, licp_rows = [], [], []
+    est_rows, est_cov_rows, licp_rows, other_rows = [], [], [], []
     nan5, nan55, nan_tau = np.full(5, np.nan), np.full((5, 5), np.nan), np.full(len(risk_taus_s), np.nan)
     plan = EgoPlan.CONTINUE
     op_licp = LICPSpec(horizon_steps=max(1, int(round(operator.horizon_s / step_s))), step_s=step_s)
@@ -415,6 +458,8 @@ def run_trial(simulator: Simulator, scenario: Scenario, config: TrialConfig) -> 
                     tracked = _LazyTracked(tracker.x.copy(), tracker.P.copy(), obs.size, graph)
                 if other_tracks is not None:
                     other_tracks.update(ego, world.obstacles, step_s)
+                    if record_others:
+                        other_rows.append(other_tracks.seen(world.obstacles))
 
                 def users(within_s, tracked=tracked, ego=ego, state=state):
                     """The designated obstacle's track and every other that could reach the ego in time."""
@@ -531,6 +576,8 @@ def run_trial(simulator: Simulator, scenario: Scenario, config: TrialConfig) -> 
         distance,
         ego_commands=np.asarray(commands, dtype=float).reshape(-1, 4),
     )
+    if record_others:
+        result.others = other_rows
     if track:
         result.estimate = np.asarray(est_rows)
         result.estimate_cov = np.asarray(est_cov_rows)

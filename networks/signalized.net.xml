@@ -1,0 +1,339 @@
+<?xml version="1.0" encoding="UTF-8"?>
+
+<!-- generated on 2026-12-13T20:34:20.511420+00:00 by Eclipse SUMO netconvert 1.28.0
+<netconvertConfiguration xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" xsi:noNamespaceSchemaLocation="http://sumo.dlr.de/xsd/netconvertConfiguration.xsd">
+
+    <input>
+        <node-files value="signalized.nod.xml"/>
+        <edge-files value="signalized.edg.xml"/>
+        <connection-files value="signalized.con.xml"/>
+    </input>
+
+    <output>
+        <output-file value="signalized.net.xml"/>
+    </output>
+
+    <processing>
+        <offset.disable-normalization value="true"/>
+    </processing>
+
+    <junctions>
+        <no-turnarounds value="true"/>
+        <junctions.limit-turn-speed value="4.0"/>
+    </junctions>
+
+</netconvertConfiguration>
+-->
+
+<net version="1.20" junctionCornerDetail="5" limitTurnSpeed="4.00" xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" xsi:noNamespaceSchemaLocation="http://sumo.dlr.de/xsd/net_file.xsd">
+
+    <location netOffset="0.00,0.00" convBoundary="-150.00,-170.00,150.00,150.00" origBoundary="-150.00,-170.00,150.00,150.00" projParameter="!"/>
+
+    <edge id=":C_0" function="internal">
+        <lane id=":C_0_0" index="0" disallow="pedestrian" speed="6.25" length="7.08" shape="-8.00,13.60 -8.35,9.75 -9.40,7.00 -9.60,6.81"/>
+    </edge>
+    <edge id=":C_1" function="internal">
+        <lane id=":C_1_0" index="0" disallow="pedestrian" speed="13.89" length="27.45" shape="-8.00,13.60 -7.50,5.50 -6.40,0.00 -5.30,-5.50 -4.80,-13.60"/>
+        <lane id=":C_1_1" index="1" disallow="pedestrian" speed="13.89" length="27.45" shape="-4.80,13.60 -4.30,5.50 -3.20,0.00 -2.10,-5.50 -1.60,-13.60"/>
+    </edge>
+    <edge id=":C_3" function="internal">
+        <lane id=":C_3_0" index="0" disallow="pedestrian" speed="8.84" length="6.91" shape="-1.60,13.60 -0.65,6.95 -0.55,6.78"/>
+    </edge>
+    <edge id=":C_16" function="internal">
+        <lane id=":C_16_0" index="0" disallow="pedestrian" speed="6.25" length="4.64" shape="-9.60,6.81 -11.15,5.35 -13.60,4.80"/>
+    </edge>
+    <edge id=":C_17" function="internal">
+        <lane id=":C_17_0" index="0" disallow="pedestrian" speed="8.84" length="17.60" shape="-0.55,6.78 2.20,2.20 6.95,-0.65 13.60,-1.60"/>
+    </edge>
+    <edge id=":C_4" function="internal">
+        <lane id=":C_4_0" index="0" disallow="pedestrian" speed="6.25" length="7.08" shape="13.60,8.00 9.75,8.35 7.00,9.40 6.81,9.60"/>
+    </edge>
+    <edge id=":C_5" function="internal">
+        <lane id=":C_5_0" index="0" disallow="pedestrian" speed="13.89" length="27.45" shape="13.60,8.00 5.50,7.50 0.00,6.40 -5.50,5.30 -13.60,4.80"/>
+        <lane id=":C_5_1" index="1" disallow="pedestrian" speed="13.89" length="27.45" shape="13.60,4.80 5.50,4.30 0.00,3.20 -5.50,2.10 -13.60,1.60"/>
+    </edge>
+    <edge id=":C_7" function="internal">
+        <lane id=":C_7_0" index="0" disallow="pedestrian" speed="8.84" length="6.91" shape="13.60,1.60 6.95,0.65 6.78,0.55"/>
+    </edge>
+    <edge id=":C_18" function="internal">
+        <lane id=":C_18_0" index="0" disallow="pedestrian" speed="6.25" length="4.64" shape="6.81,9.60 5.35,11.15 4.80,13.60"/>
+    </edge>
+    <edge id=":C_19" function="internal">
+        <lane id=":C_19_0" index="0" disallow="pedestrian" speed="8.84" length="17.60" shape="6.78,0.55 2.20,-2.20 -0.65,-6.95 -1.60,-13.60"/>
+    </edge>
+    <edge id=":C_8" function="internal">
+        <lane id=":C_8_0" index="0" disallow="pedestrian" speed="6.25" length="7.08" shape="8.00,-13.60 8.35,-9.75 9.40,-7.00 9.60,-6.81"/>
+    </edge>
+    <edge id=":C_9" function="internal">
+        <lane id=":C_9_0" index="0" disallow="pedestrian" speed="13.89" length="27.45" shape="8.00,-13.60 7.50,-5.50 6.40,-0.00 5.30,5.50 4.80,13.60"/>
+        <lane id=":C_9_1" index="1" disallow="pedestrian" speed="13.89" length="27.45" shape="4.80,-13.60 4.30,-5.50 3.20,-0.00 2.10,5.50 1.60,13.60"/>
+    </edge>
+    <edge id=":C_11" function="internal">
+        <lane id=":C_11_0" index="0" disallow="pedestrian" speed="8.84" length="6.91" shape="1.60,-13.60 0.65,-6.95 0.55,-6.78"/>
+    </edge>
+    <edge id=":C_20" function="internal">
+        <lane id=":C_20_0" index="0" disallow="pedestrian" speed="6.25" length="4.64" shape="9.60,-6.81 11.15,-5.35 13.60,-4.80"/>
+    </edge>
+    <edge id=":C_21" function="internal">
+        <lane id=":C_21_0" index="0" disallow="pedestrian" speed="8.84" length="17.60" shape="0.55,-6.78 -2.20,-2.20 -6.95,0.65 -13.60,1.60"/>
+    </edge>
+    <edge id=":C_12" function="internal">
+        <lane id=":C_12_0" index="0" disallow="pedestrian" speed="6.25" length="7.08" shape="-13.60,-8.00 -9.75,-8.35 -7.00,-9.40 -6.81,-9.60"/>
+    </edge>
+    <edge id=":C_13" function="internal">
+        <lane id=":C_13_0" index="0" disallow="pedestrian" speed="13.89" length="27.45" shape="-13.60,-8.00 -5.50,-7.50 -0.00,-6.40 5.50,-5.30 13.60,-4.80"/>
+        <lane id=":C_13_1" index="1" disallow="pedestrian" speed="13.89" length="27.45" shape="-13.60,-4.80 -5.50,-4.30 -0.00,-3.20 5.50,-2.10 13.60,-1.60"/>
+    </edge>
+    <edge id=":C_15" function="internal">
+        <lane id=":C_15_0" index="0" disallow="pedestrian" speed="8.84" length="6.91" shape="-13.60,-1.60 -6.95,-0.65 -6.78,-0.55"/>
+    </edge>
+    <edge id=":C_22" function="internal">
+        <lane id=":C_22_0" index="0" disallow="pedestrian" speed="6.25" length="4.64" shape="-6.81,-9.60 -5.35,-11.15 -4.80,-13.60"/>
+    </edge>
+    <edge id=":C_23" function="internal">
+        <lane id=":C_23_0" index="0" disallow="pedestrian" speed="8.84" length="17.60" shape="-6.78,-0.55 -2.20,2.20 0.65,6.95 1.60,13.60"/>
+    </edge>
+    <edge id=":C_c0" function="crossing" crossingEdges="C2N N2C">
+        <lane id=":C_c0_0" index="0" allow="pedestrian" speed="2.78" length="16.00" width="4.00" shape="6.40,11.60 -9.60,11.60" outlineShape="6.50,13.60 -9.70,13.60 -9.71,11.40 -10.04,9.60 -9.60,9.60 6.40,9.60 8.72,10.40 8.20,10.60 7.20,11.38 6.60,12.38"/>
+    </edge>
+    <edge id=":C_c1" function="crossing" crossingEdges="C2E E2C">
+        <lane id=":C_c1_0" index="0" allow="pedestrian" speed="2.78" length="16.00" width="4.00" shape="11.60,-6.40 11.60,9.60" outlineShape="13.60,-6.50 13.60,9.70 11.40,9.71 9.60,10.04 9.60,9.60 9.60,-6.40 10.40,-8.72 10.60,-8.20 11.38,-7.20 12.38,-6.60"/>
+    </edge>
+    <edge id=":C_c2" function="crossing" crossingEdges="C2X X2C">
+        <lane id=":C_c2_0" index="0" allow="pedestrian" speed="2.78" length="16.00" width="4.00" shape="-6.40,-11.60 9.60,-11.60" outlineShape="-6.50,-13.60 9.70,-13.60 9.71,-11.40 10.04,-9.60 9.60,-9.60 -6.40,-9.60 -8.72,-10.40 -8.20,-10.60 -7.20,-11.38 -6.60,-12.38"/>
+    </edge>
+    <edge id=":C_c3" function="crossing" crossingEdges="C2W W2C">
+        <lane id=":C_c3_0" index="0" allow="pedestrian" speed="2.78" length="16.00" width="4.00" shape="-11.60,6.40 -11.60,-9.60" outlineShape="-13.60,6.50 -13.60,-9.70 -11.40,-9.71 -9.60,-10.04 -9.60,-9.60 -9.60,6.40 -10.40,8.72 -10.60,8.20 -11.38,7.20 -12.38,6.60"/>
+    </edge>
+    <edge id=":C_w0" function="walkingarea">
+        <lane id=":C_w0_0" index="0" allow="pedestrian" speed="2.78" length="5.00" width="4.00" shape="-13.60,6.40 -13.60,8.40 -11.60,13.60 -9.60,13.60 -9.71,11.40 -10.04,9.60 -10.60,8.20 -11.38,7.20 -12.38,6.60"/>
+    </edge>
+    <edge id=":C_w1" function="walkingarea">
+        <lane id=":C_w1_0" index="0" allow="pedestrian" speed="2.78" length="5.00" width="4.00" shape="6.40,13.60 8.40,13.60 13.60,11.60 13.60,9.60 11.40,9.71 9.60,10.04 8.20,10.60 7.20,11.38 6.60,12.38"/>
+    </edge>
+    <edge id=":C_w2" function="walkingarea">
+        <lane id=":C_w2_0" index="0" allow="pedestrian" speed="2.78" length="5.00" width="4.00" shape="13.60,-6.40 13.60,-8.40 11.60,-13.60 9.60,-13.60 9.71,-11.40 10.04,-9.60 10.60,-8.20 11.38,-7.20 12.38,-6.60"/>
+    </edge>
+    <edge id=":C_w3" function="walkingarea">
+        <lane id=":C_w3_0" index="0" allow="pedestrian" speed="2.78" length="5.00" width="4.00" shape="-6.40,-13.60 -8.40,-13.60 -13.60,-11.60 -13.60,-9.60 -11.40,-9.71 -9.60,-10.04 -8.20,-10.60 -7.20,-11.38 -6.60,-12.38"/>
+    </edge>
+    <edge id=":E_w0" function="walkingarea">
+        <lane id=":E_w0_0" index="0" allow="pedestrian" speed="2.78" length="18.00" width="2.00" shape="150.00,9.60 150.00,11.60 150.00,-8.40 150.00,-6.40"/>
+    </edge>
+    <edge id=":N_w0" function="walkingarea">
+        <lane id=":N_w0_0" index="0" allow="pedestrian" speed="2.78" length="18.00" width="2.00" shape="-9.60,150.00 -11.60,150.00 8.40,150.00 6.40,150.00"/>
+    </edge>
+    <edge id=":S_w0" function="walkingarea">
+        <lane id=":S_w0_0" index="0" allow="pedestrian" speed="2.78" length="14.80" width="2.00" shape="6.40,-170.00 8.40,-170.00 -8.40,-170.00 -6.40,-170.00"/>
+    </edge>
+    <edge id=":W_w0" function="walkingarea">
+        <lane id=":W_w0_0" index="0" allow="pedestrian" speed="2.78" length="18.00" width="2.00" shape="-150.00,-9.60 -150.00,-11.60 -150.00,8.40 -150.00,6.40"/>
+    </edge>
+    <edge id=":X_0" function="internal">
+        <lane id=":X_0_0" index="0" disallow="pedestrian" speed="13.89" length="8.00" shape="-4.80,-56.00 -4.80,-64.00"/>
+        <lane id=":X_0_1" index="1" disallow="pedestrian" speed="13.89" length="8.00" shape="-1.60,-56.00 -1.60,-64.00"/>
+    </edge>
+    <edge id=":X_2" function="internal">
+        <lane id=":X_2_0" index="0" disallow="pedestrian" speed="13.89" length="8.54" shape="4.80,-64.00 5.30,-61.54 6.40,-60.00 7.50,-58.46 8.00,-56.00"/>
+        <lane id=":X_2_1" index="1" disallow="pedestrian" speed="13.89" length="8.54" shape="1.60,-64.00 2.10,-61.54 3.20,-60.00 4.30,-58.46 4.80,-56.00"/>
+        <lane id=":X_2_2" index="2" disallow="pedestrian" speed="13.89" length="8.54" shape="1.60,-64.00 1.60,-56.00"/>
+    </edge>
+    <edge id=":X_w0" function="walkingarea">
+        <lane id=":X_w0_0" index="0" allow="pedestrian" speed="2.78" length="8.00" width="2.00" shape="-6.40,-64.00 -8.40,-64.00 -8.40,-56.00 -6.40,-56.00"/>
+    </edge>
+    <edge id=":X_w1" function="walkingarea">
+        <lane id=":X_w1_0" index="0" allow="pedestrian" speed="2.78" length="8.62" width="2.00" shape="9.60,-56.00 11.60,-56.00 8.40,-64.00 6.40,-64.00 6.64,-62.21 7.23,-60.97 8.00,-60.00 8.77,-59.03 9.36,-57.79"/>
+    </edge>
+
+    <edge id="C2E" from="C" to="E" priority="1">
+        <lane id="C2E_0" index="0" allow="pedestrian" speed="13.89" length="136.40" width="2.00" shape="13.60,-7.40 150.00,-7.40"/>
+        <lane id="C2E_1" index="1" disallow="pedestrian" speed="13.89" length="136.40" shape="13.60,-4.80 150.00,-4.80"/>
+        <lane id="C2E_2" index="2" disallow="pedestrian" speed="13.89" length="136.40" shape="13.60,-1.60 150.00,-1.60"/>
+    </edge>
+    <edge id="C2N" from="C" to="N" priority="2">
+        <lane id="C2N_0" index="0" allow="pedestrian" speed="13.89" length="136.40" width="2.00" shape="7.40,13.60 7.40,150.00"/>
+        <lane id="C2N_1" index="1" disallow="pedestrian" speed="13.89" length="136.40" shape="4.80,13.60 4.80,150.00"/>
+        <lane id="C2N_2" index="2" disallow="pedestrian" speed="13.89" length="136.40" shape="1.60,13.60 1.60,150.00"/>
+    </edge>
+    <edge id="C2W" from="C" to="W" priority="1">
+        <lane id="C2W_0" index="0" allow="pedestrian" speed="13.89" length="136.40" width="2.00" shape="-13.60,7.40 -150.00,7.40"/>
+        <lane id="C2W_1" index="1" disallow="pedestrian" speed="13.89" length="136.40" shape="-13.60,4.80 -150.00,4.80"/>
+        <lane id="C2W_2" index="2" disallow="pedestrian" speed="13.89" length="136.40" shape="-13.60,1.60 -150.00,1.60"/>
+    </edge>
+    <edge id="C2X" from="C" to="X" priority="2">
+        <lane id="C2X_0" index="0" allow="pedestrian" speed="13.89" length="42.40" width="2.00" shape="-7.40,-13.60 -7.40,-56.00"/>
+        <lane id="C2X_1" index="1" disallow="pedestrian" speed="13.89" length="42.40" shape="-4.80,-13.60 -4.80,-56.00"/>
+        <lane id="C2X_2" index="2" disallow="pedestrian" speed="13.89" length="42.40" shape="-1.60,-13.60 -1.60,-56.00"/>
+    </edge>
+    <edge id="E2C" from="E" to="C" priority="1">
+        <lane id="E2C_0" index="0" allow="pedestrian" speed="13.89" length="136.40" width="2.00" shape="150.00,10.60 13.60,10.60"/>
+        <lane id="E2C_1" index="1" disallow="pedestrian" speed="13.89" length="136.40" shape="150.00,8.00 13.60,8.00"/>
+        <lane id="E2C_2" index="2" disallow="pedestrian" speed="13.89" length="136.40" shape="150.00,4.80 13.60,4.80"/>
+        <lane id="E2C_3" index="3" disallow="pedestrian" speed="13.89" length="136.40" shape="150.00,1.60 13.60,1.60"/>
+    </edge>
+    <edge id="N2C" from="N" to="C" priority="2">
+        <lane id="N2C_0" index="0" allow="pedestrian" speed="13.89" length="136.40" width="2.00" shape="-10.60,150.00 -10.60,13.60"/>
+        <lane id="N2C_1" index="1" disallow="pedestrian" speed="13.89" length="136.40" shape="-8.00,150.00 -8.00,13.60"/>
+        <lane id="N2C_2" index="2" disallow="pedestrian" speed="13.89" length="136.40" shape="-4.80,150.00 -4.80,13.60"/>
+        <lane id="N2C_3" index="3" disallow="pedestrian" speed="13.89" length="136.40" shape="-1.60,150.00 -1.60,13.60"/>
+    </edge>
+    <edge id="S2X" from="S" to="X" priority="2">
+        <lane id="S2X_0" index="0" allow="pedestrian" speed="13.89" length="106.00" width="2.00" shape="7.40,-170.00 7.40,-64.00"/>
+        <lane id="S2X_1" index="1" disallow="pedestrian" speed="13.89" length="106.00" shape="4.80,-170.00 4.80,-64.00"/>
+        <lane id="S2X_2" index="2" disallow="pedestrian" speed="13.89" length="106.00" shape="1.60,-170.00 1.60,-64.00"/>
+    </edge>
+    <edge id="W2C" from="W" to="C" priority="1">
+        <lane id="W2C_0" index="0" allow="pedestrian" speed="13.89" length="136.40" width="2.00" shape="-150.00,-10.60 -13.60,-10.60"/>
+        <lane id="W2C_1" index="1" disallow="pedestrian" speed="13.89" length="136.40" shape="-150.00,-8.00 -13.60,-8.00"/>
+        <lane id="W2C_2" index="2" disallow="pedestrian" speed="13.89" length="136.40" shape="-150.00,-4.80 -13.60,-4.80"/>
+        <lane id="W2C_3" index="3" disallow="pedestrian" speed="13.89" length="136.40" shape="-150.00,-1.60 -13.60,-1.60"/>
+    </edge>
+    <edge id="X2C" from="X" to="C" priority="2">
+        <lane id="X2C_0" index="0" allow="pedestrian" speed="13.89" length="42.40" width="2.00" shape="10.60,-56.00 10.60,-13.60"/>
+        <lane id="X2C_1" index="1" disallow="pedestrian" speed="13.89" length="42.40" shape="8.00,-56.00 8.00,-13.60"/>
+        <lane id="X2C_2" index="2" disallow="pedestrian" speed="13.89" length="42.40" shape="4.80,-56.00 4.80,-13.60"/>
+        <lane id="X2C_3" index="3" disallow="pedestrian" speed="13.89" length="42.40" shape="1.60,-56.00 1.60,-13.60"/>
+    </edge>
+    <edge id="X2S" from="X" to="S" priority="2">
+        <lane id="X2S_0" index="0" allow="pedestrian" speed="13.89" length="106.00" width="2.00" shape="-7.40,-64.00 -7.40,-170.00"/>
+        <lane id="X2S_1" index="1" disallow="pedestrian" speed="13.89" length="106.00" shape="-4.80,-64.00 -4.80,-170.00"/>
+        <lane id="X2S_2" index="2" disallow="pedestrian" speed="13.89" length="106.00" shape="-1.60,-64.00 -1.60,-170.00"/>
+    </edge>
+
+    <tlLogic id="C" type="static" programID="0" offset="0">
+        <phase duration="28" state="gGGgrrrrgGGgrrrrrGrG"/>
+        <phase duration="5"  state="gGGgrrrrgGGgrrrrrrrr"/>
+        <phase duration="3"  state="yyygrrrryyygrrrrrrrr"/>
+        <phase duration="6"  state="rrrGrrrrrrrGrrrrrrrr"/>
+        <phase duration="3"  state="rrryrrrrrrryrrrrrrrr"/>
+        <phase duration="28" state="rrrrgGGgrrrrgGGgGrGr"/>
+        <phase duration="5"  state="rrrrgGGgrrrrgGGgrrrr"/>
+        <phase duration="3"  state="rrrryyygrrrryyygrrrr"/>
+        <phase duration="6"  state="rrrrrrrGrrrrrrrGrrrr"/>
+        <phase duration="3"  state="rrrrrrryrrrrrrryrrrr"/>
+    </tlLogic>
+
+    <junction id="C" type="traffic_light" x="0.00" y="0.00" incLanes="N2C_0 N2C_1 N2C_2 N2C_3 E2C_0 E2C_1 E2C_2 E2C_3 X2C_0 X2C_1 X2C_2 X2C_3 W2C_0 W2C_1 W2C_2 W2C_3 :C_w1_0 :C_w2_0 :C_w3_0 :C_w0_0" intLanes=":C_16_0 :C_1_0 :C_1_1 :C_17_0 :C_18_0 :C_5_0 :C_5_1 :C_19_0 :C_20_0 :C_9_0 :C_9_1 :C_21_0 :C_22_0 :C_13_0 :C_13_1 :C_23_0 :C_c0_0 :C_c1_0 :C_c2_0 :C_c3_0" shape="-11.60,13.60 8.40,13.60 8.98,12.49 9.70,12.10 10.71,11.82 12.01,11.66 13.60,11.60 13.60,-8.40 12.49,-8.98 12.10,-9.70 11.82,-10.71 11.66,-12.01 11.60,-13.60 -8.40,-13.60 -8.98,-12.49 -9.70,-12.10 -10.71,-11.82 -12.01,-11.66 -13.60,-11.60 -13.60,8.40 -12.49,8.98 -12.10,9.70 -11.82,10.71 -11.66,12.01">
+        <request index="0"  response="10010000000000000000" foes="10010000000001100000" cont="1"/>
+        <request index="1"  response="01011001000000000000" foes="01011111100011100000" cont="0"/>
+        <request index="2"  response="01011000000010000000" foes="01011111100011100000" cont="0"/>
+        <request index="3"  response="00111000011010000000" foes="00111110011011100000" cont="1"/>
+        <request index="4"  response="00110000011000000000" foes="00110000011000000000" cont="1"/>
+        <request index="5"  response="10100000111000001111" foes="10101000111000001111" cont="0"/>
+        <request index="6"  response="10100000111000001111" foes="10101000111000001111" cont="0"/>
+        <request index="7"  response="01100110111000001110" foes="01100110111000001110" cont="1"/>
+        <request index="8"  response="01100000000000000000" foes="01100110000000000000" cont="1"/>
+        <request index="9"  response="01010000000010010000" foes="01011110000011111000" cont="0"/>
+        <request index="10" response="01011000000010000000" foes="01011110000011111000" cont="0"/>
+        <request index="11" response="11001000000010000110" foes="11001110000011100110" cont="1"/>
+        <request index="12" response="11000000000000000110" foes="11000000000000000110" cont="1"/>
+        <request index="13" response="10100000111100001110" foes="10100000111110001110" cont="0"/>
+        <request index="14" response="10100000111100001110" foes="10100000111110001110" cont="0"/>
+        <request index="15" response="10010000111001101110" foes="10010000111001101110" cont="1"/>
+        <request index="16" response="00000000000000000000" foes="00001000011000011111" cont="0"/>
+        <request index="17" response="00000000000000000000" foes="00000110000111111000" cont="0"/>
+        <request index="18" response="00000000000000000000" foes="00000001111110000110" cont="0"/>
+        <request index="19" response="00000000000000000000" foes="00001111100001100001" cont="0"/>
+    </junction>
+    <junction id="E" type="dead_end" x="150.00" y="0.00" incLanes="C2E_0 C2E_1 C2E_2" intLanes="" shape="150.00,0.00 150.00,-8.40 150.00,0.00"/>
+    <junction id="N" type="dead_end" x="0.00" y="150.00" incLanes="C2N_0 C2N_1 C2N_2" intLanes="" shape="0.00,150.00 8.40,150.00 0.00,150.00"/>
+    <junction id="S" type="dead_end" x="0.00" y="-170.00" incLanes="X2S_0 X2S_1 X2S_2" intLanes="" shape="0.00,-170.00 -8.40,-170.00 0.00,-170.00"/>
+    <junction id="W" type="dead_end" x="-150.00" y="0.00" incLanes="C2W_0 C2W_1 C2W_2" intLanes="" shape="-150.00,0.00 -150.00,8.40 -150.00,0.00"/>
+    <junction id="X" type="priority" x="0.00" y="-60.00" incLanes="C2X_0 C2X_1 C2X_2 S2X_0 S2X_1 S2X_2" intLanes=":X_0_0 :X_0_1 :X_2_0 :X_2_1 :X_2_2" shape="-8.40,-56.00 11.60,-56.00 10.77,-59.03 9.23,-60.97 8.64,-62.21 8.40,-64.00 -8.40,-64.00">
+        <request index="0" response="00000" foes="00000" cont="0"/>
+        <request index="1" response="00000" foes="00000" cont="0"/>
+        <request index="2" response="00000" foes="00000" cont="0"/>
+        <request index="3" response="00000" foes="00000" cont="0"/>
+        <request index="4" response="00000" foes="00000" cont="0"/>
+    </junction>
+
+    <junction id=":C_16_0" type="internal" x="-9.60" y="6.81" incLanes=":C_0_0" intLanes=":C_5_0 :C_5_1 :C_11_0 :C_c0_0 :C_c3_0"/>
+    <junction id=":C_17_0" type="internal" x="-0.55" y="6.78" incLanes=":C_3_0 X2C_1 X2C_2" intLanes=":C_5_0 :C_5_1 :C_7_0 :C_8_0 :C_9_0 :C_9_1 :C_13_0 :C_13_1 :C_15_0 :C_c0_0 :C_c1_0"/>
+    <junction id=":C_18_0" type="internal" x="6.81" y="9.60" incLanes=":C_4_0" intLanes=":C_9_0 :C_9_1 :C_15_0 :C_c0_0 :C_c1_0"/>
+    <junction id=":C_19_0" type="internal" x="6.78" y="0.55" incLanes=":C_7_0 W2C_1 W2C_2" intLanes=":C_1_0 :C_1_1 :C_3_0 :C_9_0 :C_9_1 :C_11_0 :C_12_0 :C_13_0 :C_13_1 :C_c1_0 :C_c2_0"/>
+    <junction id=":C_20_0" type="internal" x="9.60" y="-6.81" incLanes=":C_8_0" intLanes=":C_3_0 :C_13_0 :C_13_1 :C_c1_0 :C_c2_0"/>
+    <junction id=":C_21_0" type="internal" x="0.55" y="-6.78" incLanes=":C_11_0 N2C_1 N2C_2" intLanes=":C_0_0 :C_1_0 :C_1_1 :C_5_0 :C_5_1 :C_7_0 :C_13_0 :C_13_1 :C_15_0 :C_c2_0 :C_c3_0"/>
+    <junction id=":C_22_0" type="internal" x="-6.81" y="-9.60" incLanes=":C_12_0" intLanes=":C_1_0 :C_1_1 :C_7_0 :C_c2_0 :C_c3_0"/>
+    <junction id=":C_23_0" type="internal" x="-6.78" y="-0.55" incLanes=":C_15_0 E2C_1 E2C_2" intLanes=":C_1_0 :C_1_1 :C_3_0 :C_4_0 :C_5_0 :C_5_1 :C_9_0 :C_9_1 :C_11_0 :C_c0_0 :C_c3_0"/>
+
+    <connection from="C2X" to="X2S" fromLane="1" toLane="1" via=":X_0_0" dir="s" state="M"/>
+    <connection from="C2X" to="X2S" fromLane="2" toLane="2" via=":X_0_1" dir="s" state="M"/>
+    <connection from="E2C" to="C2N" fromLane="1" toLane="1" via=":C_4_0" tl="C" linkIndex="4" dir="r" state="o"/>
+    <connection from="E2C" to="C2W" fromLane="1" toLane="1" via=":C_5_0" tl="C" linkIndex="5" dir="s" state="o"/>
+    <connection from="E2C" to="C2W" fromLane="2" toLane="2" via=":C_5_1" tl="C" linkIndex="6" dir="s" state="o"/>
+    <connection from="E2C" to="C2X" fromLane="3" toLane="2" via=":C_7_0" tl="C" linkIndex="7" dir="l" state="o"/>
+    <connection from="N2C" to="C2W" fromLane="1" toLane="1" via=":C_0_0" tl="C" linkIndex="0" dir="r" state="o"/>
+    <connection from="N2C" to="C2X" fromLane="1" toLane="1" via=":C_1_0" tl="C" linkIndex="1" dir="s" state="o"/>
+    <connection from="N2C" to="C2X" fromLane="2" toLane="2" via=":C_1_1" tl="C" linkIndex="2" dir="s" state="o"/>
+    <connection from="N2C" to="C2E" fromLane="3" toLane="2" via=":C_3_0" tl="C" linkIndex="3" dir="l" state="o"/>
+    <connection from="S2X" to="X2C" fromLane="1" toLane="1" via=":X_2_0" dir="s" state="M"/>
+    <connection from="S2X" to="X2C" fromLane="2" toLane="2" via=":X_2_1" dir="s" state="M"/>
+    <connection from="S2X" to="X2C" fromLane="2" toLane="3" via=":X_2_2" dir="s" state="M"/>
+    <connection from="W2C" to="C2X" fromLane="1" toLane="1" via=":C_12_0" tl="C" linkIndex="12" dir="r" state="o"/>
+    <connection from="W2C" to="C2E" fromLane="1" toLane="1" via=":C_13_0" tl="C" linkIndex="13" dir="s" state="o"/>
+    <connection from="W2C" to="C2E" fromLane="2" toLane="2" via=":C_13_1" tl="C" linkIndex="14" dir="s" state="o"/>
+    <connection from="W2C" to="C2N" fromLane="3" toLane="2" via=":C_15_0" tl="C" linkIndex="15" dir="l" state="o"/>
+    <connection from="X2C" to="C2E" fromLane="1" toLane="1" via=":C_8_0" tl="C" linkIndex="8" dir="r" state="o"/>
+    <connection from="X2C" to="C2N" fromLane="1" toLane="1" via=":C_9_0" tl="C" linkIndex="9" dir="s" state="o"/>
+    <connection from="X2C" to="C2N" fromLane="2" toLane="2" via=":C_9_1" tl="C" linkIndex="10" dir="s" state="o"/>
+    <connection from="X2C" to="C2W" fromLane="3" toLane="2" via=":C_11_0" tl="C" linkIndex="11" dir="l" state="o"/>
+
+    <connection from=":C_0" to="C2W" fromLane="0" toLane="1" via=":C_16_0" dir="r" state="m"/>
+    <connection from=":C_16" to="C2W" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":C_1" to="C2X" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":C_1" to="C2X" fromLane="1" toLane="2" dir="s" state="M"/>
+    <connection from=":C_3" to="C2E" fromLane="0" toLane="2" via=":C_17_0" dir="l" state="m"/>
+    <connection from=":C_17" to="C2E" fromLane="0" toLane="2" dir="l" state="m"/>
+    <connection from=":C_4" to="C2N" fromLane="0" toLane="1" via=":C_18_0" dir="r" state="m"/>
+    <connection from=":C_18" to="C2N" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":C_5" to="C2W" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":C_5" to="C2W" fromLane="1" toLane="2" dir="s" state="M"/>
+    <connection from=":C_7" to="C2X" fromLane="0" toLane="2" via=":C_19_0" dir="l" state="m"/>
+    <connection from=":C_19" to="C2X" fromLane="0" toLane="2" dir="l" state="m"/>
+    <connection from=":C_8" to="C2E" fromLane="0" toLane="1" via=":C_20_0" dir="r" state="m"/>
+    <connection from=":C_20" to="C2E" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":C_9" to="C2N" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":C_9" to="C2N" fromLane="1" toLane="2" dir="s" state="M"/>
+    <connection from=":C_11" to="C2W" fromLane="0" toLane="2" via=":C_21_0" dir="l" state="m"/>
+    <connection from=":C_21" to="C2W" fromLane="0" toLane="2" dir="l" state="m"/>
+    <connection from=":C_12" to="C2X" fromLane="0" toLane="1" via=":C_22_0" dir="r" state="m"/>
+    <connection from=":C_22" to="C2X" fromLane="0" toLane="1" dir="r" state="m"/>
+    <connection from=":C_13" to="C2E" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":C_13" to="C2E" fromLane="1" toLane="2" dir="s" state="M"/>
+    <connection from=":C_15" to="C2N" fromLane="0" toLane="2" via=":C_23_0" dir="l" state="m"/>
+    <connection from=":C_23" to="C2N" fromLane="0" toLane="2" dir="l" state="m"/>
+    <connection from=":X_0" to="X2S" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":X_0" to="X2S" fromLane="1" toLane="2" dir="s" state="M"/>
+    <connection from=":X_2" to="X2C" fromLane="0" toLane="1" dir="s" state="M"/>
+    <connection from=":X_2" to="X2C" fromLane="1" toLane="2" dir="s" state="M"/>
+    <connection from=":X_2" to="X2C" fromLane="2" toLane="3" dir="s" state="M"/>
+
+    <connection from=":C_c0" to=":C_w0" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":C_c1" to=":C_w1" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":C_c2" to=":C_w2" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":C_c3" to=":C_w3" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":C_w0" to=":C_c3" fromLane="0" toLane="0" tl="C" linkIndex="19" dir="s" state="M"/>
+    <connection from=":C_w0" to="C2W" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="N2C" to=":C_w0" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":C_w1" to=":C_c0" fromLane="0" toLane="0" tl="C" linkIndex="16" dir="s" state="M"/>
+    <connection from=":C_w1" to="C2N" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="E2C" to=":C_w1" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":C_w2" to=":C_c1" fromLane="0" toLane="0" tl="C" linkIndex="17" dir="s" state="M"/>
+    <connection from=":C_w2" to="C2E" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="X2C" to=":C_w2" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":C_w3" to=":C_c2" fromLane="0" toLane="0" tl="C" linkIndex="18" dir="s" state="M"/>
+    <connection from=":C_w3" to="C2X" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="W2C" to=":C_w3" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":E_w0" to="E2C" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="C2E" to=":E_w0" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":N_w0" to="N2C" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="C2N" to=":N_w0" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":S_w0" to="S2X" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="X2S" to=":S_w0" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":W_w0" to="W2C" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="C2W" to=":W_w0" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":X_w0" to="X2S" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="C2X" to=":X_w0" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":X_w1" to="X2C" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="S2X" to=":X_w1" fromLane="0" toLane="0" dir="s" state="M"/>
+</net>
