@@ -62,7 +62,8 @@ class Range:
 
 
 def load_toml(path: Path) -> dict[str, Any]:
-    """Read a TOML file; a missing file or a syntax error is an :class:`InputError` naming it."""
+    """Read a TOML file; a missing file, a byte that is not UTF-8 or a syntax error is an
+    :class:`InputError` naming it."""
     path = Path(path)
     try:
         with open(path, "rb") as fh:
@@ -73,6 +74,8 @@ def load_toml(path: Path) -> dict[str, Any]:
         raise InputError(f"{path}: is a directory, not a TOML file") from None
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"{path}: invalid TOML: {exc}") from None
+    except UnicodeDecodeError as exc:  # TOML is UTF-8
+        raise InputError(f"{path}: not UTF-8 text: byte {exc.object[exc.start]:#04x} at offset {exc.start}") from None
     except OSError as exc:
         raise InputError(f"{path}: cannot read: {exc.strerror}") from None
 

@@ -250,6 +250,10 @@ def _versions() -> dict:
     return out
 
 
+_JUDGED = ("collided", "completed", "sumo_collision", "time_to_complete_s", "min_distance_m")
+"""The judge's columns the summary reads; a failed trial's row has none of them."""
+
+
 def _trials_frame(rows: list[dict], names: list[str], methods: tuple[str, ...]):
     import pandas as pd
 
@@ -257,6 +261,9 @@ def _trials_frame(rows: list[dict], names: list[str], methods: tuple[str, ...]):
     if "error" not in trials:
         trials["error"] = ""
     trials["error"] = trials["error"].fillna("")
+    for c in _JUDGED:  # every trial failed: the summary still has its columns (empty)
+        if c not in trials:
+            trials[c] = None
     # integer columns stay integers where failed rows leave them empty
     typical = next((r for r in rows if not r.get("error")), {})
     for c, v in typical.items():
