@@ -107,6 +107,13 @@ def parser() -> argparse.ArgumentParser:
     )
     g = p.add_argument_group("how to run it")
     g.add_argument("--workers", type=int, help="worker processes, one libsumo each (default: one per CPU)")
+    g.add_argument(
+        "--trial-timeout-s",
+        type=float,
+        metavar="S",
+        help=f"wall-clock limit of one trial: a hung one is killed, recorded as failed, the sweep goes on "
+        f"(default: {d.trial_timeout_s:g} s; worker processes only)",
+    )
     g.add_argument("--out", metavar="DIR", help=f"output folder (default: {d.out})")
     g.add_argument("--quiet", action="store_true", help="no progress bar and no summary on stdout")
     g.add_argument(
@@ -169,7 +176,7 @@ def options_from_args(args: argparse.Namespace) -> SweepOptions:
         overrides["latency_ms"] = tuple(args.latency_ms)
     if args.methods is not None:
         overrides["methods"] = tuple(args.methods)
-    for key in ("trials", "seed", "workers", "out"):
+    for key in ("trials", "seed", "workers", "out", "trial_timeout_s"):
         if getattr(args, key) is not None:
             overrides[key] = getattr(args, key)
     if args.no_obstacle:
@@ -191,6 +198,7 @@ def options_from_args(args: argparse.Namespace) -> SweepOptions:
             "scenarios": "--scenario",
             "risk_threshold": "--lambda",
             "horizon_s": "--horizon-s",
+            "trial_timeout_s": "--trial-timeout-s",
         }.get(exc.key, f"--{exc.key}")
         raise InputError(f"{flag}: {exc.problem}") from None
     # a scheduler implies Dask; run_sweep refuses it together with an explicit --executor processes

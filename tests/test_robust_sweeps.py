@@ -312,3 +312,28 @@ def test_an_edited_input_file_counts_as_another_configuration(own, capsys):
     capsys.readouterr()
     assert main(args) == 2
     assert "scenario.my_merge.routes changed (file contents)" in capsys.readouterr().err
+
+
+def test_a_hung_trial_is_killed_at_its_time_limit_and_the_sweep_goes_on(tmp_path, capsys, monkeypatch):
+    # the fault hook makes one trial's worker hang (as a SUMO stuck in a step would)
+    monkeypatch.setenv("LAVQA_SUMO_FAULT", "hang:right_turn:baseline:1")
+    out = tmp_path / "hang"
+    capsys.readouterr()
+    argv = [*SMALL, "--trials", "3", "--workers", "2", "--out", str(out), "--trial-timeout-s", "8"]
+    assert main(argv) == 1
+    err = capsys.readouterr().err
+    assert "1 of 6 trials failed; first: timed out after 8 s (worker killed)" in err
+    b = pd.read_csv(out / "trials.csv", dtype=str, keep_default_na=False)
+    bad = (b.method == "baseline") & (b.trial == "1")
+    assert b.loc[bad, "error"].tolist() == ["timed out after 8 s (worker killed)"]
+    assert (b.loc[~bad, "error"] == "").all() and len(b) == 6  # the others ran, on a fresh worker too
+    # the limit is how the sweep runs, not what it computes: a rerun without the fault resumes in place
+    monkeypatch.delenv("LAVQA_SUMO_FAULT")
+    assert main([*SMALL, "--trials", "3", "--workers", "2", "--out", str(out)]) == 1  # the failure is kept
+    assert "another configuration" not in capsys.readouterr().err
+
+
+def test_the_trial_time_limit_is_checked(tmp_path, capsys):
+    assert main([*SMALL, "--trials", "1", "--out", str(tmp_path / "o"), "--trial-timeout-s", "0"]) == 2
+    assert "--trial-timeout-s: must be in (0, 86400] s, got 0" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()

@@ -22,6 +22,7 @@ from __future__ import annotations
 import multiprocessing
 import os
 import signal
+import time
 from multiprocessing.connection import wait
 
 from lavqa_sumo.core.config import InputError
@@ -97,6 +98,7 @@ class _Worker:
             self.process.start()
         child.close()
         self.index = None  # the item it is running
+        self.started = 0.0  # when it was handed that item (time.monotonic)
 
     def stop(self, kill: bool = False) -> None:
         if self.process.is_alive():
@@ -114,8 +116,9 @@ class _Worker:
         self.conn.close()
 
 
-def run_isolated(items, work, on_done, workers: int = 1) -> None:
-    """Run ``work(item)`` for every item in ``workers`` isolated processes (module docstring).
+def run_isolated(items, work, on_done, workers: int = 1, timeout_s: float | None = None) -> None:
+    """Run ``work(item)`` for every item in ``workers`` isolated processes (module docstring); an item
+    still running after ``timeout_s`` is killed with its worker and reported as timed out.
 
     ``work`` must be importable by name (it is sent to spawned processes). Items are handed out in
     order. On KeyboardInterrupt the workers are killed and the interrupt propagates; items finished
@@ -134,6 +137,7 @@ def run_isolated(items, work, on_done, workers: int = 1) -> None:
             nonlocal next_item, running
             if next_item < len(items):
                 w.index = next_item
+                w.started = time.monotonic()
                 w.conn.send((next_item, items[next_item]))
                 next_item += 1
                 running += 1
@@ -150,10 +154,18 @@ def run_isolated(items, work, on_done, workers: int = 1) -> None:
         for w in pool:
             assign(w)
         while running:
-            ready = wait(
-                [w.conn for w in pool if w.index is not None]
-                + [w.process.sentinel for w in pool if w.index is not None]
-            )
+            busy = [w for w in pool if w.index is not None]
+            left = None
+            if timeout_s is not None:
+                left = max(0.0, min(w.started for w in busy) + timeout_s - time.monotonic())
+            ready = wait([w.conn for w in busy] + [w.process.sentinel for w in busy], timeout=left)
+            if timeout_s is not None:
+                now = time.monotonic()
+                for w in [w for w in busy if now - w.started >= timeout_s and w.conn not in ready]:
+                    index, w.index = w.index, None  # hung: kill it with its item, a fresh worker goes on
+                    running -= 1
+                    replace(w)
+                    on_done(index, None, f"timed out after {timeout_s:g} s (worker killed)")
             for w in list(pool):
                 if w.index is None:
                     continue

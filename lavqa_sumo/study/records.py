@@ -116,7 +116,7 @@ def fingerprint(config_dict: dict, scenarios, version: str) -> dict:
         else:
             flat[prefix] = _jsonable(value)
 
-    walk("sweep", {k: v for k, v in config_dict.items() if k not in ("workers", "out")})
+    walk("sweep", {k: v for k, v in config_dict.items() if k not in ("workers", "out", "trial_timeout_s")})
     for sc in scenarios:
         flat[f"scenario.{sc.name}.file"] = _file_digest(sc.source)
         flat[f"scenario.{sc.name}.network"] = _file_digest(sc.network)

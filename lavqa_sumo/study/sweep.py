@@ -60,6 +60,9 @@ class SweepConfig:
     obstacle_speed: str = "variable"
     """``"variable"``: each obstacle follows its scenario's driver model (``[obstacle] accel_sd_mps2``);
     ``"constant"`` (a variant): every obstacle keeps its start speed, the prediction unchanged."""
+    trial_timeout_s: float = 600.0
+    """Wall-clock limit of one trial run [s]: a trial still running then (a hung SUMO) is killed with its
+    worker and recorded as failed, and the sweep goes on (worker processes; not on Dask)."""
 
     def __post_init__(self):
         check(len(self.scenarios) > 0, "scenarios", "must not be empty")
@@ -75,6 +78,11 @@ class SweepConfig:
         check(0 <= self.seed < 2**63, "seed", f"must be in [0, 2^63), got {self.seed}")
         check(0 <= self.workers <= 512, "workers", f"must be in [0, 512], got {self.workers}")
         check(bool(self.out), "out", "must not be empty")
+        check(
+            0 < self.trial_timeout_s <= 86_400,
+            "trial_timeout_s",
+            f"must be in (0, 86400] s, got {self.trial_timeout_s:g}",
+        )
         check(self.step_s == STEP_S, "step_s", "only 0.01 s (100 Hz, as in the paper) is supported")
         check(
             self.obstacle_speed in ("variable", "constant"),
@@ -445,7 +453,7 @@ def _run(
         else:
             from lavqa_sumo.study.executor import run_isolated
 
-            run_isolated(items, run_task, on_done, workers=workers)
+            run_isolated(items, run_task, on_done, workers=workers, timeout_s=config.trial_timeout_s)
     except KeyboardInterrupt:
         interrupted = "trials"
     finally:

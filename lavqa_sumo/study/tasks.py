@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 import signal
+import time
 from dataclasses import dataclass
 
 from lavqa_sumo.decision.methods import REGISTRY, OperatorSpec
@@ -21,7 +22,8 @@ __all__ = ["Task", "build_tasks", "run_task", "failure_rows", "task_key_of", "FA
 
 FAULT_ENV = "LAVQA_SUMO_FAULT"
 """Fault injection: ``LAVQA_SUMO_FAULT=scenario:method:trial`` makes the worker running that trial die
-of SIGSEGV (to check a sweep's, or a cluster's, crash recovery)."""
+of SIGSEGV (to check a sweep's, or a cluster's, crash recovery); ``hang:scenario:method:trial`` makes it
+hang, as a SUMO stuck in a step would (to check ``--trial-timeout-s``)."""
 
 
 @dataclass(frozen=True)
@@ -80,8 +82,12 @@ def run_task(task: Task) -> list[dict]:
     with ``error`` set (never an exception)."""
     from lavqa_sumo.sim.sumo import process_simulator
 
-    if os.environ.get(FAULT_ENV) == f"{task.scenario.name}:{task.method}:{task.trial}":
+    fault = os.environ.get(FAULT_ENV, "")
+    if fault == f"{task.scenario.name}:{task.method}:{task.trial}":
         os.kill(os.getpid(), signal.SIGSEGV)  # fault injection: this worker dies as a segfaulting SUMO would
+    if fault == f"hang:{task.scenario.name}:{task.method}:{task.trial}":
+        while True:  # fault injection: this worker hangs (only a kill ends it)
+            time.sleep(3600)
     try:
         row = run_trial(process_simulator(), task.scenario, task.trial_config).row
     except Exception as exc:  # the row records it (SUMO's message as text: libsumo's exceptions do not pickle)
