@@ -337,3 +337,22 @@ def test_the_trial_time_limit_is_checked(tmp_path, capsys):
     assert main([*SMALL, "--trials", "1", "--out", str(tmp_path / "o"), "--trial-timeout-s", "0"]) == 2
     assert "--trial-timeout-s: must be in (0, 86400] s, got 0" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
+
+
+def test_a_refused_cluster_leaves_the_output_folder_as_it_was(tmp_path, capsys, monkeypatch):
+    from lavqa_sumo.study import executor
+
+    monkeypatch.setattr(executor, "CONNECT_TIMEOUT", "3s")
+    out = tmp_path / "kept"
+    assert main([*SMALL, "--trials", "1", "--workers", "1", "--out", str(out), "--no-figures"]) == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
+    capsys.readouterr()
+    nobody = "tcp://127.0.0.1:9"  # nothing listens there
+    # a resume and a fresh run alike: nothing already written is lost, nothing new is written
+    for extra in ([], ["--fresh"]):
+        assert main([*SMALL, "--trials", "2", "--out", str(out), "--dask-scheduler", nobody, *extra]) == 2
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and "127.0.0.1:9" in err
+        assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before
+    assert main([*SMALL, "--trials", "1", "--out", str(tmp_path / "new"), "--dask-scheduler", nobody]) == 2
+    assert not (tmp_path / "new").exists()

@@ -27,7 +27,7 @@ from multiprocessing.connection import wait
 
 from lavqa_sumo.core.config import InputError
 
-__all__ = ["run_isolated", "run_dask", "ONE_THREAD_ENV"]
+__all__ = ["run_isolated", "run_dask", "check_dask_scheduler", "ONE_THREAD_ENV"]
 
 ONE_THREAD_ENV = {
     "OMP_NUM_THREADS": "1",
@@ -207,6 +207,37 @@ def run_isolated(items, work, on_done, workers: int = 1, timeout_s: float | None
             w.stop()
 
 
+CONNECT_TIMEOUT = "30s"
+"""How long a sweep tries to reach a Dask scheduler."""
+
+
+def _refuse_threaded_workers(client, scheduler) -> None:
+    """libsumo is not thread-safe: two trials in one process give wrong results (../shared/notes/sumo.md)."""
+    info = client.scheduler_info().get("workers", {})
+    threaded = sorted(addr for addr, w in info.items() if w.get("nthreads", 1) > 1)
+    if threaded:
+        raise InputError(
+            f"--dask-scheduler {scheduler}: worker {threaded[0]} runs "
+            f"{info[threaded[0]]['nthreads']} threads; start the workers with --nthreads 1 "
+            "(libsumo allows one simulation per process)"
+        )
+
+
+def check_dask_scheduler(scheduler: str, timeout: str | None = None) -> None:
+    """Connect to the scheduler and check its workers, before a sweep writes anything: an unreachable
+    scheduler or a worker with several threads is an :class:`InputError`."""
+    from distributed import Client
+
+    try:
+        client = Client(scheduler, timeout=timeout or CONNECT_TIMEOUT)
+    except OSError as exc:  # no scheduler at that address
+        raise InputError(str(exc).replace("\n", " ")) from None
+    try:
+        _refuse_threaded_workers(client, scheduler)
+    finally:
+        client.close()
+
+
 def run_dask(items, work, on_done, *, scheduler: str | None = None, workers: int = 1, keys=None) -> None:
     """Run ``work(item)`` for every item on a Dask cluster, reporting results as they arrive.
 
@@ -225,17 +256,9 @@ def run_dask(items, work, on_done, *, scheduler: str | None = None, workers: int
             cluster = LocalCluster(
                 n_workers=max(1, workers), threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=40
             )
-    client = Client(cluster if cluster is not None else scheduler, timeout="30s")
+    client = Client(cluster if cluster is not None else scheduler, timeout=CONNECT_TIMEOUT)
     try:
-        # libsumo is not thread-safe: two trials in one process give wrong results (../shared/notes/sumo.md)
-        info = client.scheduler_info().get("workers", {})
-        threaded = sorted(addr for addr, w in info.items() if w.get("nthreads", 1) > 1)
-        if threaded:
-            raise InputError(
-                f"--dask-scheduler {scheduler}: worker {threaded[0]} runs "
-                f"{info[threaded[0]]['nthreads']} threads; start the workers with --nthreads 1 "
-                "(libsumo allows one simulation per process)"
-            )
+        _refuse_threaded_workers(client, scheduler)
         futures = client.map(work, items, key=list(keys) if keys is not None else None, pure=False)
         index = {f.key: i for i, f in enumerate(futures)}
         for fut in as_completed(futures):

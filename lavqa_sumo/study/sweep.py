@@ -332,6 +332,10 @@ def run_sweep(
         except ImportError:
             raise InputError('--executor dask: Dask is not installed (pip install "lavqa_sumo[dask]")') from None
     scenarios = load_scenarios(config)  # every input checked before any simulation
+    if dask_scheduler:  # a refused cluster is bad input too: found before the output folder is touched
+        from lavqa_sumo.study.executor import check_dask_scheduler
+
+        check_dask_scheduler(dask_scheduler)
     names = [s.name for s in scenarios]
     scratch = None
     if out_dir is None:
