@@ -137,12 +137,8 @@ def tracked_at(st: StudyTrial, k: int) -> list[TrackedObstacle]:
                 graph.paths(lane) if lane else (),
             )
         )
-    for u in others_at(st, k):
-        if u.estimate is None:
-            continue
-        lane = graph.match(*u.estimate[:3]) if u.vclass != "pedestrian" else None
-        out.append(TrackedObstacle(u.estimate, u.estimate_cov, u.size, graph.paths(lane) if lane else ()))
-    return out
+    tracks = (u.tracked(graph) for u in others_at(st, k))
+    return out + [t for t in tracks if t is not None]
 
 
 def others_at(st: StudyTrial, k: int) -> tuple:

@@ -33,6 +33,7 @@ from lavqa_sumo.sim.network import lane_shapes
 from lavqa_sumo.sim.sumo import process_simulator
 from lavqa_sumo.study.analysis import (
     LICOM_LATENCIES_S,
+    USER_RGB,
     StudyTrial,
     detection_table,
     ego_size,
@@ -118,7 +119,7 @@ def _draw_scene(ax, st: StudyTrial, k: int, m: LICOM, *, tau_s: float, lanes=Non
         ax.set_title(title, fontsize=9)
 
 
-USER_COLOURS = {"pedestrian": "#c2185b", "bicycle": "#ef8f00"}
+USER_COLOURS = {c: "#{:02x}{:02x}{:02x}".format(*map(int, USER_RGB[c].split(","))) for c in ("pedestrian", "bicycle")}
 """Face colours of the other road users in the figures (any other class: grey); hollow where the
 operator's sensor does not see them (out of ``perception.range_m``)."""
 _USER_MIN_SIZE_M = 0.8  # a pedestrian's 0.25 x 0.6 m is drawn at least this big, to stay visible

@@ -115,6 +115,12 @@ class SeenUser:
     """(5,) its EKF state, None out of sensor range."""
     estimate_cov: np.ndarray | None = None
 
+    def tracked(self, graph) -> TrackedObstacle | None:
+        """Its track as the risk saw it in the trial (None out of sensor range)."""
+        if self.estimate is None:
+            return None
+        return _LazyTracked(self.estimate, self.estimate_cov, self.size, graph, self.vclass != "pedestrian").get()
+
 
 class _LazyTracked:
     """The tracker's state at one step; its map-matched paths are looked up only if the risk is asked."""
