@@ -268,4 +268,6 @@
     <poly id="licom_264" type="licom" color="6,115,60,150" fill="1" layer="5" shape="-3.50,48.00 3.50,48.00 3.50,48.50 -3.50,48.50 -3.50,48.00" />
     <poly id="licom_265" type="licom" color="6,115,60,150" fill="1" layer="5" shape="-3.50,48.50 3.50,48.50 3.50,49.00 -3.50,49.00 -3.50,48.50" />
     <poly id="licom_266" type="licom" color="6,115,60,150" fill="1" layer="5" shape="-3.50,49.00 3.50,49.00 3.50,49.50 -3.50,49.50 -3.50,49.00" />
+    <poly id="user_ego" type="road_user" color="0,110,255,255" fill="1" layer="6" shape="0.65,-38.91 0.65,-43.51 2.55,-43.51 2.55,-38.91 0.65,-38.91" />
+    <poly id="user_obstacle" type="road_user" color="220,30,30,255" fill="1" layer="6" shape="-0.70,34.71 -0.70,39.21 -2.50,39.21 -2.50,34.71 -0.70,34.71" />
 </additional>

@@ -55,4 +55,6 @@
     <poly id="licom_51" type="licom" color="236,92,59,150" fill="1" layer="5" shape="154.00,3.00 154.50,3.00 154.50,3.50 154.00,3.50 154.00,3.00" />
     <poly id="licom_52" type="licom" color="19,139,73,150" fill="1" layer="5" shape="154.50,3.00 155.00,3.00 155.00,3.50 154.50,3.50 154.50,3.00" />
     <poly id="licom_53" type="licom" color="6,115,60,150" fill="1" layer="5" shape="155.00,3.00 175.00,3.00 175.00,3.50 155.00,3.50 155.00,3.00" />
+    <poly id="user_ego" type="road_user" color="0,110,255,255" fill="1" layer="6" shape="71.78,-0.65 67.18,-0.65 67.18,-2.55 71.78,-2.55 71.78,-0.65" />
+    <poly id="user_obstacle" type="road_user" color="220,30,30,255" fill="1" layer="6" shape="160.61,0.70 165.11,0.70 165.11,2.50 160.61,2.50 160.61,0.70" />
 </additional>

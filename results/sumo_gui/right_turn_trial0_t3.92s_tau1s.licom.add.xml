@@ -164,4 +164,6 @@
     <poly id="licom_160" type="licom" color="6,115,60,150" fill="1" layer="5" shape="-3.50,12.50 3.50,12.50 3.50,13.00 -3.50,13.00 -3.50,12.50" />
     <poly id="licom_161" type="licom" color="6,115,60,150" fill="1" layer="5" shape="-3.50,13.00 3.50,13.00 3.50,13.50 -3.50,13.50 -3.50,13.00" />
     <poly id="licom_162" type="licom" color="6,115,60,150" fill="1" layer="5" shape="-3.50,13.50 3.50,13.50 3.50,14.00 -3.50,14.00 -3.50,13.50" />
+    <poly id="user_ego" type="road_user" color="0,110,255,255" fill="1" layer="6" shape="0.65,-28.52 0.65,-33.12 2.55,-33.12 2.55,-28.52 0.65,-28.52" />
+    <poly id="user_obstacle" type="road_user" color="220,30,30,255" fill="1" layer="6" shape="-30.79,-0.70 -35.29,-0.70 -35.29,-2.50 -30.79,-2.50 -30.79,-0.70" />
 </additional>
