@@ -3,8 +3,10 @@
     python benchmarks/bench_risk.py
 
 Prints microseconds per evaluation (fastest of 9 repeats) for a 40-step horizon x 3 modes in one batched
-call at three heading uncertainties, a single scalar call, and a vectorised 1000-sample Monte Carlo
-of the same cases (the cheapest sampling estimate, with RMSE ~0.015), with the ratio MC / exact.
+call at three heading uncertainties: the default path (the numba-compiled kernel when
+``lavqa_sumo.core.jit.JIT``, else the numpy reference), the numpy reference, and a vectorised 1000-sample
+Monte Carlo of the same cases (the cheapest sampling estimate, with RMSE ~0.015), with the ratio MC / default;
+then a single scalar call and the first call's time in this process (numba's compile, or its cached load).
 """
 
 from __future__ import annotations
@@ -13,7 +15,8 @@ import time
 
 import numpy as np
 
-from lavqa_sumo.risk.collision import collision_probability, collision_probability_batch
+from lavqa_sumo.core.jit import JIT
+from lavqa_sumo.risk.collision import _batch, collision_probability, collision_probability_batch
 from lavqa_sumo.risk.prediction import predict_mixture
 from lavqa_sumo.risk.tracking import CTRVTracker, PerceptionSpec, TrackingSpec, observe
 from lavqa_sumo.sim.network import Path
@@ -91,27 +94,35 @@ def mc_batch(ego, means, covs, n=1000, seed=0):
 
 
 def main() -> int:
-    print("collision_probability, 40-step horizon x 3 modes = 120 evaluations per call")
+    t0 = time.perf_counter()
+    collision_probability_batch((0.0, 0.0, 0.0), EGO_SIZE, (3.0, 1.0, 0.3), np.diag([1.0, 1.0, 0.01]), OBSTACLE_SIZE)
+    first = time.perf_counter() - t0
+    default = "compiled (numba)" if JIT else "numpy (LAVQA_SUMO_JIT=0 or no numba)"
+    print(f"collision_probability, 40-step horizon x 3 modes = 120 evaluations per call; default path: {default}")
     print(
-        f"{'x-heading corr':>15} {'heading sd [rad]':>17} {'exact [us/eval]':>16} {'MC 1e3 [us/eval]':>17} "
-        f"{'MC / exact':>11}"
+        f"{'x-heading corr':>15} {'heading sd [rad]':>17} {'default [us/eval]':>18} {'numpy [us/eval]':>16} "
+        f"{'MC 1e3 [us/eval]':>17} {'MC / default':>13}"
     )
+
+    def row(label, sd_label, ego_b, means, covs, note=""):
+        exact = timed(lambda: collision_probability_batch(ego_b, EGO_SIZE, means, covs, OBSTACLE_SIZE)) / 120
+        ref = timed(lambda: _batch(ego_b, EGO_SIZE, means, covs, OBSTACLE_SIZE, False), number=10) / 120
+        mc = timed(lambda: mc_batch(ego_b, means, covs), number=5) / 120
+        print(
+            f"{label:>15} {sd_label:>17} {exact * 1e6:>18.2f} {ref * 1e6:>16.2f} {mc * 1e6:>17.2f} "
+            f"{mc / exact:>12.1f}x{note}"
+        )
+
     for coupling in (0.0, 0.3):
         for sd in (0.02, 0.1, 0.3):
             _, ego_b, means, covs = horizon_case(sd, coupling)
-            exact = timed(lambda: collision_probability_batch(ego_b, EGO_SIZE, means, covs, OBSTACLE_SIZE)) / 120
-            mc = timed(lambda: mc_batch(ego_b, means, covs), number=5) / 120
-            print(f"{coupling:>15.1f} {sd:>17.2f} {exact * 1e6:>16.2f} {mc * 1e6:>17.2f} {mc / exact:>10.1f}x")
+            row(f"{coupling:.1f}", f"{sd:.2f}", ego_b, means, covs)
     ego_b, means, covs, sd = tracked_case()
-    exact = timed(lambda: collision_probability_batch(ego_b, EGO_SIZE, means, covs, OBSTACLE_SIZE)) / 120
-    mc = timed(lambda: mc_batch(ego_b, means, covs), number=5) / 120
-    print(
-        f"{'as in LICP':>15} {sd:>17.3f} {exact * 1e6:>16.2f} {mc * 1e6:>17.2f} {mc / exact:>10.1f}x"
-        "   (EKF after 2 s, 3-mode prediction 0.4 s ahead)"
-    )
+    row("as in LICP", f"{sd:.3f}", ego_b, means, covs, "   (EKF after 2 s, 3-mode prediction 0.4 s ahead)")
     args = ((0.0, 0.0, 0.0), EGO_SIZE, (3.0, 1.0, 0.3), np.diag([1.0, 1.0, 0.01]), OBSTACLE_SIZE)
     scalar = timed(lambda: collision_probability(*args), number=500)
     print(f"single scalar call: {scalar * 1e6:.1f} us")
+    print(f"first call in this process: {first:.2f} s (numba's compile, or its load from the on-disk cache)")
     return 0
 
 

@@ -112,7 +112,7 @@ def parser() -> argparse.ArgumentParser:
         type=float,
         metavar="S",
         help=f"wall-clock limit of one trial: a hung one is killed, recorded as failed, the sweep goes on "
-        f"(default: {d.trial_timeout_s:g} s; worker processes only)",
+        f"(default: {d.trial_timeout_s:g} s)",
     )
     g.add_argument("--out", metavar="DIR", help=f"output folder (default: {d.out})")
     g.add_argument("--quiet", action="store_true", help="no progress bar and no summary on stdout")
@@ -288,9 +288,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{PROG}: the figures failed: {result.figures_error}", file=sys.stderr)
         rc = 1
     if result.failed:
-        trials = result.trials
-        first = trials.loc[trials["error"] != "", "error"].iloc[0]
-        print(f"{PROG}: {result.failed} of {len(trials)} trials failed; first: {first}", file=sys.stderr)
+        rows, first = result.rows, result.first_error  # counted as the tables were written
+        if rows is None:  # not counted: from the table
+            trials = result.trials
+            rows, first = len(trials), trials.loc[trials["error"] != "", "error"].iloc[0]
+        print(f"{PROG}: {result.failed} of {rows} trials failed; first: {first}", file=sys.stderr)
         rc = 1
     return rc
 

@@ -70,7 +70,7 @@ def _setup(tmp_path, root):
     return d
 
 
-def _serial(items, work, on_done, workers: int = 1, timeout_s=None) -> None:
+def _serial(items, work, on_done, workers: int = 1, timeout_s=None, groups=None) -> None:
     """The sweep's trials run one after another in this process: a stand-in for the worker processes,
     where only the TOML files are mutated and SUMO reads the scenario's own valid network and routes."""
     for i, item in enumerate(items):

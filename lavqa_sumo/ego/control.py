@@ -20,7 +20,7 @@ stop_before in the ``stop_line`` variant).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import ClassVar, NamedTuple
 
 __all__ = ["EgoPlan", "EgoState", "Limits", "required_deceleration", "longitudinal_step"]
 
@@ -53,9 +53,10 @@ class EgoPlan:
 EgoPlan.CONTINUE = EgoPlan()
 
 
-@dataclass(frozen=True)
-class EgoState:
-    """Longitudinal state along the reference: arc length [m], speed [m/s], last acceleration [m/s^2]."""
+class EgoState(NamedTuple):
+    """Longitudinal state along the reference: arc length [m], speed [m/s], last acceleration [m/s^2]
+    (immutable; a named tuple because the controller makes one every step, and the LICP's look-ahead
+    many more)."""
 
     s_m: float
     v_mps: float

@@ -5,7 +5,9 @@ Recorded by :func:`lavqa_sumo.study.reference.record_reference` (the scenario ru
 
 from __future__ import annotations
 
+import bisect
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -47,9 +49,16 @@ class ReferenceTrajectory:
     def duration_s(self) -> float:
         return (self.n_steps - 1) * self.step_s
 
-    @property
+    @cached_property
     def end_s_m(self) -> float:
         return float(self.s_m[-1])
+
+    @cached_property
+    def _lists(self) -> tuple[list, list, list]:
+        """``s_m``, ``speed_mps`` and ``pose`` as Python lists, for the per-step scalar lookups
+        (:meth:`pose_at`, :meth:`target_speed`): ``bisect`` on a list finds the same index as
+        ``numpy.searchsorted`` at a tenth of the cost, with the same float arithmetic after it."""
+        return self.s_m.tolist(), self.speed_mps.tolist(), self.pose.tolist()
 
     @property
     def conflict_s_m(self) -> float:
@@ -88,13 +97,13 @@ class ReferenceTrajectory:
 
     def pose_at(self, s_m: float) -> tuple[float, float, float]:
         """Centre pose at arc length ``s_m``, linearly interpolated (clamped to the ends)."""
-        s = self.s_m
-        i = int(np.searchsorted(s, s_m, side="right")) - 1
+        s, _, pose = self._lists
+        i = bisect.bisect_right(s, s_m) - 1
         i = min(max(i, 0), len(s) - 2)
         ds = s[i + 1] - s[i]
         f = 0.0 if ds <= 0 else min(max((s_m - s[i]) / ds, 0.0), 1.0)
-        p = self.pose[i] + f * (self.pose[i + 1] - self.pose[i])
-        return (float(p[0]), float(p[1]), float(p[2]))
+        (x0, y0, h0), (x1, y1, h1) = pose[i], pose[i + 1]
+        return (x0 + f * (x1 - x0), y0 + f * (y1 - y0), h0 + f * (h1 - h0))
 
     def poses_at(self, s_m) -> np.ndarray:
         """:meth:`pose_at` for an array of arc lengths: (N, 3), the same interpolation, vectorised."""
@@ -131,9 +140,9 @@ class ReferenceTrajectory:
         Tracking this from a state on the reference reproduces the reference exactly (SUMO's Euler
         update: ``s[k+1] = s[k] + v[k+1] * dt``).
         """
-        s, v = self.s_m, self.speed_mps
+        s, v, _ = self._lists
         if s_m >= s[-1]:
-            return float(v[-1])
-        i = int(np.searchsorted(s, s_m, side="right")) - 1
+            return v[-1]
+        i = bisect.bisect_right(s, s_m) - 1
         i = min(max(i, 0), len(s) - 2)
-        return float(v[i + 1])
+        return v[i + 1]

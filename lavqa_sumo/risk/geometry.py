@@ -6,17 +6,25 @@ Conventions used everywhere in the package:
 * A *size* is ``(length_m, width_m)``.
 * SUMO reports the **front bumper** centre and a **compass angle** in degrees (0 = north = +y,
   clockwise). :func:`compass_to_heading`, :func:`front_to_centre` and their inverses convert; they are the
-  only place those conventions are handled.
+  only place those conventions are defined (the libsumo boundary runs scalar copies of them, tested bit
+  for bit against these).
 
 Every function accepts arrays and broadcasts over leading dimensions, so a whole trajectory is judged in
-one call.
+one call. :func:`footprint_series` judges a trial's two footprint series at once, compiled where numba is
+available (:data:`lavqa_sumo.core.jit.JIT`), with the same bits as :func:`rectangles_overlap` and
+:func:`rectangles_distance` (a test checks it).
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
+from lavqa_sumo.core.jit import JIT, njit
+
 __all__ = [
+    "footprint_series",
     "compass_to_heading",
     "heading_to_compass",
     "front_to_centre",
@@ -163,3 +171,85 @@ def first_corridor_overlap(poses, size, lanes) -> int | None:
     hit = rectangles_overlap(poses[:, None, :], np.asarray(size, dtype=float), seg_pose[None], seg_size[None])
     k = np.flatnonzero(hit.any(axis=1))
     return int(k[0]) if k.size else None
+
+
+@njit
+def _corners_into(x, y, h, length, width, cx, cy):  # pragma: no cover - compiled
+    """:func:`rectangle_corners` of one pose into cx, cy (4,), the same operations in the same order."""
+    c, s = math.cos(h), math.sin(h)
+    hl, hw = 0.5 * length, 0.5 * width
+    lx0, lx1, lx2, lx3 = hl, -hl, -hl, hl
+    ly0, ly1, ly2, ly3 = hw, hw, -hw, -hw
+    cx[0], cy[0] = x + c * lx0 - s * ly0, y + s * lx0 + c * ly0
+    cx[1], cy[1] = x + c * lx1 - s * ly1, y + s * lx1 + c * ly1
+    cx[2], cy[2] = x + c * lx2 - s * ly2, y + s * lx2 + c * ly2
+    cx[3], cy[3] = x + c * lx3 - s * ly3, y + s * lx3 + c * ly3
+    return c, s
+
+
+@njit
+def _vertex_edge_min(px, py, ax, ay):  # pragma: no cover - compiled
+    """Smallest distance from the points (px, py) (4,) to the edges a[k] -> a[k + 1] of the rectangle (ax, ay)
+    (:func:`_point_segment_distance`'s arithmetic)."""
+    best = math.inf
+    for k in range(4):
+        n = k + 1 if k < 3 else 0
+        abx, aby = ax[n] - ax[k], ay[n] - ay[k]
+        denom = max(abx * abx + aby * aby, 1e-18)
+        for p in range(4):
+            apx, apy = px[p] - ax[k], py[p] - ay[k]
+            t = min(max((apx * abx + apy * aby) / denom, 0.0), 1.0)
+            dx, dy = px[p] - (ax[k] + t * abx), py[p] - (ay[k] + t * aby)
+            d = math.sqrt(dx * dx + dy * dy)
+            if d < best:
+                best = d
+    return best
+
+
+@njit
+def _footprint_kernel(pa, la, wa, pb, lb, wb, overlap, distance):  # pragma: no cover - compiled
+    ax, ay, bx, by = np.empty(4), np.empty(4), np.empty(4), np.empty(4)
+    for k in range(pa.shape[0]):
+        ca, sa = _corners_into(pa[k, 0], pa[k, 1], pa[k, 2], la, wa, ax, ay)
+        cb, sb = _corners_into(pb[k, 0], pb[k, 1], pb[k, 2], lb, wb, bx, by)
+        separated = False
+        for axis in range(4):
+            if axis == 0:
+                ux, uy = ca, sa
+            elif axis == 1:
+                ux, uy = -sa, ca
+            elif axis == 2:
+                ux, uy = cb, sb
+            else:
+                ux, uy = -sb, cb
+            amin, amax, bmin, bmax = math.inf, -math.inf, math.inf, -math.inf
+            for j in range(4):
+                qa = ux * ax[j] + uy * ay[j]
+                qb = ux * bx[j] + uy * by[j]
+                amin, amax = min(amin, qa), max(amax, qa)
+                bmin, bmax = min(bmin, qb), max(bmax, qb)
+            if amax < bmin or bmax < amin:
+                separated = True
+        overlap[k] = not separated
+        if separated:
+            distance[k] = min(_vertex_edge_min(ax, ay, bx, by), _vertex_edge_min(bx, by, ax, ay))
+        else:
+            distance[k] = 0.0
+
+
+def footprint_series(pose_a, size_a, pose_b, size_b) -> tuple[np.ndarray, np.ndarray]:
+    """``(overlap, distance)`` of two series of rectangles, poses (K, 3) and one size each:
+    :func:`rectangles_overlap` and :func:`rectangles_distance` in one pass (compiled where
+    :data:`~lavqa_sumo.core.jit.JIT`, else those two functions)."""
+    pa = np.ascontiguousarray(pose_a, dtype=float).reshape(-1, 3)
+    pb = np.ascontiguousarray(pose_b, dtype=float).reshape(-1, 3)
+    if not _use_kernel:
+        return rectangles_overlap(pa, size_a, pb, size_b), rectangles_distance(pa, size_a, pb, size_b)
+    overlap = np.empty(len(pa), dtype=np.bool_)
+    distance = np.empty(len(pa))
+    (la, wa), (lb, wb) = (float(v) for v in size_a), (float(v) for v in size_b)
+    _footprint_kernel(pa, la, wa, pb, lb, wb, overlap, distance)
+    return overlap, distance
+
+
+_use_kernel = JIT

@@ -1,10 +1,11 @@
-"""Latency-induced collision map, LICOM (pure numpy): the paper's Definition "LICOM".
+"""Latency-induced collision map, LICOM: the paper's Definition "LICOM".
 
 For a latency tau each grid cell holds the largest collision probability at t + tau over the ego poses
 of the cell (:func:`lane_poses`: the headings of the lanes through it; a cell off the road is NaN):
 :func:`latency_induced_collision_map`, exact (``exact=True``, the reference) or fast (the default,
 within 0.03 of exact). The fast path's bounded savings and the lambda-thresholding are derived in
-``docs/risk.md``, "LICOM".
+``docs/risk.md``, "LICOM". Numpy throughout; the fast path's per-pose heading nodes and masses run in a
+compiled kernel (``lavqa_sumo.risk.collision._licom_mode_kernel``) when :data:`lavqa_sumo.core.jit.JIT`.
 """
 
 from __future__ import annotations
@@ -18,9 +19,11 @@ import numpy as np
 from scipy.special import ndtr, ndtri
 
 from lavqa_sumo.core.config import check
+from lavqa_sumo.core.jit import JIT
 from lavqa_sumo.risk.collision import (
     _condition,
     _ego_frame,
+    _licom_mode_kernel,
     _octagon,
     _whitened_mass,
     collision_probability_batch,
@@ -177,11 +180,16 @@ _PARALLEL_MIN_ROWS = 2000
 """Batches of at least this many octagons are split over the CPUs (numpy and scipy release the GIL)."""
 
 
+def _workers() -> int:
+    """Threads for a large batch: ``LAVQA_SUMO_THREADS`` (a sweep's workers set 1), else up to 4 CPUs."""
+    return int(os.environ.get("LAVQA_SUMO_THREADS", "0") or 0) or min(4, os.cpu_count() or 1)
+
+
 def _parallel_mass(vx, vy, mx, my, rxx, rxy, ryy):
     """:func:`lavqa_sumo.risk._whitened_mass` over row chunks on a thread pool (same values, elementwise)."""
     global _POOL
     n = vx.shape[0]
-    workers = int(os.environ.get("LAVQA_SUMO_THREADS", "0") or 0) or min(4, os.cpu_count() or 1)
+    workers = _workers()
     if n < _PARALLEL_MIN_ROWS or workers < 2:
         return _whitened_mass(vx, vy, mx, my, rxx, rxy, ryy, True, _H_RANGE)
     if _POOL is None:
@@ -190,6 +198,47 @@ def _parallel_mass(vx, vy, mx, my, rxx, rxy, ryy):
     parts = [slice(a, b) for a, b in zip(bounds[:-1], bounds[1:])]
     out = _POOL.map(lambda s: _whitened_mass(vx[s], vy[s], mx[s], my[s], rxx[s], rxy[s], ryy[s], True, _H_RANGE), parts)
     return np.concatenate(list(out))
+
+
+_PARALLEL_MIN_POSES = 400
+"""Compiled fast path: at least this many poses are split over the CPUs' threads (the kernel releases the GIL)."""
+
+
+def _mode_fast_compiled(px, py, ph, mean, cov, le, we, lo, wo):
+    """The fast path's heading nodes and masses at poses (K,) by the compiled kernel
+    (``lavqa_sumo.risk.collision._licom_mode_kernel``), over threads for large K."""
+    global _POOL
+    out = np.empty(px.shape[0])
+    args = (
+        float(mean[0]),
+        float(mean[1]),
+        float(mean[2]),
+        float(cov[0, 0]),
+        float(cov[0, 1]),
+        float(cov[1, 1]),
+        float(cov[0, 2]),
+        float(cov[1, 2]),
+        float(cov[2, 2]),
+        le,
+        we,
+        lo,
+        wo,
+        _SPAN_SD,
+        _H_RANGE,
+        _GL_X,
+        _GL_W,
+    )
+    n = px.shape[0]
+    workers = _workers()
+    if n < _PARALLEL_MIN_POSES or workers < 2:
+        _licom_mode_kernel(px, py, ph, *args, out)
+        return out
+    if _POOL is None:
+        _POOL = ThreadPoolExecutor(workers, thread_name_prefix="licom")
+    bounds = np.linspace(0, n, workers + 1).astype(int)
+    parts = [slice(a, b) for a, b in zip(bounds[:-1], bounds[1:])]
+    list(_POOL.map(lambda s: _licom_mode_kernel(px[s], py[s], ph[s], *args, out[s]), parts))
+    return out
 
 
 def _mode_probability_fast(px, py, ph, mean, cov, weight, ego_size, obstacle_size, tolerance):
@@ -235,6 +284,9 @@ def _mode_probability_fast(px, py, ph, mean, cov, weight, ego_size, obstacle_siz
     if scale < _MIN_HEADING_SCALE:
         ep = np.stack([px[act], py[act], ph[act]], axis=-1)
         p[near[act]] = collision_probability_batch(ep, ego_size, mean, cov, obstacle_size)
+        return p
+    if JIT:
+        p[near[act]] = _mode_fast_compiled(px[act], py[act], ph[act], mean, cov, le, we, lo, wo)
         return p
     # heading nodes: [-span, kink] and [kink, span] in sd, two Gauss-Legendre nodes each in u = Phi(z)
     mu_phi = float(mean[2]) - ph[act]
@@ -367,6 +419,6 @@ def latency_induced_collision_map(
         p = _pose_probabilities(
             poses, ego_size, obstacles, float(tau_s), prediction, exact, tolerance, density_threshold
         )
-        flat[np.unique(poses.cell)] = 0.0
+        flat[poses.cell] = 0.0  # every road cell (a cell's poses repeat it: the same 0)
         np.maximum.at(flat, poses.cell, p)
     return LICOM(flat.reshape(grid.ny, grid.nx), grid.x_m, grid.y_m, float(tau_s), grid)

@@ -9,11 +9,13 @@ over the planning horizon after ``t + tau`` (40 steps of 0.01 s) are combined by
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from lavqa_sumo.core.config import check
+from lavqa_sumo.core.jit import JIT, njit
 from lavqa_sumo.ego.control import EgoPlan, EgoState, longitudinal_step
 from lavqa_sumo.risk.collision import collision_probability_batch, combine_obstacles
 from lavqa_sumo.risk.prediction import PredictionSpec, predict_mixture
@@ -76,6 +78,25 @@ def ego_poses_after(
     When the ego is on its reference and carrying on anyway, the arc lengths are read off the
     reference (:meth:`~lavqa_sumo.reference.ReferenceTrajectory.continue_from`) instead of stepping.
     """
+    if _use_kernel:
+        return _ego_poses_kernel(
+            float(state.s_m),
+            float(state.v_mps),
+            math.nan if plan.brake_mps2 is None else float(plan.brake_mps2),
+            math.nan if plan.stop_s_m is None else float(plan.stop_s_m),
+            reference.s_m,
+            reference.speed_mps,
+            reference.pose,
+            limits.accel_mps2 * (1 + 1e-9) + 1e-9,
+            float(limits.decel_mps2),
+            float(limits.emergency_decel_mps2),
+            float(step_s),
+            float(reference.step_s),
+            limits.accel_mps2 * step_s * (1 + 1e-6) + 1e-6,
+            -limits.emergency_decel_mps2 * step_s * (1 + 1e-6) - 1e-6,
+            int(delay_steps),
+            int(horizon_steps),
+        )
     s_list = None
     if (not plan.is_stop or delay_steps == 0) and abs(step_s - reference.step_s) < 1e-12:
         ahead = reference.continue_from(state.s_m, state.v_mps, delay_steps + horizon_steps - 1)
@@ -97,6 +118,93 @@ def ego_poses_after(
             s_list[h] = state.s_m
             state = longitudinal_step(state, EgoPlan.CONTINUE, reference, limits, step_s)
     return reference.poses_at(s_list)
+
+
+_use_kernel = JIT
+
+
+@njit
+def _ego_poses_kernel(
+    s0, v0, brake, stop, ref_s, ref_v, ref_pose, a_max, decel, emerg, dt, ref_dt, dv_hi, dv_lo, delay, horizon
+):  # pragma: no cover - compiled
+    """:func:`ego_poses_after` in loops for numba, the same arithmetic in the same order, so the same bits:
+    the reference's own arc lengths where the ego is on it and carrying on
+    (:meth:`~lavqa_sumo.ego.reference.ReferenceTrajectory.continue_from`, its speed changes within the
+    limits ``dv_lo``..``dv_hi`` per step), else :func:`~lavqa_sumo.ego.control.longitudinal_step` stepped
+    (``brake``/``stop``: the plan's fields, NaN where unset; ``a_max``: the controller's acceleration
+    bound), then :meth:`~lavqa_sumo.ego.reference.ReferenceTrajectory.poses_at`."""
+    n_ref = ref_s.shape[0]
+    is_stop = not (math.isnan(brake) and math.isnan(stop))
+    s_list = np.empty(horizon)
+    done = False
+    if (not is_stop or delay == 0) and abs(dt - ref_dt) < 1e-12:
+        n = delay + horizon - 1
+        i = np.searchsorted(ref_s, s0, side="right") - 1
+        if i >= 0 and abs(ref_s[i] - s0) <= 1e-9 and abs(ref_v[i] - v0) <= 1e-9:
+            seq = np.empty(n + 1)  # s0, then the n arc lengths ahead
+            seq[0] = s0
+            off = s0 - ref_s[i]
+            for k in range(n):
+                j = i + 1 + k
+                if j < n_ref:
+                    seq[k + 1] = ref_s[j] + off
+                else:
+                    seq[k + 1] = (ref_s[n_ref - 1] + ref_v[n_ref - 1] * ref_dt * (j - n_ref + 1)) + off
+            ok = True
+            prev_v = v0
+            for k in range(n):
+                speed = (seq[k + 1] - seq[k]) / dt
+                dv = speed - prev_v
+                if not (dv <= dv_hi and dv >= dv_lo):
+                    ok = False
+                    break
+                prev_v = speed
+            if ok:
+                for h in range(horizon):
+                    s_list[h] = seq[delay + h]
+                done = True
+    if not done:
+        s, v = s0, v0
+        for k in range(delay + horizon):
+            if k >= delay:
+                s_list[k - delay] = s
+                if k == delay + horizon - 1:
+                    break
+            carry_on = k >= delay
+            if not carry_on and not math.isnan(brake):
+                a = -min(brake, v / dt)
+            elif carry_on or math.isnan(stop):
+                if s >= ref_s[n_ref - 1]:
+                    target = ref_v[n_ref - 1]
+                else:
+                    i = np.searchsorted(ref_s, s, side="right") - 1
+                    i = min(max(i, 0), n_ref - 2)
+                    target = ref_v[i + 1]
+                a = (target - v) / dt
+                a = min(max(a, -emerg), a_max)
+            else:
+                gap = stop - s
+                if v <= 0.0:
+                    d = 0.0
+                elif gap <= 0.0:
+                    d = math.inf
+                else:
+                    d = v * v / (2.0 * gap)
+                a = -min(d, emerg)
+                if v <= decel * dt:
+                    a = -v / dt
+            v_new = max(0.0, v + a * dt)
+            s, v = s + v_new * dt, v_new
+    poses = np.empty((horizon, 3))
+    for h in range(horizon):
+        q = s_list[h]
+        i = np.searchsorted(ref_s, q, side="right") - 1
+        i = min(max(i, 0), n_ref - 2)
+        ds = ref_s[i + 1] - ref_s[i]
+        f = 0.0 if ds <= 0 else min(max((q - ref_s[i]) / ds, 0.0), 1.0)
+        for c in range(3):
+            poses[h, c] = ref_pose[i, c] + f * (ref_pose[i + 1, c] - ref_pose[i, c])
+    return poses
 
 
 def licp_from_poses(

@@ -5,16 +5,22 @@ The obstacle's future pose is a Gaussian mixture with one mode per path it can s
 its estimate is map-matched to (:func:`predict_mixture`): each mode keeps its speed with an unknown
 constant acceleration and its lateral offset; the weights favour the paths whose curves its speed
 allows. The formulas: ``docs/risk.md``, "Prediction".
+
+Each mode is computed by the compiled :func:`path_mode` where numba is available
+(:data:`lavqa_sumo.core.jit.JIT`), else by the numpy code of :func:`predict_mixture` itself (the
+reference; a test bounds their difference).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
 from lavqa_sumo.core.config import check
+from lavqa_sumo.core.jit import JIT, njit
 
 __all__ = ["PredictionSpec", "Mixture", "predict_mixture", "ou_position_variance"]
 
@@ -45,6 +51,15 @@ def ou_position_variance(t_s, accel_sd_mps2: float, time_constant_s: float) -> n
             series += 2 * (-1) ** k * (k - 1) / term_fact * r**k
     series *= T**4
     return s2 * np.where(r < 0.5, series, closed)
+
+
+@lru_cache(maxsize=256)
+def _ou_position_variance_cached(t_key: bytes, accel_sd_mps2: float, time_constant_s: float) -> np.ndarray:
+    """:func:`ou_position_variance` of the times in ``t_key`` (their bytes), memoised: an LICP asks for
+    the same horizon's times at every question (read-only result)."""
+    out = ou_position_variance(np.frombuffer(t_key, dtype=float), accel_sd_mps2, time_constant_s)
+    out.setflags(write=False)
+    return out
 
 
 @dataclass(frozen=True)
@@ -105,6 +120,108 @@ def _straight_path_mode(mean5, cov5, t):
     return means, J @ cov5 @ J.transpose(0, 2, 1)
 
 
+def _path_mode_numpy(path, x, y, v, cov5, t, accel_var, spec: PredictionSpec):
+    """One path's mode (mean (T, 3), covariance (T, 3, 3)) and its tightest curve ahead [1/m]: the
+    numpy reference of :func:`path_mode`."""
+    t2 = t * t
+    s0, d0, h0 = path.project(x, y)
+    ch, sh = np.cos(h0), np.sin(h0)
+    R = np.array([[ch, sh], [-sh, ch]])  # world -> (along, across)
+    P = R @ cov5[:2, :2] @ R.T
+    c_sv = (R @ cov5[:2, 3])[0]
+    var_s = P[0, 0] + 2 * t * c_sv + t2 * cov5[3, 3] + accel_var
+    var_d = P[1, 1] + (spec.lateral_sd_rate_mps * t) ** 2
+    c_sd = P[0, 1]
+    s = s0 + v * t
+    pts, h = path.at(s)
+    nx, ny = -np.sin(h), np.cos(h)
+    kappa = np.interp(s, path.s_m, path.curvature_1pm)
+    var_h = cov5[2, 2] + (spec.heading_sd_rate_radps * t) ** 2 + kappa * kappa * var_s
+    mean = np.stack([pts[:, 0] + d0 * nx, pts[:, 1] + d0 * ny, h], axis=-1)
+    c, sn = np.cos(h), np.sin(h)
+    cov = np.zeros((len(t), 3, 3))
+    cov[:, 0, 0] = c * c * var_s - 2 * c * sn * c_sd + sn * sn * var_d
+    cov[:, 1, 1] = sn * sn * var_s + 2 * c * sn * c_sd + c * c * var_d
+    cov[:, 0, 1] = cov[:, 1, 0] = c * sn * (var_s - var_d) + (c * c - sn * sn) * c_sd
+    cov[:, 2, 2] = var_h
+    return mean, cov, path.max_curvature_ahead(s0, v * spec.lookahead_s + 10.0)
+
+
+@njit
+def path_mode(
+    points, s_path, heading, curvature, x, y, v, cov5, t, accel_var, lateral_rate, heading_rate, ahead_m
+):  # pragma: no cover - compiled
+    """:func:`_path_mode_numpy` in loops for numba: the obstacle's projection on the path (closest point
+    of its segments, the first of equals), its mode's mean and covariance at times ``t``, and the path's
+    largest vertex curvature within ``ahead_m`` of the projection."""
+    n_seg = points.shape[0] - 1
+    best, best_i, best_t = np.inf, 0, 0.0
+    for i in range(n_seg):
+        dx, dy = points[i + 1, 0] - points[i, 0], points[i + 1, 1] - points[i, 1]
+        l2 = max(dx * dx + dy * dy, 1e-24)
+        u = min(max(((x - points[i, 0]) * dx + (y - points[i, 1]) * dy) / l2, 0.0), 1.0)
+        ex, ey = x - points[i, 0] - u * dx, y - points[i, 1] - u * dy
+        d2 = ex * ex + ey * ey
+        if d2 < best:
+            best, best_i, best_t = d2, i, u
+    i = best_i
+    dx, dy = points[i + 1, 0] - points[i, 0], points[i + 1, 1] - points[i, 1]
+    px, py = points[i, 0] + best_t * dx, points[i, 1] + best_t * dy
+    h0 = heading[i]
+    d0 = -(x - px) * math.sin(h0) + (y - py) * math.cos(h0)
+    s0 = s_path[i] + best_t * (s_path[i + 1] - s_path[i])
+    ch, sh = math.cos(h0), math.sin(h0)
+    # P = R C R^T with R = [[ch, sh], [-sh, ch]] (world -> along, across)
+    c00, c01, c11 = cov5[0, 0], cov5[0, 1], cov5[1, 1]
+    p00 = ch * (ch * c00 + sh * c01) + sh * (ch * c01 + sh * c11)
+    p01 = -sh * (ch * c00 + sh * c01) + ch * (ch * c01 + sh * c11)
+    p11 = -sh * (-sh * c00 + ch * c01) + ch * (-sh * c01 + ch * c11)
+    c_sv = ch * cov5[0, 3] + sh * cov5[1, 3]
+    n_t = t.shape[0]
+    n_pts = s_path.shape[0]
+    mean = np.empty((n_t, 3))
+    cov = np.zeros((n_t, 3, 3))
+    for k in range(n_t):
+        tk = t[k]
+        var_s = p00 + 2 * tk * c_sv + tk * tk * cov5[3, 3] + accel_var[k]
+        lat = lateral_rate * tk
+        var_d = p11 + lat * lat
+        s = s0 + v * tk
+        # Path.at: the segment whose start is the last at or before s (clamped), straight on beyond
+        j = np.searchsorted(s_path, s, side="right") - 1
+        j = min(max(j, 0), n_seg - 1)
+        h = heading[j]
+        ds = s - s_path[j]
+        c, sn = math.cos(h), math.sin(h)
+        bx, by = points[j, 0] + ds * c, points[j, 1] + ds * sn
+        # np.interp(s, s_path, curvature): clamped at the ends
+        if s <= s_path[0]:
+            kappa = curvature[0]
+        elif s >= s_path[n_pts - 1]:
+            kappa = curvature[n_pts - 1]
+        else:
+            m = np.searchsorted(s_path, s, side="right") - 1
+            w = (s - s_path[m]) / (s_path[m + 1] - s_path[m])
+            kappa = curvature[m] + w * (curvature[m + 1] - curvature[m])
+        hr = heading_rate * tk
+        mean[k, 0] = bx - d0 * sn
+        mean[k, 1] = by + d0 * c
+        mean[k, 2] = h
+        cov[k, 0, 0] = c * c * var_s - 2 * c * sn * p01 + sn * sn * var_d
+        cov[k, 1, 1] = sn * sn * var_s + 2 * c * sn * p01 + c * c * var_d
+        cov[k, 0, 1] = c * sn * (var_s - var_d) + (c * c - sn * sn) * p01
+        cov[k, 1, 0] = cov[k, 0, 1]
+        cov[k, 2, 2] = cov5[2, 2] + hr * hr + kappa * kappa * var_s
+    k_max = 0.0
+    for m in range(n_pts):
+        if s_path[m] >= s0 and s_path[m] <= s0 + ahead_m and curvature[m] > k_max:
+            k_max = curvature[m]
+    return mean, cov, k_max
+
+
+_use_kernel = JIT
+
+
 def predict_mixture(mean5, cov5, paths, t_s, spec: PredictionSpec = PredictionSpec()) -> Mixture:
     """Predict the obstacle to times ``t_s`` (T,) after the estimate, one mode per path.
 
@@ -121,32 +238,28 @@ def predict_mixture(mean5, cov5, paths, t_s, spec: PredictionSpec = PredictionSp
     x, y, _, v = mean5[:4]
     v = max(float(v), 0.0)
     means, covs, logw = [], [], []
-    t2 = t * t
-    accel_var = ou_position_variance(t, spec.accel_sd_mps2, spec.accel_time_constant_s)
+    accel_var = _ou_position_variance_cached(t.tobytes(), float(spec.accel_sd_mps2), float(spec.accel_time_constant_s))
     for path in paths:
-        s0, d0, h0 = path.project(x, y)
-        ch, sh = np.cos(h0), np.sin(h0)
-        R = np.array([[ch, sh], [-sh, ch]])  # world -> (along, across)
-        P = R @ cov5[:2, :2] @ R.T
-        c_sv = (R @ cov5[:2, 3])[0]
-        var_s = P[0, 0] + 2 * t * c_sv + t2 * cov5[3, 3] + accel_var
-        var_d = P[1, 1] + (spec.lateral_sd_rate_mps * t) ** 2
-        c_sd = P[0, 1]
-        s = s0 + v * t
-        pts, h = path.at(s)
-        nx, ny = -np.sin(h), np.cos(h)
-        kappa = np.interp(s, path.s_m, path.curvature_1pm)
-        var_h = cov5[2, 2] + (spec.heading_sd_rate_radps * t) ** 2 + kappa * kappa * var_s
-        mean = np.stack([pts[:, 0] + d0 * nx, pts[:, 1] + d0 * ny, h], axis=-1)
-        c, sn = np.cos(h), np.sin(h)
-        cov = np.zeros((len(t), 3, 3))
-        cov[:, 0, 0] = c * c * var_s - 2 * c * sn * c_sd + sn * sn * var_d
-        cov[:, 1, 1] = sn * sn * var_s + 2 * c * sn * c_sd + c * c * var_d
-        cov[:, 0, 1] = cov[:, 1, 0] = c * sn * (var_s - var_d) + (c * c - sn * sn) * c_sd
-        cov[:, 2, 2] = var_h
+        if _use_kernel:
+            mean, cov, k_max = path_mode(
+                path.points,
+                path.s_m,
+                path.heading_rad,
+                path.curvature_1pm,
+                float(x),
+                float(y),
+                v,
+                cov5,
+                t,
+                accel_var,
+                float(spec.lateral_sd_rate_mps),
+                float(spec.heading_sd_rate_radps),
+                v * spec.lookahead_s + 10.0,
+            )
+        else:
+            mean, cov, k_max = _path_mode_numpy(path, x, y, v, cov5, t, accel_var, spec)
         means.append(mean)
         covs.append(cov)
-        k_max = path.max_curvature_ahead(s0, v * spec.lookahead_s + 10.0)
         excess = max(0.0, v * v * k_max - spec.comfort_lateral_accel_mps2) / spec.lateral_accel_sd_mps2
         logw.append(-0.5 * excess * excess)
     logw = np.array(logw)

@@ -13,16 +13,23 @@ seeded Gaussian noise (:func:`observe`), and tracked by :class:`CTRVTracker`, fi
 * measurement ``z = (x_m, y_m, heading_rad, speed_mps)``, linear, heading residual wrapped.
 
 The filter's state covariance is what the prediction and risk layers use.
+
+:meth:`CTRVTracker.step` (predict then update, every step of a trial) runs as one compiled kernel,
+:func:`ctrv_ekf_step`, when numba is available (:data:`lavqa_sumo.core.jit.JIT`): the same arithmetic as
+:meth:`CTRVTracker.predict_dt` followed by :meth:`CTRVTracker.correct`, in explicit loops, equal to it up
+to floating-point rounding (a test bounds the difference); otherwise those two numpy methods run.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 
 from lavqa_sumo.core.config import check
+from lavqa_sumo.core.jit import JIT, njit
 
 __all__ = [
     "PerceptionSpec",
@@ -33,6 +40,7 @@ __all__ = [
     "ctrv_process_noise",
     "CTRVTracker",
     "wrap_angle",
+    "ctrv_ekf_step",
 ]
 
 _EPS_YAW = 1e-6
@@ -77,15 +85,19 @@ def wrap_angle(a):
     return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
 
 
+_PI = math.pi
+_TWO_PI = 2 * math.pi
+
+
 def observe(x_m, y_m, heading_rad, speed_mps, spec: PerceptionSpec, rng) -> np.ndarray:
     """One noisy observation ``(x, y, heading, speed)`` of a true state; draws 4 normals from ``rng``."""
-    n = rng.standard_normal(4)
+    n0, n1, n2, n3 = rng.standard_normal(4).tolist()
     return np.array(
         [
-            x_m + spec.position_sd_m * n[0],
-            y_m + spec.position_sd_m * n[1],
-            float(wrap_angle(heading_rad + spec.heading_sd_rad * n[2])),
-            speed_mps + spec.speed_sd_mps * n[3],
+            x_m + spec.position_sd_m * n0,
+            y_m + spec.position_sd_m * n1,
+            (heading_rad + spec.heading_sd_rad * n2 + _PI) % _TWO_PI - _PI,  # wrap_angle, in scalars
+            speed_mps + spec.speed_sd_mps * n3,
         ]
     )
 
@@ -144,6 +156,104 @@ def _residual(z, hx):
     return y
 
 
+@njit
+def ctrv_ekf_step(x, P, z, dt_s, r_diag, accel_var, yaw_accel_var):  # pragma: no cover - compiled
+    """One EKF step (CTRV predict over ``dt_s``, then the Joseph-form update with ``z = H x``,
+    ``H = [I4 0]``), in loops for numba: the arithmetic of :meth:`CTRVTracker.predict_dt` and
+    :meth:`CTRVTracker.correct`. ``x`` (5,), ``P`` (5, 5), ``z`` (4,), ``r_diag`` (4,) the measurement
+    variances; returns the new ``(x, P)`` (fresh arrays)."""
+    px, py, th, v, w = x[0], x[1], x[2], x[3], x[4]
+    F = np.eye(5)
+    xp = np.empty(5)
+    if abs(w) > 1e-6:  # _EPS_YAW
+        th2 = th + w * dt_s
+        s1, c1, s2, c2 = math.sin(th), math.cos(th), math.sin(th2), math.cos(th2)
+        xp[0] = px + v / w * (s2 - s1)
+        xp[1] = py + v / w * (c1 - c2)
+        xp[2] = th2
+        F[0, 2] = v / w * (c2 - c1)
+        F[0, 3] = (s2 - s1) / w
+        F[0, 4] = v * dt_s * c2 / w - v / (w * w) * (s2 - s1)
+        F[1, 2] = v / w * (s2 - s1)
+        F[1, 3] = (c1 - c2) / w
+        F[1, 4] = v * dt_s * s2 / w - v / (w * w) * (c1 - c2)
+    else:
+        c, s, h = math.cos(th), math.sin(th), 0.5 * w * dt_s * dt_s
+        xp[0] = px + v * (c * dt_s - s * h)
+        xp[1] = py + v * (s * dt_s + c * h)
+        xp[2] = th + w * dt_s
+        F[0, 2], F[0, 3], F[0, 4] = -v * s * dt_s, c * dt_s, -0.5 * v * s * dt_s * dt_s
+        F[1, 2], F[1, 3], F[1, 4] = v * c * dt_s, s * dt_s, 0.5 * v * c * dt_s * dt_s
+    xp[3], xp[4] = v, w
+    F[2, 4] = dt_s
+    xp[2] = (xp[2] + math.pi) % (2 * math.pi) - math.pi
+    # Q = G diag(sa^2, sw^2) G^T at the prior heading
+    h2 = 0.5 * dt_s * dt_s
+    ga = np.array([h2 * math.cos(th), h2 * math.sin(th), 0.0, dt_s, 0.0])
+    gw = np.array([0.0, 0.0, h2, 0.0, dt_s])
+    FP = np.zeros((5, 5))
+    for i in range(5):
+        for j in range(5):
+            acc = 0.0
+            for k in range(5):
+                acc += F[i, k] * P[k, j]
+            FP[i, j] = acc
+    Pp = np.empty((5, 5))
+    for i in range(5):
+        for j in range(5):
+            acc = 0.0
+            for k in range(5):
+                acc += FP[i, k] * F[j, k]
+            Pp[i, j] = acc + accel_var * ga[i] * ga[j] + yaw_accel_var * gw[i] * gw[j]
+    # update: S = P[:4, :4] + R, K = P[:, :4] S^-1
+    S = np.empty((4, 4))
+    for i in range(4):
+        for j in range(4):
+            S[i, j] = Pp[i, j]
+        S[i, i] += r_diag[i]
+    Si = np.linalg.inv(S)
+    K = np.zeros((5, 4))
+    for i in range(5):
+        for j in range(4):
+            acc = 0.0
+            for k in range(4):
+                acc += Pp[i, k] * Si[k, j]
+            K[i, j] = acc
+    y = np.empty(4)
+    for i in range(4):
+        y[i] = z[i] - xp[i]
+    y[2] = (y[2] + math.pi) % (2 * math.pi) - math.pi
+    xn = np.empty(5)
+    for i in range(5):
+        acc = 0.0
+        for k in range(4):
+            acc += K[i, k] * y[k]
+        xn[i] = xp[i] + acc
+    xn[2] = (xn[2] + math.pi) % (2 * math.pi) - math.pi
+    A = np.eye(5)  # I - K H
+    for i in range(5):
+        for j in range(4):
+            A[i, j] -= K[i, j]
+    AP = np.zeros((5, 5))
+    for i in range(5):
+        for j in range(5):
+            acc = 0.0
+            for k in range(5):
+                acc += A[i, k] * Pp[k, j]
+            AP[i, j] = acc
+    Pn = np.empty((5, 5))
+    for i in range(5):
+        for j in range(5):
+            acc = 0.0
+            for k in range(5):
+                acc += AP[i, k] * A[j, k]
+            kr = 0.0
+            for k in range(4):
+                kr += K[i, k] * r_diag[k] * K[j, k]
+            Pn[i, j] = acc + kr
+    return xn, Pn
+
+
 class CTRVTracker(ExtendedKalmanFilter):
     """filterpy's EKF with the CTRV model; initialised from the first observation.
 
@@ -164,6 +274,10 @@ class CTRVTracker(ExtendedKalmanFilter):
         self.x = np.array([z0[0], z0[1], z0[2], z0[3], 0.0])
         self.P = np.diag([*np.diag(self.R), tracking.initial_yaw_rate_sd_radps**2])
         self._dt: float | None = None
+        self._r_diag = np.ascontiguousarray(np.diag(self.R))
+        self._noise = (float(tracking.accel_sd_mps2**2), float(tracking.yaw_accel_sd_radps2**2))
+        self.compiled = JIT
+        """Whether :meth:`step` runs the compiled :func:`ctrv_ekf_step` (else the numpy methods)."""
 
     def predict_x(self, u=0):
         self.x = ctrv_transition(self.x, self._dt)
@@ -201,7 +315,14 @@ class CTRVTracker(ExtendedKalmanFilter):
         self.x[2] = float(wrap_angle(self.x[2]))
 
     def step(self, z, dt_s: float) -> None:
-        """Predict over one step, then update with its observation ``z``."""
+        """Predict over one step, then update with its observation ``z`` (one compiled kernel where
+        :attr:`compiled`; only ``x`` and ``P`` are kept then, not filterpy's intermediate ``S``, ``K``).
+
+        ``x`` and ``P`` are new arrays after each step, never written into afterwards, so a caller may
+        keep the previous ones without copying them."""
+        if self.compiled:
+            self.x, self.P = ctrv_ekf_step(self.x, self.P, z, float(dt_s), self._r_diag, *self._noise)
+            return
         self.predict_dt(dt_s)
         self.correct(z)
 

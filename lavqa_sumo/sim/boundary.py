@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Protocol, Union
+from typing import NamedTuple, Protocol, Union
 
 __all__ = [
     "VehicleSpawn",
@@ -86,9 +86,10 @@ class TrialSetup:
     e.g. a dedicated turn lane); otherwise only commanded ones."""
 
 
-@dataclass(frozen=True)
-class VehicleState:
-    """A vehicle's true state at one step, in the package's conventions."""
+class VehicleState(NamedTuple):
+    """A vehicle's true state at one step, in the package's conventions (immutable; a named tuple
+    rather than a frozen dataclass because one is made for every road user every step, at a fifth of the
+    cost)."""
 
     vehicle_id: str
     x_m: float
@@ -124,9 +125,8 @@ class SumoCollision:
     lane: str
 
 
-@dataclass(frozen=True)
-class World:
-    """The simulation at integer step ``step`` (time ``step * step_s``)."""
+class World(NamedTuple):
+    """The simulation at integer step ``step`` (time ``step * step_s``); immutable, made every step."""
 
     step: int
     ego: VehicleState | None
@@ -136,9 +136,9 @@ class World:
     """Collisions the simulator reported during the step that led here."""
 
 
-@dataclass(frozen=True)
-class PlaceEgo:
-    """Put the ego's centre at a pose with a speed, taking effect at the next step."""
+class PlaceEgo(NamedTuple):
+    """Put the ego's centre at a pose with a speed, taking effect at the next step (immutable; made
+    every step)."""
 
     x_m: float
     y_m: float

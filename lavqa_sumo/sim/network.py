@@ -14,7 +14,7 @@ uses the tracker's estimate, never SUMO's truth.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cached_property, lru_cache
 from pathlib import Path as FsPath
 
 import numpy as np
@@ -77,10 +77,14 @@ class Path:
     def length_m(self) -> float:
         return float(self.s_m[-1])
 
+    @cached_property
+    def _segments(self) -> tuple[np.ndarray, np.ndarray]:
+        """Each segment's start point and direction vector (N-1, 2), computed once per path."""
+        return self.points[:-1], np.diff(self.points, axis=0)
+
     def project(self, x: float, y: float) -> tuple[float, float, float]:
         """Arc length, signed lateral offset (left positive) and path heading at the closest point."""
-        a = self.points[:-1]
-        d = np.diff(self.points, axis=0)
+        a, d = self._segments
         t, dist2 = _closest_on_segments(a, d, x, y)
         i = int(np.argmin(dist2))
         px, py = a[i, 0] + t[i] * d[i, 0], a[i, 1] + t[i] * d[i, 1]

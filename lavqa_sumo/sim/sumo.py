@@ -7,10 +7,12 @@ own message (read back from its error log), so they can cross process boundaries
 
 from __future__ import annotations
 
+import math
 import os
 import tempfile
 
-from lavqa_sumo.risk.geometry import centre_to_front, compass_to_heading, front_to_centre, heading_to_compass
+import numpy as np
+
 from lavqa_sumo.sim.boundary import (
     EGO_ID,
     ChangeLane,
@@ -23,7 +25,7 @@ from lavqa_sumo.sim.boundary import (
     World,
 )
 
-__all__ = ["SumoSimulator", "SumoSimulation", "sumo_options", "process_simulator"]
+__all__ = ["SumoSimulator", "SumoSimulation", "sumo_options", "process_simulator", "raw_replay"]
 
 # speedMode 32: all of SUMO's safety checks off, so the vehicle holds the commanded speed regardless of
 # other vehicles, junction right of way or red lights (../shared/notes/sumo.md, "Forcing a real conflict").
@@ -59,6 +61,33 @@ def sumo_options(step_s: float, seed: int, lane_change_duration_s: float) -> lis
         "--no-step-log",
         "true",
     ]
+
+
+_arctan2 = np.arctan2
+
+
+def _centre_pose(x_front_m: float, y_front_m: float, angle_deg: float, length_m: float) -> tuple[float, float, float]:
+    """``(heading_rad, x_m, y_m)`` of the rectangle centre from SUMO's front bumper and compass angle:
+    :func:`~lavqa_sumo.risk.geometry.compass_to_heading` then
+    :func:`~lavqa_sumo.risk.geometry.front_to_centre` in scalar arithmetic, bit for bit the same (a test
+    checks it; numpy's ``arctan2`` is kept, since ``math.atan2`` differs from it in the last bit), at a
+    fifth of the cost of numpy's 0-d arrays. This runs for every road user every step."""
+    h = math.radians(90.0 - angle_deg)
+    heading = float(_arctan2(math.sin(h), math.cos(h)))
+    half = 0.5 * length_m
+    return heading, x_front_m - half * math.cos(heading), y_front_m - half * math.sin(heading)
+
+
+def _front_pose(x_m: float, y_m: float, heading_rad: float, length_m: float) -> tuple[float, float, float]:
+    """``(x_front_m, y_front_m, angle_deg)`` for SUMO from a centre pose: the inverse of
+    :func:`_centre_pose` (:func:`~lavqa_sumo.risk.geometry.centre_to_front` and
+    :func:`~lavqa_sumo.risk.geometry.heading_to_compass` in scalar arithmetic, bit for bit the same)."""
+    half = 0.5 * length_m
+    return (
+        x_m + half * math.cos(heading_rad),
+        y_m + half * math.sin(heading_rad),
+        float(np.mod(90.0 - math.degrees(heading_rad), 360.0)),
+    )
 
 
 def _libsumo():
@@ -139,16 +168,20 @@ class SumoSimulation:
         errors = [ln for ln in lines if ln.startswith("Error")]
         return (errors or lines or [""])[-1]
 
+    def _error(self, exc: BaseException) -> SimulationError:
+        """A libsumo exception as a :class:`SimulationError` with SUMO's own message."""
+        detail = self._sumo_message()
+        msg = str(exc)
+        if detail and detail not in msg:
+            msg = f"{msg}: {detail}"
+        return SimulationError(f"SUMO: {msg}")
+
     def _guard(self, fn, *args, **kwargs):
         ls = self._ls
         try:
             return fn(*args, **kwargs)
         except (ls.TraCIException, ls.FatalTraCIError) as exc:
-            detail = self._sumo_message()
-            msg = str(exc)
-            if detail and detail not in msg:
-                msg = f"{msg}: {detail}"
-            raise SimulationError(f"SUMO: {msg}") from None
+            raise self._error(exc) from None
 
     def _persons(self) -> tuple[VehicleState, ...]:
         """Every person in the network, as a road user of class ``pedestrian`` (SUMO's position is the
@@ -158,13 +191,12 @@ class SumoSimulation:
         for pid in p.getIDList():
             length, width = p.getLength(pid), p.getWidth(pid)
             xf, yf = p.getPosition(pid)
-            heading = float(compass_to_heading(p.getAngle(pid)))
-            x, y = front_to_centre(xf, yf, heading, length)
+            heading, x, y = _centre_pose(xf, yf, p.getAngle(pid), length)
             out.append(
                 VehicleState(
                     pid,
-                    float(x),
-                    float(y),
+                    x,
+                    y,
                     heading,
                     p.getSpeed(pid),
                     length,
@@ -179,17 +211,20 @@ class SumoSimulation:
 
     def _state(self, vid: str) -> VehicleState:
         v = self._ls.vehicle
-        if vid not in self._sizes:  # departed during the warm-up
-            self._sizes[vid] = (v.getLength(vid), v.getWidth(vid))
+        size = self._sizes.get(vid)
+        if size is None:  # departed during the warm-up
+            size = self._sizes[vid] = (v.getLength(vid), v.getWidth(vid))
             self._classes[vid] = v.getVehicleClass(vid)
-        length, width = self._sizes[vid]
+        length, width = size
         xf, yf = v.getPosition(vid)
-        heading = float(compass_to_heading(v.getAngle(vid)))
-        x, y = front_to_centre(xf, yf, heading, length)
+        # _centre_pose, inlined (this runs for every road user every step)
+        h = math.radians(90.0 - v.getAngle(vid))
+        heading = float(_arctan2(math.sin(h), math.cos(h)))
+        half = 0.5 * length
         return VehicleState(
             vid,
-            float(x),
-            float(y),
+            xf - half * math.cos(heading),
+            yf - half * math.sin(heading),
             heading,
             v.getSpeed(vid),
             length,
@@ -202,7 +237,10 @@ class SumoSimulation:
 
     def _advance(self, first: bool = False) -> World:
         ls = self._ls
-        self._guard(ls.simulationStep)
+        try:
+            ls.simulationStep()
+        except (ls.TraCIException, ls.FatalTraCIError) as exc:
+            raise self._error(exc) from None
         if not first:
             self._step += 1
         for vid in ls.simulation.getDepartedIDList():
@@ -227,10 +265,14 @@ class SumoSimulation:
             except Exception:  # it has left the network
                 del self._profiles[vid]
         ids = ls.vehicle.getIDList()
-        ego = self._state(EGO_ID) if EGO_ID in ids else None
-        obstacles = tuple(self._state(vid) for vid in ids if vid != EGO_ID) + self._persons()
-        collisions = tuple(
-            SumoCollision(self._step, c.collider, c.victim, c.type, c.lane) for c in ls.simulation.getCollisions()
+        state = self._state
+        ego = state(EGO_ID) if EGO_ID in ids else None
+        obstacles = tuple([state(vid) for vid in ids if vid != EGO_ID])
+        if ls.person.getIDCount():
+            obstacles += self._persons()
+        hits = ls.simulation.getCollisions()
+        collisions = (
+            tuple(SumoCollision(self._step, c.collider, c.victim, c.type, c.lane) for c in hits) if hits else ()
         )
         return World(self._step, ego, obstacles, collisions)
 
@@ -244,19 +286,14 @@ class SumoSimulation:
         if isinstance(command, PlaceEgo):
             if self._setup.ego_autopilot:
                 raise SimulationError("PlaceEgo is for a commanded ego, not the autopilot")
-            length = self._sizes[EGO_ID][0]
-            xf, yf = centre_to_front(command.x_m, command.y_m, command.heading_rad, length)
-            self._guard(
-                v.moveToXY,
-                EGO_ID,
-                "",
-                -1,
-                float(xf),
-                float(yf),
-                float(heading_to_compass(command.heading_rad)),
-                KEEP_ROUTE_EXACT,
+            xf, yf, angle = _front_pose(
+                float(command.x_m), float(command.y_m), float(command.heading_rad), self._sizes[EGO_ID][0]
             )
-            self._guard(v.setSpeed, EGO_ID, max(0.0, float(command.speed_mps)))
+            try:
+                v.moveToXY(EGO_ID, "", -1, xf, yf, angle, KEEP_ROUTE_EXACT)
+                v.setSpeed(EGO_ID, max(0.0, float(command.speed_mps)))
+            except (self._ls.TraCIException, self._ls.FatalTraCIError) as exc:
+                raise self._error(exc) from None
         elif isinstance(command, ChangeLane):
             if not self._setup.ego_autopilot:
                 raise SimulationError("ChangeLane is for the autopilot")
@@ -300,3 +337,35 @@ def process_simulator() -> SumoSimulator:
     if _PROCESS_SIMULATOR is None:
         _PROCESS_SIMULATOR = SumoSimulator()
     return _PROCESS_SIMULATOR
+
+
+def raw_replay(setup: TrialSetup, ego_commands) -> tuple[int, float]:
+    """The floor under the boundary, for the benchmark: a trial's ``PlaceEgo`` commands (K, 4) replayed
+    by calling libsumo directly, the same ``moveToXY``, ``setSpeed``, step and per-vehicle reads as
+    :class:`SumoSimulation` makes each step, without its Python around them (the trial started and closed
+    as usual, outside the timing). Returns ``(steps, seconds of the stepping loop)``."""
+    import time
+
+    sim = process_simulator().start(setup)
+    ls = sim._ls
+    v = ls.vehicle
+    length = sim._sizes[EGO_ID][0]
+    profiles = list(sim._profiles.items())
+    try:
+        t0 = time.perf_counter()
+        for k, (x, y, h, speed) in enumerate(ego_commands.tolist()):
+            xf, yf, angle = _front_pose(x, y, h, length)
+            v.moveToXY(EGO_ID, "", -1, xf, yf, angle, KEEP_ROUTE_EXACT)
+            v.setSpeed(EGO_ID, max(0.0, speed))
+            ls.simulationStep()
+            for vid, (profile, inserted) in profiles:  # the obstacle's driver model, as the boundary sets it
+                if vid in v.getIDList():
+                    v.setSpeed(vid, profile[min(k + 2 - inserted, len(profile) - 1)])
+            for vid in v.getIDList():
+                v.getPosition(vid), v.getAngle(vid), v.getSpeed(vid), v.getRoadID(vid)
+                v.getLanePosition(vid), v.getDistance(vid)
+            ls.simulation.getCollisions()
+        elapsed = time.perf_counter() - t0
+    finally:
+        sim.close()
+    return len(ego_commands), elapsed

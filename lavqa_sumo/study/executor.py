@@ -10,7 +10,10 @@ sweep's own process:
   SIGSEGV"``) and the worker is replaced.
 * :func:`run_dask` does the same on a Dask distributed cluster (an existing scheduler, or a
   ``LocalCluster`` of one-thread worker processes started here). Dask retries an item whose worker
-  died on another worker, and reports it failed (``KilledWorker``) when it has killed several.
+  died on another worker, and reports it failed when it has killed several (``"worker died:
+  KilledWorker: 4 workers died while running it"``, Dask's ``allowed-failures`` plus one); with
+  ``timeout_s`` an item still running then is reported as timed out, cancelled, and its worker
+  restarted by its nanny (:class:`_DaskWatchdog`).
 
 Results stream to ``on_done(index, result, error)`` in the order they finish; ``error`` is ``None``
 or a one-line reason. Workers ignore Ctrl-C (SIGINT): the parent stops them, so an interrupted run
@@ -22,7 +25,9 @@ from __future__ import annotations
 import multiprocessing
 import os
 import signal
+import threading
 import time
+from functools import partial
 from multiprocessing.connection import wait
 
 from lavqa_sumo.core.config import InputError
@@ -98,6 +103,7 @@ class _Worker:
             self.process.start()
         child.close()
         self.index = None  # the item it is running
+        self.group = None  # that item's group
         self.started = 0.0  # when it was handed that item (time.monotonic)
 
     def stop(self, kill: bool = False) -> None:
@@ -116,40 +122,76 @@ class _Worker:
         self.conn.close()
 
 
-def run_isolated(items, work, on_done, workers: int = 1, timeout_s: float | None = None) -> None:
+class _Queue:
+    """The items not yet handed out, by group: a worker keeps to its group (items that share a
+    worker-side cache, such as one trial's methods and latencies sharing its reference), takes the first
+    group nobody has when its own is done, and helps with the largest one left at the end."""
+
+    def __init__(self, n: int, groups):
+        keys = list(range(n)) if groups is None else list(groups)
+        if len(keys) != n:
+            raise ValueError(f"{len(keys)} groups for {n} items")
+        self.pending: dict = {}
+        for i, key in enumerate(keys):
+            self.pending.setdefault(key, []).append(i)
+        for q in self.pending.values():
+            q.reverse()  # popped from the end: in item order
+        self.owner: dict = {}  # group -> the worker (id) keeping to it
+        self.left = n
+
+    def take(self, worker_id: int, last_group):
+        """``(index, group)`` of the next item for a worker whose last item was of ``last_group``."""
+        if not self.left:
+            return None
+        group = last_group if self.pending.get(last_group) else None
+        if group is None:
+            group = next((g for g, q in self.pending.items() if q and g not in self.owner), None)
+        if group is None:  # every group left is someone's: help with the largest
+            group = max((g for g, q in self.pending.items() if q), key=lambda g: len(self.pending[g]))
+        self.owner[group] = worker_id
+        self.left -= 1
+        index = self.pending[group].pop()
+        if not self.pending[group]:
+            del self.pending[group]
+        return index, group
+
+
+def run_isolated(items, work, on_done, workers: int = 1, timeout_s: float | None = None, groups=None) -> None:
     """Run ``work(item)`` for every item in ``workers`` isolated processes (module docstring); an item
     still running after ``timeout_s`` is killed with its worker and reported as timed out.
 
     ``work`` must be importable by name (it is sent to spawned processes). Items are handed out in
-    order. On KeyboardInterrupt the workers are killed and the interrupt propagates; items finished
-    until then have been reported.
+    order; with ``groups`` (a key per item) a worker keeps to the items of one group while it has any,
+    then takes the first group no worker has (so items that share a worker's cache, one trial's runs
+    sharing its reference, are mostly run by one worker, the cache filled once). On KeyboardInterrupt
+    the workers are killed and the interrupt propagates; items finished until then have been reported.
     """
     items = list(items)
     if not items:
         return
     ctx = multiprocessing.get_context("spawn")
     pool = [_Worker(ctx, work) for _ in range(max(1, min(workers, len(items))))]
-    next_item = 0
+    queue = _Queue(len(items), groups)
     running = 0
     try:
 
-        def assign(w: _Worker) -> None:
-            nonlocal next_item, running
-            if next_item < len(items):
-                w.index = next_item
+        def assign(w: _Worker, last_group=None) -> None:
+            nonlocal running
+            got = queue.take(id(w), last_group)
+            if got is not None:
+                w.index, w.group = got
                 w.started = time.monotonic()
-                w.conn.send((next_item, items[next_item]))
-                next_item += 1
+                w.conn.send((w.index, items[w.index]))
                 running += 1
 
         def replace(w: _Worker) -> None:
             """Retire a dead worker; a fresh one takes the next item, if any is left."""
             w.stop(kill=True)
             pool.remove(w)
-            if next_item < len(items):
+            if queue.left:
                 fresh = _Worker(ctx, work)
                 pool.append(fresh)
-                assign(fresh)
+                assign(fresh, w.group)  # it carries on with the dead one's group
 
         for w in pool:
             assign(w)
@@ -194,7 +236,7 @@ def run_isolated(items, work, on_done, workers: int = 1, timeout_s: float | None
                     else:
                         on_done(index, result, None)
                     if w.process.is_alive():
-                        assign(w)
+                        assign(w, w.group)
                     else:  # it died after answering: replace it before handing out more
                         replace(w)
     except BaseException:
@@ -209,6 +251,21 @@ def run_isolated(items, work, on_done, workers: int = 1, timeout_s: float | None
 
 CONNECT_TIMEOUT = "30s"
 """How long a sweep tries to reach a Dask scheduler."""
+
+STARTED_TOPIC = "lavqa-item-started"
+"""The Dask event topic on which a worker announces that it starts an item (``{"key", "worker"}``)."""
+
+WATCH_EVERY_S = 0.25
+"""How often :func:`run_dask` looks for items over their time limit [s]."""
+
+RESTART_TIMEOUT_S = 60.0
+"""How long a restart of a timed-out item's worker may take (its nanny kills it after 4 s) [s]."""
+
+LOCAL_CLUSTER_CONFIG = {"distributed.scheduler.worker-saturation": 1.0}
+"""Dask settings of the ``LocalCluster`` that :func:`run_dask` starts: a one-thread worker holds only
+the item it runs (Dask's default 1.1 sends it a second one to wait), so a worker killed by its item
+takes no other item with it (Dask counts a death against every item the worker held, and gives one
+up as ``KilledWorker`` after four)."""
 
 
 def _refuse_threaded_workers(client, scheduler) -> None:
@@ -238,13 +295,117 @@ def check_dask_scheduler(scheduler: str, timeout: str | None = None) -> None:
         client.close()
 
 
-def run_dask(items, work, on_done, *, scheduler: str | None = None, workers: int = 1, keys=None) -> None:
+def _announced(work, item):
+    """``work(item)`` on a Dask worker, after telling the client that it starts (topic
+    :data:`STARTED_TOPIC`): the item's time limit counts from here, not from when it was queued."""
+    from distributed import get_worker
+
+    worker = get_worker()
+    worker.log_event(STARTED_TOPIC, {"key": str(worker.get_current_task()), "worker": worker.address})
+    return work(item)
+
+
+async def _remove_worker(address: str, dask_scheduler=None) -> None:
+    """On the scheduler: forget a worker and tell it to close (one without a nanny cannot be restarted)."""
+    await dask_scheduler.remove_worker(address=address, close=True, stimulus_id=f"lavqa-timeout-{time.time()}")
+
+
+class _DaskWatchdog:
+    """The client side of :func:`run_dask`'s per-item time limit.
+
+    Workers announce each item as they start it (:func:`_announced`); the announcement's arrival here
+    starts its clock (this machine's ``time.monotonic``, so the clocks of the cluster's machines do not
+    matter). An item whose clock has run ``timeout_s`` and which the scheduler still shows processing
+    on the worker that announced it is overdue (:meth:`overdue`); :meth:`stop` cancels it, so that Dask
+    does not run it again elsewhere, and restarts its worker through the worker's nanny (which kills
+    the process, a hung SUMO with it, after 4 s, and starts a fresh one). A worker without a nanny is
+    removed from the cluster instead.
+    """
+
+    def __init__(self, client, timeout_s: float):
+        self.client = client
+        self.timeout_s = timeout_s
+        self._lock = threading.Lock()  # the announcements arrive on the client's event-loop thread
+        self._started: dict[str, tuple[str, float]] = {}  # key -> (worker, time.monotonic() of arrival)
+        self._over: set[str] = set()  # keys done or given up: a late announcement is ignored
+        client.subscribe_topic(STARTED_TOPIC, self._on_started)
+
+    def _on_started(self, event) -> None:
+        _, msg = event
+        with self._lock:
+            if msg["key"] not in self._over:
+                self._started[msg["key"]] = (msg["worker"], time.monotonic())
+
+    def forget(self, key: str) -> None:
+        """The item ``key`` came back (a result or an error): its clock stops."""
+        with self._lock:
+            self._started.pop(key, None)
+            self._over.add(key)
+
+    def overdue(self) -> list[tuple[str, str]]:
+        """``(key, worker)`` of every item running longer than ``timeout_s`` (asks the scheduler only
+        when some clock has run out: an item whose worker died since it started is not overdue)."""
+        now = time.monotonic()
+        with self._lock:
+            late = [(k, w) for k, (w, t0) in self._started.items() if now - t0 >= self.timeout_s]
+        if not late:
+            return []
+        processing = self.client.processing()
+        return [(k, w) for k, w in late if k in processing.get(w, ())]
+
+    def stop(self, future, worker: str) -> str:
+        """Cancel the overdue item ``future`` and restart (or remove) its worker; the reason to record."""
+        self.forget(future.key)
+        future.cancel()
+        how = "worker killed"
+        try:
+            try:
+                status = self.client.restart_workers([worker], timeout=RESTART_TIMEOUT_S, raise_for_error=False)
+            except ValueError:  # no nanny: it cannot be restarted
+                self.client.run_on_scheduler(_remove_worker, worker)
+                how = "worker removed from the cluster"
+            else:
+                if status.get(worker) not in (None, "OK"):
+                    how = "worker removed from the cluster"  # Dask removes one that did not stop in time
+        except Exception as exc:  # the record still says what happened to the item
+            how = f"its worker could not be stopped: {type(exc).__name__}: {exc}"
+        return f"timed out after {self.timeout_s:g} s ({how})"
+
+
+def _dask_reason(exc: BaseException) -> str:
+    """An item's error as one line; ``KilledWorker`` (its workers kept dying) without the last worker's
+    address, so that the record does not depend on where the item ran."""
+    from distributed import KilledWorker
+
+    if isinstance(exc, KilledWorker):
+        tries = getattr(exc, "allowed_failures", None)
+        n = f"{tries + 1} workers" if isinstance(tries, int) else "the workers"
+        return f"worker died: KilledWorker: {n} died while running it"
+    return f"{type(exc).__name__}: {exc}".replace("\n", " ")
+
+
+def run_dask(
+    items,
+    work,
+    on_done,
+    *,
+    scheduler: str | None = None,
+    workers: int = 1,
+    keys=None,
+    timeout_s: float | None = None,
+) -> None:
     """Run ``work(item)`` for every item on a Dask cluster, reporting results as they arrive.
 
     ``scheduler``: the address of a running scheduler (``tcp://host:8786``); without it a
-    ``LocalCluster`` of ``workers`` one-thread worker processes is started for the run and closed after.
-    ``keys``: a unique, deterministic name per item (Dask's task keys).
+    ``LocalCluster`` of ``workers`` one-thread worker processes is started for the run and closed after
+    (with :data:`LOCAL_CLUSTER_CONFIG`, and a ``worker-ttl`` of at least twice ``timeout_s``: a worker
+    whose hung item holds the GIL sends no heartbeats, and Dask would otherwise drop it and run the item
+    again elsewhere before the limit is reached). ``keys``: a unique, deterministic name per item (Dask's task
+    keys). ``timeout_s``: the wall-clock limit of one item, from when a worker starts it: an item still
+    running then is reported as ``"timed out after S s (worker killed)"``, not run again, and its worker
+    is restarted (:class:`_DaskWatchdog`); None: no limit. ``work`` must be importable on the workers.
     """
+    import dask
     from distributed import Client, LocalCluster, as_completed
 
     items = list(items)
@@ -252,26 +413,50 @@ def run_dask(items, work, on_done, *, scheduler: str | None = None, workers: int
         return
     cluster = None
     if scheduler is None:
-        with _one_thread_env():  # the nanny restarts a dead worker with this environment too
+        settings: dict = dict(LOCAL_CLUSTER_CONFIG)
+        if timeout_s is not None:  # a hang that holds the GIL stops the heartbeats: the limit comes first
+            settings["distributed.scheduler.worker-ttl"] = f"{max(300.0, 2 * timeout_s):g}s"
+        # the nanny restarts a dead worker with this environment too
+        with _one_thread_env(), dask.config.set(settings):
             cluster = LocalCluster(
                 n_workers=max(1, workers), threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=40
             )
     client = Client(cluster if cluster is not None else scheduler, timeout=CONNECT_TIMEOUT)
     try:
         _refuse_threaded_workers(client, scheduler)
-        futures = client.map(work, items, key=list(keys) if keys is not None else None, pure=False)
+        watchdog = _DaskWatchdog(client, timeout_s) if timeout_s is not None else None
+        task = partial(_announced, work) if watchdog is not None else work
+        futures = client.map(task, items, key=list(keys) if keys is not None else None, pure=False)
         index = {f.key: i for i, f in enumerate(futures)}
-        for fut in as_completed(futures):
-            i = index[fut.key]
-            try:
-                result = fut.result()
-            except BaseException as exc:  # KilledWorker, or an exception Dask could not carry
-                if isinstance(exc, KeyboardInterrupt):
-                    raise
-                on_done(i, None, f"{type(exc).__name__}: {exc}".replace("\n", " "))
+        reported: set = set()  # keys given up on by the watchdog (their cancelled futures still come back)
+        pending = as_completed(futures)
+        next_watch = time.monotonic() + WATCH_EVERY_S
+        while not pending.is_empty():
+            batch = pending.next_batch(block=watchdog is None)
+            for fut in batch:
+                if fut.key in reported:
+                    continue
+                if watchdog is not None:
+                    watchdog.forget(fut.key)
+                i = index[fut.key]
+                try:
+                    result = fut.result()
+                except BaseException as exc:  # KilledWorker, or an exception Dask could not carry
+                    if isinstance(exc, KeyboardInterrupt):
+                        raise
+                    on_done(i, None, _dask_reason(exc))
+                    continue
+                on_done(i, result, None)
+                fut.release()
+            if watchdog is None:
                 continue
-            on_done(i, result, None)
-            fut.release()
+            if time.monotonic() >= next_watch:
+                for key, worker in watchdog.overdue():
+                    reported.add(key)
+                    on_done(index[key], None, watchdog.stop(futures[index[key]], worker))
+                next_watch = time.monotonic() + WATCH_EVERY_S
+            if not batch:
+                time.sleep(min(0.05, WATCH_EVERY_S))
     finally:
         client.close()
         if cluster is not None:

@@ -46,12 +46,15 @@ def ou_speed_profile(
         return v
     rho = math.exp(-step_s / time_constant_s)
     kick = accel_sd_mps2 * math.sqrt(1.0 - rho * rho)
-    xi = rng.standard_normal(n_steps)
+    xi = rng.standard_normal(n_steps).tolist()  # Python floats: the loop below is scalar arithmetic
     a = accel_sd_mps2 * xi[0]  # stationary at insertion
-    v[0] = v0_mps
+    speed = float(v0_mps)
+    out = [speed]
     top = max(float(max_speed_mps), float(v0_mps))
     for k in range(1, n_steps):
         applied = min(max(a, -decel_mps2), accel_mps2)
-        v[k] = min(max(v[k - 1] + applied * step_s, 0.0), top)
+        speed = min(max(speed + applied * step_s, 0.0), top)
+        out.append(speed)
         a = rho * a + kick * xi[k]
+    v[:] = out
     return v

@@ -20,11 +20,11 @@ import hashlib
 import json
 import math
 from pathlib import Path
-from typing import BinaryIO
+from typing import BinaryIO, Iterator
 
 from lavqa_sumo.core.files import atomic_write_text
 
-__all__ = ["TrialRecords", "task_key", "fingerprint", "differences", "RECORDS_FILE", "RUN_FILE"]
+__all__ = ["TrialRecords", "restore_row", "task_key", "fingerprint", "differences", "RECORDS_FILE", "RUN_FILE"]
 
 RECORDS_FILE = "trials.jsonl"
 RUN_FILE = "run.json"
@@ -33,6 +33,11 @@ RUN_FILE = "run.json"
 def task_key(scenario: str, method: str, trial: int, latencies_ms) -> str:
     """The deterministic key of a trial run: ``scenario|method|trial|latency,latency,...``."""
     return f"{scenario}|{method}|{int(trial)}|{','.join(f'{float(v):g}' for v in latencies_ms)}"
+
+
+def restore_row(row: dict) -> dict:
+    """A row as read back from ``trials.jsonl``: JSON's nulls (NaN, or a None, when written) as NaN."""
+    return {k: (math.nan if v is None else v) for k, v in row.items()}
 
 
 def _jsonable(v):
@@ -50,29 +55,46 @@ class TrialRecords:
         self.path = Path(folder) / RECORDS_FILE
         self._file: BinaryIO | None = None
 
-    def load(self) -> dict[str, list[dict]]:
-        """Finished trials by key; a torn last line is dropped and cut off the file."""
-        done: dict[str, list[dict]] = {}
+    def scan(self) -> Iterator[tuple[int, str, list[dict]]]:
+        """Every readable record, in file order, as ``(offset, key, rows)`` (``offset``: where its line
+        starts, for :meth:`read_at`; ``rows`` with JSON's nulls as NaN), read line by line (memory: one
+        line). A torn or unreadable line ends the scan and is cut off the file with everything after it.
+        Keys met twice are all yielded (the first one counts)."""
         if not self.path.is_file():
-            return done
-        data = self.path.read_bytes()
+            return
         good_end = 0
-        pos = 0
-        while pos < len(data):
-            nl = data.find(b"\n", pos)
-            if nl < 0:
-                break  # a torn last line (no newline): the write was cut
-            try:
-                rec = json.loads(data[pos:nl])
-                key, rows = rec["key"], rec["rows"]
-            except (ValueError, KeyError, TypeError):
-                break  # unreadable: everything from here on is dropped
-            done.setdefault(key, [{k: (math.nan if v is None else v) for k, v in r.items()} for r in rows])
-            pos = nl + 1
-            good_end = pos
-        if good_end < len(data):
+        with open(self.path, "rb") as f:
+            while True:
+                line = f.readline()
+                if not line:
+                    break
+                if not line.endswith(b"\n"):
+                    break  # a torn last line (no newline): the write was cut
+                try:
+                    rec = json.loads(line)
+                    key, rows = rec["key"], rec["rows"]
+                    rows = [restore_row(r) for r in rows]
+                except (ValueError, KeyError, TypeError, AttributeError):
+                    break  # unreadable: everything from here on is dropped
+                yield good_end, key, rows
+                good_end += len(line)
+            torn = f.tell() != good_end  # stopped at a torn or unreadable line
+        if torn:
             with open(self.path, "r+b") as f:
                 f.truncate(good_end)
+
+    def read_at(self, handle: BinaryIO, offset: int) -> tuple[str, list[dict]]:
+        """The record whose line starts at ``offset`` (from :meth:`scan`) of the open file ``handle``."""
+        handle.seek(offset)
+        rec = json.loads(handle.readline())
+        return rec["key"], [restore_row(r) for r in rec["rows"]]
+
+    def load(self) -> dict[str, list[dict]]:
+        """Finished trials by key (the first record of a key); a torn last line is dropped and cut off
+        the file. Holds every record: :meth:`scan` reads them one at a time."""
+        done: dict[str, list[dict]] = {}
+        for _, key, rows in self.scan():
+            done.setdefault(key, rows)
         return done
 
     def append(self, key: str, rows: list[dict]) -> None:

@@ -4,7 +4,8 @@
   method), for side-by-side comparison;
 * :func:`add_reduction_ratio`: the paper's "Reduction Ratio" column, baseline rate / method rate;
 * :func:`add_paired_statistics`: each method against the baseline on the same trials (paired by seed):
-  the discordant pairs, McNemar's exact p and a bootstrap 95% interval of the reduction ratio;
+  the discordant pairs, McNemar's exact p and a bootstrap 95% interval of the reduction ratio (from the
+  whole trials table, or from the pairs alone: :func:`add_paired_statistics_of`);
 * :func:`summary_markdown`: ``summary.md``, one table per scenario laid out like Tables II-IV;
 * :func:`plot_collision_rates`: ``collision_rate_vs_latency.png``, one panel per scenario, a line per
   method with its Wilson 95% band.
@@ -20,6 +21,7 @@ __all__ = [
     "PAPER_TABLES",
     "add_reduction_ratio",
     "add_paired_statistics",
+    "add_paired_statistics_of",
     "summary_markdown",
     "plot_collision_rates",
     "format_ratio",
@@ -107,24 +109,36 @@ def add_paired_statistics(summary, trials):
     ``method_only_collisions``), McNemar's exact two-sided p (``mcnemar_p``) and a percentile bootstrap
     95% interval of the reduction ratio (``ratio_ci_low``, ``ratio_ci_high``), seeded per row
     (:data:`lavqa_sumo.study.stats.BOOTSTRAP_SEED` and the row's scenario, latency and method).
+    ``trials``: the whole trials table (pandas DataFrame); :func:`add_paired_statistics_of` takes the
+    pairs instead.
     """
+    ok = trials[trials["error"].fillna("") == ""]
+
+    def pairs(scenario, latency_ms, method):
+        same = ok[(ok["scenario"] == scenario) & (ok["latency_ms"] == latency_ms)]
+        base = same[same["method"] == "baseline"][["trial", "collided"]]
+        own = same[same["method"] == method][["trial", "collided"]]
+        paired = base.merge(own, on="trial", suffixes=("_base", "_method"))
+        return paired["collided_base"].astype(bool).to_numpy(), paired["collided_method"].astype(bool).to_numpy()
+
+    return add_paired_statistics_of(summary, pairs)
+
+
+def add_paired_statistics_of(summary, pairs):
+    """:func:`add_paired_statistics` with the pairs given by ``pairs(scenario, latency_ms, method)``:
+    ``(baseline_hits, method_hits)``, numpy bool arrays of the trials both ran without error, in the
+    baseline's trial order."""
     import numpy as np
 
     from lavqa_sumo.study.stats import BOOTSTRAP_SEED, bootstrap_ratio_ci, mcnemar_exact_p
 
     summary = summary.copy()
-    ok = trials[trials["error"].fillna("") == ""]
     out = {c: [] for c in PAIRED_COLUMNS}
     for _, row in summary.iterrows():
         values = dict.fromkeys(PAIRED_COLUMNS, math.nan)
         if row["method"] != "baseline":
-            same = ok[(ok["scenario"] == row["scenario"]) & (ok["latency_ms"] == row["latency_ms"])]
-            base = same[same["method"] == "baseline"][["trial", "collided"]]
-            own = same[same["method"] == row["method"]][["trial", "collided"]]
-            paired = base.merge(own, on="trial", suffixes=("_base", "_method"))
-            if len(paired):
-                b_hit = paired["collided_base"].astype(bool).to_numpy()
-                m_hit = paired["collided_method"].astype(bool).to_numpy()
+            b_hit, m_hit = pairs(row["scenario"], row["latency_ms"], row["method"])
+            if len(b_hit):
                 b, c = int((b_hit & ~m_hit).sum()), int((m_hit & ~b_hit).sum())
                 key = f"{row['scenario']}|{float(row['latency_ms']):g}|{row['method']}".encode()
                 rng = np.random.default_rng(np.random.SeedSequence([BOOTSTRAP_SEED, len(key), *key]))

@@ -5,7 +5,15 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["wilson_interval", "Z95", "mcnemar_exact_p", "bootstrap_ratio_ci", "BOOTSTRAP_RESAMPLES", "BOOTSTRAP_SEED"]
+__all__ = [
+    "wilson_interval",
+    "Z95",
+    "mcnemar_exact_p",
+    "bootstrap_ratio_ci",
+    "BOOTSTRAP_RESAMPLES",
+    "BOOTSTRAP_BLOCK",
+    "BOOTSTRAP_SEED",
+]
 
 Z95 = 1.959963984540054
 """Two-sided 95% standard-normal quantile."""
@@ -36,6 +44,8 @@ def wilson_interval(successes: int, n: int, z: float = Z95) -> tuple[float, floa
 
 BOOTSTRAP_RESAMPLES = 2000
 """Resamples of the paired trials behind :func:`bootstrap_ratio_ci`."""
+BOOTSTRAP_BLOCK = 1 << 19
+"""Draws of trial indices per block of :func:`bootstrap_ratio_ci`'s resamples (about 12 MB at a time)."""
 BOOTSTRAP_SEED = 20261213
 """The bootstrap's fixed seed (with the row's key), so ``summary.csv`` is the same on every run."""
 
@@ -75,8 +85,14 @@ def bootstrap_ratio_ci(
         raise ValueError("the outcomes must be two 1-D arrays of the same paired trials")
     if a.size == 0:
         return (math.nan, math.nan)
-    idx = rng.integers(0, a.size, size=(resamples, a.size))
-    ra, rm = a[idx].mean(axis=1), m[idx].mean(axis=1)
+    # the resamples in blocks of about BOOTSTRAP_BLOCK draws (memory: 24 bytes a draw, not resamples x
+    # trials of them): the generator's stream, hence every draw, is the same as in one call, and a mean
+    # of 0/1 outcomes is exact in any order, so the interval is the same to the last bit
+    rows = max(1, BOOTSTRAP_BLOCK // a.size)
+    ra, rm = np.empty(resamples), np.empty(resamples)
+    for lo in range(0, resamples, rows):
+        idx = rng.integers(0, a.size, size=(min(rows, resamples - lo), a.size))
+        ra[lo : lo + len(idx)], rm[lo : lo + len(idx)] = a[idx].mean(axis=1), m[idx].mean(axis=1)
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = np.where(rm > 0, ra / np.where(rm > 0, rm, 1.0), np.where(ra > 0, np.inf, np.nan))
     ratio = ratio[~np.isnan(ratio)]

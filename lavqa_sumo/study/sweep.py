@@ -7,6 +7,11 @@ or on Dask. With an ``out_dir`` each finished trial is appended to ``trials.json
 (:mod:`lavqa_sumo.study.records`): running the same sweep again runs only the missing trials, and a
 different configuration in the same folder is refused unless ``fresh``. Nothing here prints or parses
 arguments: ``python -m lavqa_sumo.sweep`` and ``python -m lavqa_sumo.sensitivity`` are CLIs over it.
+
+The sweep's process does not grow with the number of trials: the trials are made as they are handed
+out (:data:`BATCH_TASKS` at a time), a finished trial's rows go to ``trials.jsonl`` and are not kept,
+and the tables are computed from ``trials.jsonl`` in chunks (:mod:`lavqa_sumo.study.tables`). What stays
+per trial is a few bytes (which runs are done; the summary's per-trial columns).
 """
 
 from __future__ import annotations
@@ -19,8 +24,9 @@ import platform
 import tempfile
 from dataclasses import dataclass, field
 from importlib import metadata
+from itertools import islice
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Iterator
 
 from lavqa_sumo import __version__
 from lavqa_sumo.core.config import InputError, check, from_mapping, load_toml
@@ -31,10 +37,23 @@ from lavqa_sumo.scenario.load import Scenario, display_path, load_scenario, scen
 from lavqa_sumo.sim.boundary import STEP_S
 from lavqa_sumo.sim.sumo import sumo_options
 from lavqa_sumo.study.records import RECORDS_FILE, TrialRecords, differences, fingerprint, read_run, write_run
-from lavqa_sumo.study.stats import wilson_interval
-from lavqa_sumo.study.tasks import Task, build_tasks, failure_rows, run_task, task_key_of
+from lavqa_sumo.study.tables import TaskGrid, build_tables, index_records, load_trials_frame, summarise
+from lavqa_sumo.study.tasks import Task, failure_rows, iter_tasks, run_task, task_key_of
 
-__all__ = ["SweepConfig", "SweepResult", "FigureOptions", "run_sweep", "load_sweep_file", "summarise", "load_scenarios"]
+__all__ = [
+    "SweepConfig",
+    "SweepResult",
+    "FigureOptions",
+    "run_sweep",
+    "load_sweep_file",
+    "summarise",
+    "load_scenarios",
+    "BATCH_TASKS",
+]
+
+BATCH_TASKS = 4096
+"""Trial runs handed to the executor at a time (each batch starts its worker processes afresh: a few
+seconds per batch against the hours of 10^5 trials); the sweep's process holds one batch of them."""
 
 
 @dataclass(frozen=True)
@@ -62,7 +81,7 @@ class SweepConfig:
     ``"constant"`` (a variant): every obstacle keeps its start speed, the prediction unchanged."""
     trial_timeout_s: float = 600.0
     """Wall-clock limit of one trial run [s]: a trial still running then (a hung SUMO) is killed with its
-    worker and recorded as failed, and the sweep goes on (worker processes; not on Dask)."""
+    worker and recorded as failed, and the sweep goes on (worker processes and Dask)."""
 
     def __post_init__(self):
         check(len(self.scenarios) > 0, "scenarios", "must not be empty")
@@ -104,10 +123,15 @@ class FigureOptions:
 @dataclass
 class SweepResult:
     """What a sweep produced. ``interrupted``: ``""``, ``"trials"`` (Ctrl-C while trials ran: the tables
-    hold the finished ones) or ``"figures"`` (every trial done, the figures not)."""
+    hold the finished ones) or ``"figures"`` (every trial done, the figures not).
 
-    trials: Any
-    """pandas DataFrame, one row per trial and latency (``trials.csv``); empty if none finished."""
+    :attr:`trials` (the whole trials table) is not held by a sweep with an ``out_dir``: it is read from
+    ``trials.jsonl`` when first asked for; :attr:`failed`, :attr:`rows` and :attr:`first_error` are counted
+    as the tables are written.
+    """
+
+    _trials: Any = field(repr=False)
+    """The trials table if held (None: read when :attr:`trials` is first asked for)."""
     summary: Any
     """pandas DataFrame, per scenario, latency and method (``summary.csv``); None if no trial finished."""
     tasks: int
@@ -120,10 +144,28 @@ class SweepResult:
     figures: list[Path] = field(default_factory=list)
     figures_error: str | None = None
     interrupted: str = ""
+    rows: int | None = None
+    """Rows of ``trials.csv`` (None: ``len(trials)``)."""
+    failed_rows: int | None = None
+    """Rows whose trial failed (None: counted in :attr:`trials`)."""
+    first_error: str = ""
+    """The error of the first failed row of ``trials.csv`` (``""``: none failed)."""
+    trials_loader: Callable[[], Any] | None = field(default=None, repr=False, compare=False)
+    """Reads the trials table (from ``out_dir``'s ``trials.jsonl``) for :attr:`trials`."""
+
+    @property
+    def trials(self):
+        """pandas DataFrame, one row per trial and latency (``trials.csv``); empty if none finished.
+        Read from ``trials.jsonl`` at the first call when not held (it holds every trial)."""
+        if self._trials is None and self.trials_loader is not None:
+            self._trials = self.trials_loader()
+        return self._trials
 
     @property
     def failed(self) -> int:
         """Rows whose trial failed (``error`` set)."""
+        if self.failed_rows is not None:
+            return self.failed_rows
         if self.trials is None or len(self.trials) == 0:
             return 0
         return int((self.trials["error"] != "").sum())
@@ -172,82 +214,6 @@ def load_scenarios(config: SweepConfig) -> list[Scenario]:
     return scenarios
 
 
-def _yield_columns(good) -> dict:
-    """What the yields cost: the share of trials that braked, the deadlocks (neither collided nor
-    completed: a yield never released before the time limit), and the mean time lost against the
-    reference by the trials that completed [s]."""
-    nan = float("nan")
-    n = len(good)
-    if not n:
-        return {"braked_rate": nan, "deadlocks": 0, "deadlock_rate": nan, "mean_time_lost_s": nan}
-    done = good["completed"].astype(bool)
-    dead = ~good["collided"].astype(bool) & ~done
-    lost = nan
-    if "reference_duration_s" in good and done.any():
-        lost = float((good["time_to_complete_s"] - good["reference_duration_s"])[done].mean())
-    return {
-        "braked_rate": float(good["braked"].astype(bool).mean()) if "braked" in good else nan,
-        "deadlocks": int(dead.sum()),
-        "deadlock_rate": float(dead.mean()),
-        "mean_time_lost_s": lost,
-    }
-
-
-def _whom_columns(good) -> dict:
-    """Whom the ego hit first: the designated obstacle, or another road user by its vClass (JSON)."""
-    whom = good.loc[good["collided"].astype(bool), ["collision_with", "collision_with_class"]]
-    others = whom[whom["collision_with"] != "obstacle"]["collision_with_class"].value_counts()
-    return {
-        "collisions_obstacle": int((whom["collision_with"] == "obstacle").sum()),
-        "collisions_others": json.dumps({str(k): int(v) for k, v in sorted(others.items())}, sort_keys=True),
-    }
-
-
-def summarise(trials):
-    """``summary.csv``: per scenario, latency and method (pandas DataFrame in, DataFrame out): the
-    collision rate with its Wilson interval, SUMO's own count, completion, the reduction ratio and the
-    paired comparison with the baseline (:func:`~lavqa_sumo.study.report.add_paired_statistics`). Where
-    the ego hit anyone but the designated obstacle (a scenario with its own demand), also whom it hit
-    first (``collisions_obstacle``, ``collisions_others`` by class)."""
-    import pandas as pd
-
-    from lavqa_sumo.study.report import add_paired_statistics, add_reduction_ratio
-
-    rows = []
-    ok = trials[trials["error"].fillna("") == ""]
-    whom = "collision_with" in ok and bool(
-        (ok["collided"].astype(bool) & (ok["collision_with"].fillna("obstacle") != "obstacle")).any()
-    )
-    for (sc, lat, m), g in trials.groupby(["scenario", "latency_ms", "method"], sort=False):
-        good = ok[(ok["scenario"] == sc) & (ok["latency_ms"] == lat) & (ok["method"] == m)]
-        n = len(good)
-        k = int(good["collided"].astype(bool).sum())
-        lo, hi = wilson_interval(k, n)
-        rows.append(
-            {
-                "scenario": sc,
-                "latency_ms": lat,
-                "method": m,
-                "trials": n,
-                "failed": len(g) - n,
-                "collisions": k,
-                "collision_rate": k / n if n else float("nan"),
-                "ci_low": lo,
-                "ci_high": hi,
-                "sumo_collisions": int(good["sumo_collision"].astype(bool).sum()),
-                "sumo_agreement": float((good["sumo_collision"].astype(bool) == good["collided"].astype(bool)).mean())
-                if n
-                else float("nan"),
-                "completion_rate": float(good["completed"].astype(bool).mean()) if n else float("nan"),
-                "mean_time_to_complete_s": float(good["time_to_complete_s"].mean()) if n else float("nan"),
-                "mean_min_distance_m": float(good["min_distance_m"].mean()) if n else float("nan"),
-                **_yield_columns(good),
-                **(_whom_columns(good) if whom else {}),
-            }
-        )
-    return add_paired_statistics(add_reduction_ratio(pd.DataFrame(rows)), trials)
-
-
 def _versions() -> dict:
     out: dict[str, str | None] = {"lavqa_sumo": __version__, "python": platform.python_version()}
     for dist in ("eclipse-sumo", "libsumo", "sumolib", "numpy", "pandas", "scipy", "filterpy"):
@@ -256,34 +222,6 @@ def _versions() -> dict:
         except metadata.PackageNotFoundError:
             out[dist] = None
     return out
-
-
-_JUDGED = ("collided", "completed", "sumo_collision", "time_to_complete_s", "min_distance_m")
-"""The judge's columns the summary reads; a failed trial's row has none of them."""
-
-
-def _trials_frame(rows: list[dict], names: list[str], methods: tuple[str, ...]):
-    import pandas as pd
-
-    trials = pd.DataFrame(rows)
-    if "error" not in trials:
-        trials["error"] = ""
-    trials["error"] = trials["error"].fillna("")
-    for c in _JUDGED:  # every trial failed: the summary still has its columns (empty)
-        if c not in trials:
-            trials[c] = None
-    # integer columns stay integers where failed rows leave them empty
-    typical = next((r for r in rows if not r.get("error")), {})
-    for c, v in typical.items():
-        if isinstance(v, int) and not isinstance(v, bool) and trials[c].isna().any():
-            trials[c] = trials[c].astype("Int64")
-    order = {n: i for i, n in enumerate(names)}
-    morder = {m: i for i, m in enumerate(methods)}
-    return trials.sort_values(
-        ["scenario", "method", "latency_ms", "trial"],
-        key=lambda c: c.map(order) if c.name == "scenario" else (c.map(morder) if c.name == "method" else c),
-        kind="stable",
-    ).reset_index(drop=True)
 
 
 def _figures_job(job: dict) -> list[str]:
@@ -374,6 +312,12 @@ def run_sweep(
             scratch.cleanup()
 
 
+def _batches(items: Iterator[Task], size: int) -> Iterator[list[Task]]:
+    """``items`` in lists of at most ``size``."""
+    while batch := list(islice(items, size)):
+        yield batch
+
+
 def _run(
     config: SweepConfig,
     scenarios,
@@ -396,12 +340,13 @@ def _run(
     if fresh:
         records.remove()
     write_run(out, fp)
-    tasks = build_tasks(config, scenarios)
-    done = records.load()
-    keys = [task_key_of(t) for t in tasks]
-    todo = [i for i, k in enumerate(keys) if k not in done]
+    grid = TaskGrid(config, names)
+    found = index_records(records, grid)  # which runs are done: one byte per run, not their rows
+    done = found.done
+    resumed = int(done.sum())
+    todo = grid.n_tasks - resumed
     workers = config.workers or os.cpu_count() or 1
-    workers = max(1, min(workers, max(1, len(todo))))
+    workers = max(1, min(workers, max(1, todo)))
     effective = {
         "package": "lavqa_sumo",
         "version": __version__,
@@ -412,81 +357,108 @@ def _run(
         "sweep": {
             **dataclasses.asdict(config),
             "workers_used": workers,
-            "tasks": len(tasks),
+            "tasks": grid.n_tasks,
             "executor": executor,
             "dask_scheduler": dask_scheduler,
-            "resumed_tasks": len(tasks) - len(todo),
+            "resumed_tasks": resumed,
         },
         "scenarios": [scenario_summary(s) for s in scenarios],
         "sumo_options": {s.name: sumo_options(config.step_s, 0, s.spec.maneuver.duration_s) for s in scenarios},
         "sumo_options_note": "--seed is each trial's seed (column seed of trials.csv), not the 0 shown",
     }
     written = [atomic_write_text(out / "config.json", json.dumps(effective, indent=2, default=str) + "\n")]
-    if done and on_notice:
-        on_notice(f"resuming: {len(tasks) - len(todo)} of {len(tasks)} trial runs already in {out / RECORDS_FILE}")
+    if found.records and on_notice:
+        on_notice(f"resuming: {resumed} of {grid.n_tasks} trial runs already in {out / RECORDS_FILE}")
 
     if on_start:
-        on_start(len(todo))
+        on_start(todo)
 
-    def on_done(j: int, rows, error) -> None:
-        task = tasks[todo[j]]
-        if error is not None:
-            rows = failure_rows(task, error)
-        records.append(keys[todo[j]], rows)
-        done[keys[todo[j]]] = rows
-        if on_trial:
-            on_trial()
+    finished = 0
 
-    interrupted = ""
-    try:
-        items: list[Task] = [tasks[i] for i in todo]
+    def run_batch(batch: list[Task]) -> None:
+        """Run a batch of trials; each one's rows go to ``trials.jsonl`` as it finishes, and nowhere else."""
+        keys = [task_key_of(t) for t in batch]
+
+        def on_done(j: int, rows, error) -> None:
+            nonlocal finished
+            if error is not None:
+                rows = failure_rows(batch[j], error)
+            records.append(keys[j], rows)
+            finished += 1
+            if on_trial:
+                on_trial()
+
         if executor == "dask":
             from lavqa_sumo.study.executor import run_dask
 
             try:
                 run_dask(
-                    items,
+                    batch,
                     run_task,
                     on_done,
                     scheduler=dask_scheduler,
                     workers=workers,
-                    keys=[f"lavqa-trial-{keys[i]}" for i in todo],
+                    keys=[f"lavqa-trial-{k}" for k in keys],
+                    timeout_s=config.trial_timeout_s,
                 )
             except OSError as exc:  # no scheduler at that address
                 raise InputError(str(exc).replace("\n", " ")) from None
         else:
             from lavqa_sumo.study.executor import run_isolated
 
-            run_isolated(items, run_task, on_done, workers=workers, timeout_s=config.trial_timeout_s)
+            run_isolated(
+                batch,
+                run_task,
+                on_done,
+                workers=workers,
+                timeout_s=config.trial_timeout_s,
+                groups=[(t.scenario.name, t.trial) for t in batch],  # a trial's runs share its reference
+            )
+
+    interrupted = ""
+    try:
+        # the trials still to run, made as they are handed out
+        pending = (t for pos, t in enumerate(iter_tasks(config, scenarios)) if not done[pos])
+        for batch in _batches(pending, BATCH_TASKS):
+            run_batch(batch)
     except KeyboardInterrupt:
         interrupted = "trials"
     finally:
         records.close()
 
-    resumed = len(tasks) - len(todo)
-    runs_done = sum(k in done for k in keys)
-    rows = [r for k in keys if k in done for r in done[k]]
-    if not rows:
+    runs_done = resumed + finished
+    tables = build_tables(records, grid, out / "trials.csv" if keep_files else None)
+    if not tables.rows:
         return SweepResult(
             pd.DataFrame(),
             None,
-            len(tasks),
+            grid.n_tasks,
             resumed,
             runs_done,
             out if keep_files else None,
             written,
             interrupted=interrupted,
         )
-    trials = _trials_frame(rows, names, config.methods)
-    summary = summarise(trials)
+    summary = tables.summary
     result = SweepResult(
-        trials, summary, len(tasks), resumed, runs_done, out if keep_files else None, written, interrupted=interrupted
+        None if keep_files else load_trials_frame(records, config, scenarios),  # the scratch folder goes
+        summary,
+        grid.n_tasks,
+        resumed,
+        runs_done,
+        out if keep_files else None,
+        written,
+        interrupted=interrupted,
+        rows=tables.rows,
+        failed_rows=tables.failed,
+        first_error=tables.first_error,
+        trials_loader=(lambda: load_trials_frame(records, config, scenarios)) if keep_files else None,
     )
     if not keep_files:
         return result
     from lavqa_sumo.study.report import plot_collision_rates, summary_markdown
 
-    written.append(atomic_write_text(out / "trials.csv", trials.to_csv(index=False)))
+    written.append(out / "trials.csv")
     written.append(atomic_write_text(out / "summary.csv", summary.to_csv(index=False)))
     written.append(atomic_write_text(out / "summary.md", summary_markdown(summary) + "\n"))
     png = out / "collision_rate_vs_latency.png"
@@ -500,7 +472,7 @@ def _run(
     job = {
         "out": out,
         "scenarios": scenarios,
-        "trials": trials,
+        "trials": tables.representative,  # the rows the figures' choice of trial reads, not the whole table
         "seed": config.seed,
         "operator": config.operator,
         "options": figures,

@@ -11,6 +11,7 @@ import os
 import signal
 import time
 from dataclasses import dataclass
+from typing import Iterator
 
 from lavqa_sumo.decision.methods import REGISTRY, OperatorSpec
 from lavqa_sumo.scenario.load import Scenario
@@ -18,7 +19,7 @@ from lavqa_sumo.sim.boundary import STEP_S
 from lavqa_sumo.study.records import task_key
 from lavqa_sumo.study.trial import TrialConfig, run_trial, trial_seed
 
-__all__ = ["Task", "build_tasks", "run_task", "failure_rows", "task_key_of", "FAULT_ENV"]
+__all__ = ["Task", "iter_tasks", "build_tasks", "run_task", "failure_rows", "task_key_of", "FAULT_ENV"]
 
 FAULT_ENV = "LAVQA_SUMO_FAULT"
 """Fault injection: ``LAVQA_SUMO_FAULT=scenario:method:trial`` makes the worker running that trial die
@@ -61,20 +62,23 @@ class Task:
         return self.latencies_ms or (self.latency_ms,)
 
 
-def build_tasks(config, scenarios: list[Scenario]) -> list[Task]:
-    """All trials of a :class:`~lavqa_sumo.study.sweep.SweepConfig`, ordered so that one trial's methods
-    and latencies are adjacent (they share a reference)."""
-    tasks: list[Task] = []
+def iter_tasks(config, scenarios: list[Scenario]) -> Iterator[Task]:
+    """All trials of a :class:`~lavqa_sumo.study.sweep.SweepConfig`, one at a time (a sweep of 10^5 trials
+    never holds them all), ordered so that one trial's methods and latencies are adjacent (they share a
+    reference)."""
     lats = tuple(float(v) for v in config.latency_ms)
     for sc in scenarios:
         for i in range(config.trials):
             seed = trial_seed(config.seed, sc.name, i)
             for m in config.methods:
                 rows = [lats] if REGISTRY[m].latency_free else [(lat,) for lat in lats]
-                tasks.extend(
-                    Task(sc, m, r[0], i, seed, config.obstacle, config.step_s, config.operator, r) for r in rows
-                )
-    return tasks
+                for r in rows:
+                    yield Task(sc, m, r[0], i, seed, config.obstacle, config.step_s, config.operator, r)
+
+
+def build_tasks(config, scenarios: list[Scenario]) -> list[Task]:
+    """:func:`iter_tasks` as a list."""
+    return list(iter_tasks(config, scenarios))
 
 
 def run_task(task: Task) -> list[dict]:

@@ -28,7 +28,7 @@ from lavqa_sumo.decision.methods import OperatorSpec, Scene, make_method
 from lavqa_sumo.decision.vqa import Question, describe_vehicle
 from lavqa_sumo.ego.control import EgoPlan, EgoState, Limits, longitudinal_step
 from lavqa_sumo.ego.reference import ReferenceTrajectory
-from lavqa_sumo.risk.geometry import rectangles_distance, rectangles_overlap
+from lavqa_sumo.risk.geometry import footprint_series
 from lavqa_sumo.risk.licp import LICPSpec, TrackedObstacle, latency_induced_collision_probability
 from lavqa_sumo.risk.tracking import CTRVTracker, observe
 from lavqa_sumo.scenario.load import Scenario, StartConditions, draw_start_conditions
@@ -217,6 +217,7 @@ class _OtherRoadUsers:
 
     def __init__(self, ego_size):
         self.ego_size = tuple(ego_size)
+        self._reach_m = 0.5 * float(np.hypot(*self.ego_size))
         self.first_contact_step: int | None = None
         self.first_contact_id = ""
         self.first_contact_class = ""
@@ -226,18 +227,18 @@ class _OtherRoadUsers:
     def observe(self, step: int, ego, users) -> None:
         if ego is None:
             return
-        reach = 0.5 * float(np.hypot(*self.ego_size))
+        reach = self._reach_m
         for u in users:
             if u.vehicle_id == OBSTACLE_ID:
                 continue
             gap = float(np.hypot(u.x_m - ego.x_m, u.y_m - ego.y_m)) - reach - 0.5 * float(np.hypot(*u.size))
             if gap > NEAR_MISS_M:
                 continue  # cannot touch, nor come near
-            e, o = np.asarray([ego.pose]), np.asarray([u.pose])
-            d = float(rectangles_distance(e, ego.size, o, u.size)[0])
+            touch, dist = footprint_series(np.asarray([ego.pose]), ego.size, np.asarray([u.pose]), u.size)
+            d = float(dist[0])
             if u.vehicle_id not in self.closest or d < self.closest[u.vehicle_id][0]:
                 self.closest[u.vehicle_id] = (d, u.vclass)
-            if self.first_contact_step is None and bool(rectangles_overlap(e, ego.size, o, u.size)[0]):
+            if self.first_contact_step is None and bool(touch[0]):
                 self.first_contact_step, self.first_contact_id, self.first_contact_class = step, u.vehicle_id, u.vclass
 
     def near_misses(self, obstacle_distance_m, obstacle_class: str) -> dict[str, int]:
@@ -292,7 +293,7 @@ def obstacle_speed_profile(scenario: Scenario, start: StartConditions, seed: int
         accel_mps2=ot.accel_mps2,
         decel_mps2=ot.decel_mps2,
     )
-    return tuple(float(x) for x in v)
+    return tuple(v.tolist())
 
 
 def trial_setup(
@@ -457,11 +458,12 @@ def run_trial(simulator: Simulator, scenario: Scenario, config: TrialConfig) -> 
                         tracker = CTRVTracker(z, spec.perception, spec.tracking)
                     else:
                         tracker.step(z, step_s)
-                est_rows.append(tracker.x.copy() if tracker is not None else nan5)
-                est_cov_rows.append(tracker.P.copy() if tracker is not None else nan55)
+                # the tracker replaces its x and P each step, never writes into them: no copies needed
+                est_rows.append(tracker.x if tracker is not None else nan5)
+                est_cov_rows.append(tracker.P if tracker is not None else nan55)
                 tracked = None
                 if tracker is not None and graph is not None and obs is not None:
-                    tracked = _LazyTracked(tracker.x.copy(), tracker.P.copy(), obs.size, graph)
+                    tracked = _LazyTracked(tracker.x, tracker.P, obs.size, graph)
                 if other_tracks is not None:
                     other_tracks.update(ego, world.obstacles, step_s)
                     if record_others:
@@ -529,8 +531,9 @@ def run_trial(simulator: Simulator, scenario: Scenario, config: TrialConfig) -> 
     overlap = np.zeros(len(ego_pose), dtype=bool)
     distance = np.full(len(ego_pose), np.nan)
     if present.any():
-        overlap[present] = rectangles_overlap(ego_pose[present], ego_size, obstacle_pose[present], obs_size)
-        distance[present] = rectangles_distance(ego_pose[present], ego_size, obstacle_pose[present], obs_size)
+        overlap[present], distance[present] = footprint_series(
+            ego_pose[present], ego_size, obstacle_pose[present], obs_size
+        )
     hit_steps = np.flatnonzero(overlap)
     k_obstacle = int(hit_steps[0]) if hit_steps.size else None
     k_other = others.first_contact_step

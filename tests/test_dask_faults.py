@@ -1,0 +1,116 @@
+"""Faults on Dask: a trial that kills every worker that runs it fails alone, after Dask's retries, and
+the sweep goes on; a hung trial is stopped at its time limit and its worker restarted. Real
+``LocalCluster`` workers, real SUMO, the fault hook of :mod:`lavqa_sumo.study.tasks`."""
+
+import pandas as pd
+import pytest
+
+from lavqa_sumo.study.executor import LOCAL_CLUSTER_CONFIG, ONE_THREAD_ENV, STARTED_TOPIC, run_dask
+from lavqa_sumo.study.sweep import SweepConfig, load_scenarios
+from lavqa_sumo.study.tasks import FAULT_ENV, build_tasks, run_task, task_key_of
+from lavqa_sumo.sweep import main
+
+pytestmark = pytest.mark.sumo
+
+SMALL = [
+    "--scenario",
+    "right_turn",
+    "--latency-ms",
+    "300",
+    "--methods",
+    "proceed",
+    "baseline",
+    "--seed",
+    "21",
+    "--trials",
+    "3",
+    "--workers",
+    "2",
+    "--no-figures",
+    "--quiet",
+]
+"""6 trial runs; trial 1 of ``baseline`` is the one the faults hit (as in test_robust_sweeps.py)."""
+
+FAULTY = ("baseline", "1")
+
+
+def _read(out):
+    return pd.read_csv(out / "trials.csv", dtype=str, keep_default_na=False)
+
+
+def test_a_trial_that_keeps_killing_its_dask_worker_fails_alone_and_the_sweep_goes_on(tmp_path, capsys, monkeypatch):
+    import dask
+
+    clean = tmp_path / "clean"
+    assert main([*SMALL, "--out", str(clean)]) == 0  # worker processes, no fault: the reference
+    monkeypatch.setenv(FAULT_ENV, "right_turn:baseline:1")  # the LocalCluster's workers inherit it
+    out = tmp_path / "dask"
+    capsys.readouterr()
+    assert main([*SMALL, "--executor", "dask", "--out", str(out)]) == 1  # documented: 1 if some trials failed
+    tries = dask.config.get("distributed.scheduler.allowed-failures") + 1  # Dask's retries, then it gives up
+    reason = f"worker died: KilledWorker: {tries} workers died while running it"
+    assert f"1 of 6 trials failed; first: {reason}" in capsys.readouterr().err
+    a, b = _read(clean), _read(out)
+    bad = (b.method == FAULTY[0]) & (b.trial == FAULTY[1])
+    assert b.loc[bad, "error"].tolist() == [reason]  # no worker address: the record is deterministic
+    assert (b.loc[~bad, "error"] == "").all() and len(b) == 6  # every other trial completed...
+    assert a[~bad].drop(columns="error").equals(b[~bad].drop(columns="error"))  # ...with the usual numbers
+    summary = pd.read_csv(out / "summary.csv")
+    assert summary.set_index("method").loc[["proceed", "baseline"], "failed"].tolist() == [0, 1]
+    assert summary.set_index("method").loc[["proceed", "baseline"], "trials"].tolist() == [3, 2]
+    for name in ("summary.md", "collision_rate_vs_latency.png", "config.json"):
+        assert (out / name).is_file(), name
+
+
+def test_a_hung_trial_on_dask_is_stopped_at_its_time_limit_and_its_worker_restarted(monkeypatch):
+    import dask
+    from distributed import Client, LocalCluster
+
+    monkeypatch.setenv(FAULT_ENV, "hang:right_turn:baseline:1")
+    for k, v in ONE_THREAD_ENV.items():
+        monkeypatch.setenv(k, v)
+    config = SweepConfig(
+        scenarios=("right_turn",), latency_ms=(300.0,), methods=("proceed", "baseline"), trials=3, seed=21
+    )
+    tasks = build_tasks(config, load_scenarios(config))
+    hung = next(i for i, t in enumerate(tasks) if (t.method, str(t.trial)) == FAULTY)
+    got: dict[int, tuple] = {}
+    with dask.config.set(LOCAL_CLUSTER_CONFIG):
+        cluster = LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=40
+        )
+    with cluster, Client(cluster) as client:
+        before = set(client.scheduler_info()["workers"])
+        run_dask(
+            tasks,
+            run_task,
+            lambda i, rows, error: got.__setitem__(i, (rows, error)),
+            scheduler=cluster.scheduler_address,
+            keys=[f"lavqa-trial-{task_key_of(t)}" for t in tasks],
+            timeout_s=8.0,
+        )
+        client.wait_for_workers(2, timeout=30)
+        after = set(client.scheduler_info()["workers"])
+        starts = [msg["key"] for _, msg in client.get_events(STARTED_TOPIC)]
+    assert sorted(got) == list(range(len(tasks)))  # each item reported exactly once
+    assert got[hung] == (None, "timed out after 8 s (worker killed)")
+    for i, (rows, error) in got.items():
+        if i != hung:
+            assert error is None and [r["error"] for r in rows] == [""], (i, rows, error)
+    assert len(before - after) == 1 and len(after) == 2  # the hung worker was replaced by a fresh one
+    # every trial started once: the hung one was not run again on another worker (nor its neighbours)
+    assert sorted(starts) == sorted(f"lavqa-trial-{task_key_of(t)}" for t in tasks)
+
+
+@pytest.mark.sumo
+def test_a_hung_trial_on_dask_is_killed_at_the_sweeps_time_limit(tmp_path, capsys, monkeypatch):
+    """Through the sweep's command line: ``--trial-timeout-s`` on Dask records the hung trial as timed
+    out and the rest complete."""
+    monkeypatch.setenv(FAULT_ENV, "hang:right_turn:baseline:1")
+    out = tmp_path / "hang"
+    assert main([*SMALL, "--executor", "dask", "--out", str(out), "--trial-timeout-s", "8"]) == 1
+    assert "1 of 6 trials failed; first: timed out after 8 s (worker killed)" in capsys.readouterr().err
+    b = _read(out)
+    bad = (b.method == "baseline") & (b.trial == "1")
+    assert b.loc[bad, "error"].tolist() == ["timed out after 8 s (worker killed)"]
+    assert (b.loc[~bad, "error"] == "").all() and len(b) == 6
