@@ -61,6 +61,14 @@ def sweep_argv(scenario, out, *extra, latency_ms="200", trials="1", methods=("pr
     ]
 
 
+FAULT_SWEEP = [
+    *("--scenario", "right_turn", "--latency-ms", "300", "--methods", "proceed", "baseline"),
+    *("--seed", "21", "--no-figures", "--quiet"),
+]
+"""The small sweep the fault tests run (crashes, hangs, resumes, on worker processes and Dask): its trial 1
+of ``baseline`` is the one their faults hit."""
+
+
 SUMO_FILES = {
     "test_sumo_trials.py",
     "test_sumo_risk.py",

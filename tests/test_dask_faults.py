@@ -4,6 +4,7 @@ the sweep goes on; a hung trial is stopped at its time limit and its worker rest
 
 import pandas as pd
 import pytest
+from conftest import FAULT_SWEEP
 
 from lavqa_sumo.study.executor import LOCAL_CLUSTER_CONFIG, ONE_THREAD_ENV, STARTED_TOPIC, run_dask
 from lavqa_sumo.study.sweep import SweepConfig, load_scenarios
@@ -12,23 +13,7 @@ from lavqa_sumo.sweep import main
 
 pytestmark = pytest.mark.sumo
 
-SMALL = [
-    "--scenario",
-    "right_turn",
-    "--latency-ms",
-    "300",
-    "--methods",
-    "proceed",
-    "baseline",
-    "--seed",
-    "21",
-    "--trials",
-    "3",
-    "--workers",
-    "2",
-    "--no-figures",
-    "--quiet",
-]
+SMALL = [*FAULT_SWEEP, "--trials", "3", "--workers", "2"]
 """6 trial runs; trial 1 of ``baseline`` is the one the faults hit (as in test_robust_sweeps.py)."""
 
 FAULTY = ("baseline", "1")

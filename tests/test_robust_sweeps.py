@@ -10,26 +10,14 @@ import time
 
 import pandas as pd
 import pytest
-from conftest import MERGE_SCENARIO, sweep_argv
+from conftest import FAULT_SWEEP, MERGE_SCENARIO, sweep_argv
 from fakes import work_or_die
 
 from lavqa_sumo.study.executor import run_isolated
 from lavqa_sumo.study.records import TrialRecords
 from lavqa_sumo.sweep import main
 
-SMALL = [
-    "--scenario",
-    "right_turn",
-    "--latency-ms",
-    "300",
-    "--methods",
-    "proceed",
-    "baseline",
-    "--seed",
-    "21",
-    "--no-figures",
-    "--quiet",
-]
+SMALL = FAULT_SWEEP
 
 
 def test_a_dying_worker_costs_only_its_item_and_is_replaced():

@@ -217,14 +217,11 @@ class SumoSimulation:
             self._classes[vid] = v.getVehicleClass(vid)
         length, width = size
         xf, yf = v.getPosition(vid)
-        # _centre_pose, inlined (this runs for every road user every step)
-        h = math.radians(90.0 - v.getAngle(vid))
-        heading = float(_arctan2(math.sin(h), math.cos(h)))
-        half = 0.5 * length
+        heading, x, y = _centre_pose(xf, yf, v.getAngle(vid), length)
         return VehicleState(
             vid,
-            xf - half * math.cos(heading),
-            yf - half * math.sin(heading),
+            x,
+            y,
             heading,
             v.getSpeed(vid),
             length,

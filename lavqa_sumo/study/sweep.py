@@ -428,26 +428,14 @@ def _run(
 
     runs_done = resumed + finished
     tables = build_tables(records, grid, out / "trials.csv" if keep_files else None)
+    counts = (grid.n_tasks, resumed, runs_done, out if keep_files else None, written)
     if not tables.rows:
-        return SweepResult(
-            pd.DataFrame(),
-            None,
-            grid.n_tasks,
-            resumed,
-            runs_done,
-            out if keep_files else None,
-            written,
-            interrupted=interrupted,
-        )
+        return SweepResult(pd.DataFrame(), None, *counts, interrupted=interrupted)
     summary = tables.summary
     result = SweepResult(
         None if keep_files else load_trials_frame(records, config, scenarios),  # the scratch folder goes
         summary,
-        grid.n_tasks,
-        resumed,
-        runs_done,
-        out if keep_files else None,
-        written,
+        *counts,
         interrupted=interrupted,
         rows=tables.rows,
         failed_rows=tables.failed,
