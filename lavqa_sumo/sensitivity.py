@@ -18,7 +18,7 @@ from lavqa_sumo.core.config import FieldError, InputError
 from lavqa_sumo.core.files import atomic_write_text
 from lavqa_sumo.study.sensitivity import VARIANTS, run_sensitivity, sensitivity_markdown, variant_config
 from lavqa_sumo.study.sweep import FigureOptions, run_sweep
-from lavqa_sumo.sweep import options_from_args
+from lavqa_sumo.sweep import options_from_args, split_sweep_args
 from lavqa_sumo.sweep import parser as sweep_parser
 
 __all__ = ["main"]
@@ -27,11 +27,7 @@ PROG = "python -m lavqa_sumo.sensitivity"
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
-    extra: list[str] = []
-    if "--" in argv:
-        i = argv.index("--")
-        argv, extra = argv[:i], argv[i + 1 :]
+    argv, extra = split_sweep_args(list(sys.argv[1:] if argv is None else argv))
     p = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
     p.add_argument("--variants", nargs="+", default=list(VARIANTS), help=f"of: {', '.join(VARIANTS)}")
     p.add_argument("--methods", nargs="+", default=["baseline", "lavqa", "zero_latency"])

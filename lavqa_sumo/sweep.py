@@ -19,13 +19,23 @@ from pathlib import Path
 from lavqa_sumo.core.config import FieldError, InputError
 from lavqa_sumo.core.progress import Progress
 from lavqa_sumo.core.resources import BUILTIN_SCENARIOS, PAPER_SCENARIOS, paper_study_file
+from lavqa_sumo.decision.latency import LATENCY_KINDS
 from lavqa_sumo.decision.methods import TRIGGERS, YIELD_DECELS, YIELD_MODES, method_names
+from lavqa_sumo.study.latency import MAX_SIGMA, LatencySpec
 from lavqa_sumo.study.report import format_ratio
-from lavqa_sumo.study.sweep import FigureOptions, SweepConfig, run_sweep, sweep_config_from_file
+from lavqa_sumo.study.sweep import DEFAULT_LATENCY_MS, FigureOptions, SweepConfig, run_sweep, sweep_config_from_file
 
-__all__ = ["main", "parser", "options_from_args", "SweepOptions"]
+__all__ = ["main", "parser", "options_from_args", "SweepOptions", "split_sweep_args"]
 
 PROG = "python -m lavqa_sumo.sweep"
+
+
+def split_sweep_args(argv: list[str]) -> tuple[list[str], list[str]]:
+    """A study command's own arguments and, after ``--``, the sweep's (``sensitivity``, ``jitter``)."""
+    if "--" in argv:
+        i = argv.index("--")
+        return argv[:i], argv[i + 1 :]
+    return argv, []
 
 
 class _Parser(argparse.ArgumentParser):
@@ -105,6 +115,29 @@ def parser() -> argparse.ArgumentParser:
     g.add_argument(
         "--no-obstacle", action="store_true", help="control run: every trial without its obstacle (nothing may collide)"
     )
+    g = p.add_argument_group("latency as a distribution ([sweep.latency]; default: every question waits tau)")
+    g.add_argument(
+        "--latency-kind",
+        choices=LATENCY_KINDS,
+        help="fixed: every question waits --latency-ms; lognormal: each --latency-ms is a median, --latency-sigma "
+        "the spread of log tau; empirical: delays resampled from --latency-file, the grid its median "
+        f"(default: {d.latency.kind}; another kind than the file's drops the file's [sweep.latency])",
+    )
+    g.add_argument(
+        "--latency-sigma", type=float, metavar="SIGMA", help=f"lognormal: sd of log tau, in (0, {MAX_SIGMA:g}]"
+    )
+    g.add_argument(
+        "--latency-file",
+        metavar="CSV",
+        help="empirical: a CSV file with a delay_ms column (e.g. the console's delays.csv)",
+    )
+    g.add_argument(
+        "--lavqa-quantile",
+        type=float,
+        metavar="Q",
+        help=f"the quantile of a drawn delay the LAVQA operator shifts by (default: {d.latency.lavqa_quantile:g}, the "
+        "median, the paper's nominal tau)",
+    )
     g = p.add_argument_group("how to run it")
     g.add_argument("--workers", type=int, help="worker processes, one libsumo each (default: one per CPU)")
     g.add_argument(
@@ -163,6 +196,31 @@ class SweepOptions:
     figures: FigureOptions
 
 
+_LATENCY_FLAGS = {
+    "kind": "--latency-kind",
+    "sigma": "--latency-sigma",
+    "file": "--latency-file",
+    "lavqa_quantile": "--lavqa-quantile",
+}
+_EMPIRICAL_GRID = "--latency-ms: an empirical latency's grid is one point, its file's median: drop --latency-ms"
+
+
+def _latency_from_args(args: argparse.Namespace, current: LatencySpec) -> LatencySpec | None:
+    """The latency the flags ask for (None: the file's, untouched). A kind other than the file's starts
+    from the defaults (the file's sigma or file belong to its kind); the other flags replace its keys."""
+    flags = {k: getattr(args, f.removeprefix("--").replace("-", "_")) for k, f in _LATENCY_FLAGS.items()}
+    flags = {k: v for k, v in flags.items() if v is not None}
+    if not flags:
+        return None
+    base = current if flags.get("kind", current.kind) == current.kind else LatencySpec()
+    if flags.get("kind", base.kind) == "empirical" and args.latency_ms is not None:
+        raise InputError(_EMPIRICAL_GRID)
+    try:
+        return dataclasses.replace(base, **flags)
+    except FieldError as exc:
+        raise InputError(f"{_LATENCY_FLAGS.get(exc.key, '--' + exc.key)}: {exc.problem}") from None
+
+
 def options_from_args(args: argparse.Namespace) -> SweepOptions:
     """The sweep file (default: the paper's study) overridden by the flags; bad input is an InputError."""
     config_file = args.config
@@ -188,6 +246,15 @@ def options_from_args(args: argparse.Namespace) -> SweepOptions:
         for k in ("risk_threshold", "horizon_s", "trigger", "yield_mode", "yield_decel")
         if getattr(args, k) is not None
     }
+    latency = _latency_from_args(args, cfg.latency)
+    if latency is not None:
+        overrides["latency"] = latency
+        if latency.kind == "empirical":
+            overrides["latency_ms"] = (latency.file_median_ms,)  # its grid (--latency-ms refused above)
+        elif cfg.latency.kind == "empirical" and args.latency_ms is None:
+            overrides["latency_ms"] = DEFAULT_LATENCY_MS  # not the file's median: the default grid
+    elif cfg.latency.kind == "empirical" and args.latency_ms is not None:
+        raise InputError(_EMPIRICAL_GRID)
     try:
         if op:
             overrides["operator"] = dataclasses.replace(cfg.operator, **op)

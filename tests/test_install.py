@@ -35,6 +35,7 @@ def test_the_wheel_carries_every_file_of_the_data_folders(wheel):
         assert f"lavqa_sumo/data/experiments/{name}.toml" in names
     assert "lavqa_sumo/data/experiments/paper.toml" in names
     assert not any(n.startswith(("networks/", "routes/", "experiments/", "tests/")) for n in names)
+    assert "lavqa_sumo/console/static/index.html" in names  # the console's page
 
 
 def test_the_source_checkout_is_the_data_root_of_an_editable_install():

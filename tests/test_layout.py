@@ -7,7 +7,7 @@ import lavqa_sumo
 from lavqa_sumo.core.resources import BUILTIN_SCENARIOS, builtin_scenario_file, data_root, paper_study_file
 
 PACKAGE = Path(lavqa_sumo.__file__).parent
-LAYERS = ["core", "ego", "risk", "sim", "decision", "scenario", "study", "commands"]
+LAYERS = ["core", "ego", "risk", "sim", "decision", "scenario", "study", "console", "commands"]
 """Bottom to top: a module may import its own layer and the layers below it, never one above."""
 
 

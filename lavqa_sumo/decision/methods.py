@@ -18,11 +18,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Callable, Protocol
+from typing import Any, Callable, Protocol
 
 import numpy as np
 
 from lavqa_sumo.core.config import check
+from lavqa_sumo.decision.latency import LatencyModel
 from lavqa_sumo.decision.vqa import Question
 from lavqa_sumo.ego.control import EgoPlan, EgoState
 from lavqa_sumo.ego.reference import ReferenceTrajectory
@@ -39,6 +40,7 @@ __all__ = [
     "method_names",
     "operator_methods",
     "latency_free_methods",
+    "interactive_methods",
     "Proceed",
     "empty_record",
 ]
@@ -162,6 +164,13 @@ class MethodContext:
     rng: np.random.Generator | None = None
     respond: Callable[[Question, float], str] | None = None
     """Replaces the simulated operator's answer text (``respond(question, perceived_risk)``), for tests."""
+    latency: LatencyModel | None = None
+    """Each question's delay (None: every question waits ``latency_s``, the paper's fixed tau)."""
+    latency_rng: np.random.Generator | None = None
+    """The trial's latency stream (:data:`lavqa_sumo.decision.latency.LATENCY_STREAM`)."""
+    human: Any = None
+    """The channel to a person who answers (:class:`lavqa_sumo.decision.human.HumanChannel`), for the
+    ``human_*`` methods of the console."""
 
 
 @dataclass(frozen=True)
@@ -175,26 +184,37 @@ class MethodInfo:
     """Its trials do not depend on tau: run once per trial, the row repeated for every latency."""
     asks_operator: bool = False
     """It asks the remote operator visual questions (the figures draw its questions)."""
+    interactive: bool = False
+    """A person answers (the console's ``human_*`` methods): not for sweeps."""
 
 
 REGISTRY: dict[str, MethodInfo] = {}
 """Method name -> :class:`MethodInfo`, in registration order (the order of the sweep's tables)."""
 
 
-def register(name: str, help: str, *, latency_free: bool = False, asks_operator: bool = False):
+def register(
+    name: str, help: str, *, latency_free: bool = False, asks_operator: bool = False, interactive: bool = False
+):
     """Decorator: register ``factory(context) -> DecisionMethod`` under ``name``."""
 
     def deco(factory: Callable[[MethodContext], DecisionMethod]):
         if name in REGISTRY:
             raise ValueError(f"method {name!r} is registered twice")
-        REGISTRY[name] = MethodInfo(name, help, factory, latency_free, asks_operator)
+        REGISTRY[name] = MethodInfo(name, help, factory, latency_free, asks_operator, interactive)
         return factory
 
     return deco
 
 
 def method_names() -> tuple[str, ...]:
-    return tuple(REGISTRY)
+    """The methods the simulator runs alone (the sweep's, the CLIs'); the console's ``human_*`` methods,
+    which need a person, are not among them (:func:`interactive_methods`)."""
+    return tuple(n for n, m in REGISTRY.items() if not m.interactive)
+
+
+def interactive_methods() -> tuple[str, ...]:
+    """The methods a person answers (the console's)."""
+    return tuple(n for n, m in REGISTRY.items() if m.interactive)
 
 
 def operator_methods() -> tuple[str, ...]:
@@ -218,6 +238,9 @@ def make_method(
     step_s: float = 0.01,
     respond=None,
     decel_mps2: float = 4.5,
+    latency: LatencyModel | None = None,
+    latency_rng: np.random.Generator | None = None,
+    human: Any = None,
 ) -> DecisionMethod:
     """A fresh policy for one trial of the registered method ``name``; ``latency_s`` is tau [s]."""
     if name not in REGISTRY:
@@ -233,6 +256,9 @@ def make_method(
         float(step_s),
         rng,
         respond,
+        latency,
+        latency_rng,
+        human,
     )
     return REGISTRY[name].factory(ctx)
 

@@ -24,12 +24,17 @@ from typing import Callable
 
 import numpy as np
 
+from lavqa_sumo.decision.latency import LatencyModel
 from lavqa_sumo.decision.methods import MethodContext, OperatorSpec, Scene, empty_record, register
 from lavqa_sumo.decision.vqa import Answer, ParseError, Question, check_answer, make_question, parse_answer
 from lavqa_sumo.ego.control import EgoPlan, EgoState
 from lavqa_sumo.ego.reference import ReferenceTrajectory
 
 __all__ = ["QuestionTrigger", "BestEffortOperator", "AnswerExecutor", "QuestionLog", "RemoteOperator"]
+
+
+_NOT_REFUSED = ("pending", "unanswered", "withdrawn")
+"""Statuses of questions whose answer was not refused: still in flight, or (a person) never answered."""
 
 
 @dataclass
@@ -245,7 +250,7 @@ class QuestionLog:
                 e["status"] = "pending at end of trial"
         rec = empty_record()
         if log:
-            refused = [e for e in log if e["status"] != "executed" and not e["status"].startswith("pending")]
+            refused = [e for e in log if e["status"] != "executed" and not e["status"].startswith(_NOT_REFUSED)]
             kept = [
                 e
                 for i, e in enumerate(log)
@@ -272,8 +277,10 @@ class RemoteOperator:
     """A vehicle that asks visual questions and a simulated operator who answers them tau later.
 
     ``latency_s``: tau, from asking to the answer taking effect (``round(tau / dt)`` steps);
-    ``perceived_tau_s``: the latency the operator accounts for (0 for ``baseline``, tau for
-    ``lavqa``); ``respond(question, p)`` produces the answer text (default :class:`BestEffortOperator`).
+    ``latency`` (a drawn :class:`~lavqa_sumo.decision.latency.LatencyModel`): instead, each question's
+    own delay, drawn from ``latency_rng`` as it is asked; ``perceived_tau_s``: the latency the operator
+    accounts for (0 for ``baseline``, tau, or the stated quantile of a drawn latency, for ``lavqa``);
+    ``respond(question, p)`` produces the answer text (default :class:`BestEffortOperator`).
     The operator sees the scene of the step the question was asked.
     """
 
@@ -293,6 +300,8 @@ class RemoteOperator:
         step_s: float,
         respond: Callable[[Question, float], str] | None = None,
         decel_mps2: float | None = None,
+        latency: LatencyModel | None = None,
+        latency_rng: np.random.Generator | None = None,
     ):
         self.name = name
         self.spec = spec
@@ -300,6 +309,11 @@ class RemoteOperator:
         self.vehicle = vehicle
         self.step_s = float(step_s)
         self.delay_steps = int(round(latency_s / step_s))
+        self.latency = latency if latency is not None and latency.drawn else None
+        if self.latency is not None and latency_rng is None:
+            raise ValueError("a drawn latency needs the trial's latency stream (latency_rng)")
+        self.latency_rng = latency_rng
+        self.delays_ms: list[float] = []
         self.perceived_tau_s = float(perceived_tau_s)
         self.respond = respond or BestEffortOperator(spec.risk_threshold)
         self.trigger = QuestionTrigger(spec, reference, step_s)
@@ -345,41 +359,66 @@ class RemoteOperator:
             text = self.respond(q, p)
         except Exception as exc:  # a broken operator is recorded, not raised
             text = f"<operator error: {type(exc).__name__}: {exc}>"
-        effect = step + self.delay_steps
+        delay_steps = self.delay_steps
+        if self.latency is not None:  # this question's own delay, from the trial's latency stream
+            assert self.latency_rng is not None  # __init__ refuses a drawn latency without its stream
+            delay_s = self.latency.draw(self.latency_rng)
+            delay_steps = int(round(delay_s / self.step_s))
+            self.delays_ms.append(round(delay_s * 1000.0, 3))
+        effect = step + delay_steps
         entry = self.questions.add(q, trigger, step, effect, p, text)
+        if self.latency is not None:
+            entry["delay_ms"] = self.delays_ms[-1]
         self.pending.append(_Pending(q, text, p, effect, entry))
 
     def record(self, step_s: float) -> dict:
-        """This trial's question columns of ``trials.csv``."""
-        return self.questions.record(step_s, self.executor.brake_step, self.executor.releases)
+        """This trial's question columns of ``trials.csv`` (with a drawn latency also
+        ``question_delays_ms``: every question's delay, in order, ``;``-separated)."""
+        rec = self.questions.record(step_s, self.executor.brake_step, self.executor.releases)
+        if self.latency is not None:
+            rec["question_delays_ms"] = ";".join(f"{d:g}" for d in self.delays_ms)
+        return rec
 
 
-def _operator(name: str, tau_of: Callable[[float], float], perceived_of: Callable[[float], float]):
+def _operator(name: str, perceived: str):
+    """The factory of an operator method; ``perceived``: the tau its operator accounts for, ``"none"``
+    (0, baseline), ``"tau"`` (LAVQA: the latency, or the ``lavqa_quantile`` quantile of a drawn one) or
+    ``"zero"`` (no latency at all: the oracle)."""
+
     def factory(ctx: MethodContext) -> RemoteOperator:
-        tau = tau_of(ctx.latency_s)
+        latency = ctx.latency if perceived != "zero" else None
+        tau = 0.0 if perceived == "zero" else ctx.latency_s
+        perceived_tau = 0.0
+        if perceived == "tau":
+            perceived_tau = latency.lavqa_tau_s if latency is not None and latency.drawn else tau
         return RemoteOperator(
             name,
             latency_s=tau,
-            perceived_tau_s=perceived_of(tau),
-            spec=ctx.operator,
-            reference=ctx.reference,
-            situation=ctx.situation,
-            vehicle=ctx.vehicle,
-            emergency_decel_mps2=ctx.emergency_decel_mps2,
-            step_s=ctx.step_s,
+            perceived_tau_s=perceived_tau,
+            latency=latency,
             respond=ctx.respond,
-            decel_mps2=ctx.decel_mps2,
+            **operator_context(ctx),
         )
 
     return factory
 
 
-register("baseline", "operator judges the current scene, LICP(t, 0)", asks_operator=True)(
-    _operator("baseline", float, lambda tau: 0.0)
-)
-register("lavqa", "operator sees the latency-induced risk, LICP(t, tau)", asks_operator=True)(
-    _operator("lavqa", float, float)
-)
+def operator_context(ctx: MethodContext) -> dict:
+    """What every operator method takes from its trial's context (the scenario's question and the ego)."""
+    return {
+        "spec": ctx.operator,
+        "reference": ctx.reference,
+        "situation": ctx.situation,
+        "vehicle": ctx.vehicle,
+        "emergency_decel_mps2": ctx.emergency_decel_mps2,
+        "step_s": ctx.step_s,
+        "decel_mps2": ctx.decel_mps2,
+        "latency_rng": ctx.latency_rng,
+    }
+
+
+register("baseline", "operator judges the current scene, LICP(t, 0)", asks_operator=True)(_operator("baseline", "none"))
+register("lavqa", "operator sees the latency-induced risk, LICP(t, tau)", asks_operator=True)(_operator("lavqa", "tau"))
 register(
     "zero_latency", "operator with no delay (tau = 0): an oracle for the latency", latency_free=True, asks_operator=True
-)(_operator("zero_latency", lambda tau: 0.0, lambda tau: 0.0))
+)(_operator("zero_latency", "zero"))

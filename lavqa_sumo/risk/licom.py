@@ -3,9 +3,11 @@
 For a latency tau each grid cell holds the largest collision probability at t + tau over the ego poses
 of the cell (:func:`lane_poses`: the headings of the lanes through it; a cell off the road is NaN):
 :func:`latency_induced_collision_map`, exact (``exact=True``, the reference) or fast (the default,
-within 0.03 of exact). The fast path's bounded savings and the lambda-thresholding are derived in
-``docs/risk.md``, "LICOM". Numpy throughout; the fast path's per-pose heading nodes and masses run in a
-compiled kernel (``lavqa_sumo.risk.collision._licom_mode_kernel``) when :data:`lavqa_sumo.core.jit.JIT`.
+within 0.03 of exact). For a delay drawn from a distribution, :func:`expected_collision_map` holds
+each pose's collision probability averaged over the delay (then the largest over the cell's poses).
+The fast path's bounded savings and the lambda-thresholding are derived in ``docs/risk.md``, "LICOM".
+Numpy throughout; the fast path's per-pose heading nodes and masses run in a compiled kernel
+(``lavqa_sumo.risk.collision._licom_mode_kernel``) when :data:`lavqa_sumo.core.jit.JIT`.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ import math
 import os
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 from scipy.special import ndtr, ndtri
@@ -37,6 +40,9 @@ __all__ = [
     "LICOM",
     "lane_poses",
     "latency_induced_collision_map",
+    "expected_collision_map",
+    "LatencyNodes",
+    "EXPECTED_NODES",
     "HEADING_STEP_DEG",
     "TOLERANCE",
 ]
@@ -54,6 +60,11 @@ _MIN_HEADING_SCALE = 1.0
 """Fast path: a mode whose heading spread moves the obstacle's corners by more than its smallest
 position sd (per heading sd) is evaluated exactly (the three-node rule cannot follow a near-step)."""
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(2)
+EXPECTED_NODES = 33
+"""Quantile nodes of :func:`expected_collision_map` by default: measured against 801 nodes on a crossing
+with an obstacle at 10 m/s and a lognormal delay of median 0.4 s, the largest error per cell is 0.004,
+0.006 and 0.007 for sigma 0.25, 0.5 and 1 (9 nodes: 0.013, 0.035 and 0.058; the error falls as 1/n, the
+nodes' tails are where it is), within the fast path's own 0.03 (``tests/test_latency.py``)."""
 
 
 @dataclass(frozen=True)
@@ -422,3 +433,68 @@ def latency_induced_collision_map(
         flat[poses.cell] = 0.0  # every road cell (a cell's poses repeat it: the same 0)
         np.maximum.at(flat, poses.cell, p)
     return LICOM(flat.reshape(grid.ny, grid.nx), grid.x_m, grid.y_m, float(tau_s), grid)
+
+
+class LatencyNodes(Protocol):
+    """A delay distribution as :func:`expected_collision_map` reads it (e.g.
+    :class:`lavqa_sumo.decision.latency.LatencyModel`)."""
+
+    @property
+    def median_s(self) -> float:
+        """The median delay [s] (the map's ``tau_s``)."""
+        ...
+
+    def nodes(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """``(taus_s, weights)``: quadrature nodes of the delay [s] and their weights (summing to 1)."""
+        ...
+
+
+def expected_collision_map(
+    obstacles,
+    latency: LatencyNodes,
+    poses: EgoPoses,
+    ego_size,
+    *,
+    n_nodes: int = EXPECTED_NODES,
+    prediction: PredictionSpec = PredictionSpec(),
+    exact: bool = False,
+    tolerance: float = TOLERANCE,
+) -> LICOM:
+    """The expected LICOM over a delay distribution: the paper's Definition "LICOM" with tau random.
+
+    The paper's ``LICOM(g; tau) = max over the ego poses x of cell g of P(collision | x, t + tau)`` for
+    one tau. With tau drawn from a distribution ``F`` the operator's answer takes effect at an unknown
+    ``t + tau``; this map holds, per cell,
+
+        ``E-LICOM(g; F) = max over x in g of E_{tau ~ F}[ P(collision | x, t + tau) ]``
+
+    (the expectation per pose first: an ego at pose x meets the obstacle at whatever tau the answer
+    takes, then the worst pose of the cell, as the LICOM). The expectation is a quadrature over
+    ``latency.nodes(n_nodes)`` (for :class:`~lavqa_sumo.decision.latency.LatencyModel`, ``n_nodes``
+    equally weighted quantile nodes ``(i + 0.5) / n``; one node for a fixed delay, where the map *is*
+    :func:`latency_induced_collision_map` at that tau). Each node's per-pose probabilities are those of
+    :func:`latency_induced_collision_map` (``exact`` and ``tolerance`` as there).
+
+    Returns
+    -------
+    LICOM
+        ``values`` (ny, nx) in [0, 1], NaN off the road; ``tau_s`` is the distribution's median.
+    """
+    check(1 <= n_nodes <= 1000, "n_nodes", "must be in [1, 1000]")
+    check(0 < tolerance < 0.03, "tolerance", "must be in (0, 0.03)")
+    taus, weights = latency.nodes(n_nodes)
+    taus, weights = np.asarray(taus, dtype=float), np.asarray(weights, dtype=float)
+    check(taus.ndim == 1 and taus.shape == weights.shape and taus.size > 0, "latency", "nodes must be (n,) and (n,)")
+    check(bool(np.all(taus >= 0)), "latency", "every node must be >= 0 s")
+    check(abs(float(weights.sum()) - 1.0) <= 1e-9 and bool(np.all(weights >= 0)), "latency", "weights must sum to 1")
+    grid = poses.grid
+    flat = np.full(grid.nx * grid.ny, np.nan)
+    if poses.cell.size:
+        p = np.zeros(poses.cell.size)
+        for tau_s, w in zip(taus, weights):
+            p = p + w * _pose_probabilities(
+                poses, ego_size, obstacles, float(tau_s), prediction, exact, tolerance, None
+            )
+        flat[poses.cell] = 0.0
+        np.maximum.at(flat, poses.cell, np.clip(p, 0.0, 1.0))
+    return LICOM(flat.reshape(grid.ny, grid.nx), grid.x_m, grid.y_m, float(latency.median_s), grid)

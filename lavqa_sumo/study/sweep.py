@@ -32,10 +32,11 @@ from lavqa_sumo import __version__
 from lavqa_sumo.core.config import InputError, check, from_mapping, load_toml
 from lavqa_sumo.core.files import atomic_path, atomic_write_text
 from lavqa_sumo.core.resources import BUILTIN_SCENARIOS, PAPER_SCENARIOS
-from lavqa_sumo.decision.methods import REGISTRY, OperatorSpec
+from lavqa_sumo.decision.methods import REGISTRY, OperatorSpec, method_names
 from lavqa_sumo.scenario.load import Scenario, display_path, load_scenario, scenario_summary
 from lavqa_sumo.sim.boundary import STEP_S
 from lavqa_sumo.sim.sumo import sumo_options
+from lavqa_sumo.study.latency import LatencySpec
 from lavqa_sumo.study.records import RECORDS_FILE, TrialRecords, differences, fingerprint, read_run, write_run
 from lavqa_sumo.study.tables import TaskGrid, build_tables, index_records, load_trials_frame, summarise
 from lavqa_sumo.study.tasks import Task, failure_rows, iter_tasks, run_task, task_key_of
@@ -48,12 +49,18 @@ __all__ = [
     "load_sweep_file",
     "summarise",
     "load_scenarios",
+    "config_fingerprint",
     "BATCH_TASKS",
+    "DEFAULT_LATENCY_MS",
+    "LatencySpec",
 ]
 
 BATCH_TASKS = 4096
 """Trial runs handed to the executor at a time (each batch starts its worker processes afresh: a few
 seconds per batch against the hours of 10^5 trials); the sweep's process holds one batch of them."""
+
+DEFAULT_LATENCY_MS = (200.0, 300.0, 400.0)
+"""The paper's latencies [ms], the default grid."""
 
 
 @dataclass(frozen=True)
@@ -62,8 +69,9 @@ class SweepConfig:
 
     scenarios: tuple[str, ...] = PAPER_SCENARIOS
     """Built-in scenario names or paths of scenario files."""
-    latency_ms: tuple[float, ...] = (200.0, 300.0, 400.0)
-    """Decision latencies tau [ms]."""
+    latency_ms: tuple[float, ...] = DEFAULT_LATENCY_MS
+    """Decision latencies tau [ms] (with a lognormal ``latency``: the medians; with an empirical one: the
+    file's median, set from it)."""
     methods: tuple[str, ...] = ("proceed", "baseline", "lavqa", "zero_latency")
     trials: int = 100
     """Trials per scenario, latency and method."""
@@ -82,15 +90,25 @@ class SweepConfig:
     trial_timeout_s: float = 600.0
     """Wall-clock limit of one trial run [s]: a trial still running then (a hung SUMO) is killed with its
     worker and recorded as failed, and the sweep goes on (worker processes and Dask)."""
+    latency: LatencySpec = LatencySpec()
+    """Table ``[sweep.latency]``: each question's delay fixed (the paper, the default) or drawn from a
+    lognormal or a file of measured delays, and the quantile LAVQA shifts by."""
 
     def __post_init__(self):
+        self._resolve_latency_grid()
         check(len(self.scenarios) > 0, "scenarios", "must not be empty")
         check(len(self.latency_ms) > 0, "latency_ms", "must not be empty")
         for v in self.latency_ms:
             check(0 <= v <= 60_000, "latency_ms", f"must be in [0, 60000] ms, got {v:g}")
         check(len(self.methods) > 0, "methods", "must not be empty")
         for m in self.methods:
-            check(m in REGISTRY, "methods", f"unknown method {m!r} (known: {', '.join(REGISTRY)})")
+            known = ", ".join(method_names())
+            check(m in REGISTRY, "methods", f"unknown method {m!r} (known: {known})")
+            check(
+                not REGISTRY[m].interactive,
+                "methods",
+                f"{m} needs a person to answer: run it in the console (python -m lavqa_sumo.console)",
+            )
         check(len(set(self.methods)) == len(self.methods), "methods", "lists a method twice")
         check(len(set(self.latency_ms)) == len(self.latency_ms), "latency_ms", "lists a latency twice")
         check(1 <= self.trials <= 1_000_000, "trials", f"must be in [1, 1000000], got {self.trials}")
@@ -108,6 +126,37 @@ class SweepConfig:
             "obstacle_speed",
             f'must be "variable" or "constant", got {self.obstacle_speed!r}',
         )
+        if self.latency.kind == "lognormal":
+            for v in self.latency_ms:
+                check(v > 0, "latency_ms", f"a lognormal latency's median must be > 0 ms, got {v:g}")
+
+    def _resolve_latency_grid(self) -> None:
+        """``latency.median_ms`` and an empirical file's median become ``latency_ms`` (the grid). The
+        default grid gives way to them; another grid that differs is an error (a sweep file or the
+        command line giving the default grid explicitly is refused by their loaders)."""
+        lat = self.latency
+        default = tuple(self.latency_ms) == DEFAULT_LATENCY_MS
+        if lat.median_ms:
+            check(
+                default or tuple(self.latency_ms) == lat.median_ms,
+                "latency.median_ms",
+                f"{_ms(lat.median_ms)} differs from latency_ms {_ms(self.latency_ms)} (each latency is a median: "
+                "give one of them)",
+            )
+            object.__setattr__(self, "latency_ms", tuple(float(v) for v in lat.median_ms))
+            object.__setattr__(self, "latency", dataclasses.replace(lat, median_ms=()))
+        elif lat.kind == "empirical":
+            grid = (float(lat.file_median_ms),)
+            check(
+                default or tuple(self.latency_ms) == grid,
+                "latency_ms",
+                f"an empirical latency's grid is one point, its file's median ({grid[0]:g} ms): do not give latency_ms",
+            )
+            object.__setattr__(self, "latency_ms", grid)
+
+
+def _ms(values) -> str:
+    return "[" + ", ".join(f"{float(v):g}" for v in values) + "]"
 
 
 @dataclass(frozen=True)
@@ -186,7 +235,40 @@ def load_sweep_file(path: Path) -> dict:
         base["scenarios"] = [
             s if (not isinstance(s, str) or s in BUILTIN_SCENARIOS) else str(cfg_dir / s) for s in base["scenarios"]
         ]
+    if isinstance(base.get("latency"), dict):
+        base["latency"] = _latency_table(path, base, dict(base["latency"]))
     return base
+
+
+def _numbers(value) -> list[float] | None:
+    """A TOML number or list of numbers as floats (None: something else, for the type check to report)."""
+    items = value if isinstance(value, list) else [value]
+    if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in items):
+        return [float(v) for v in items]
+    return None
+
+
+def _latency_table(path: Path, sweep: dict, lat: dict) -> dict:
+    """``[sweep.latency]`` as :func:`from_mapping` reads it: ``median_ms`` a number or a list, ``file``
+    relative to the sweep file; ``latency_ms`` beside an empirical latency, or beside a different
+    ``median_ms``, refused here (where it is known that both were written)."""
+    if isinstance(lat.get("file"), str) and lat["file"]:
+        lat["file"] = str(Path(path).parent / lat["file"])
+    if "median_ms" in lat and not isinstance(lat["median_ms"], list) and _numbers(lat["median_ms"]) is not None:
+        lat["median_ms"] = [lat["median_ms"]]
+    if lat.get("kind") == "empirical" and "latency_ms" in sweep:
+        raise InputError(
+            f"{path}: sweep.latency_ms: cannot be combined with an empirical latency (the grid is one point, the "
+            "file's median): remove it"
+        )
+    if "median_ms" in lat and "latency_ms" in sweep:
+        a, b = _numbers(lat["median_ms"]), _numbers(sweep["latency_ms"])
+        if a is not None and b is not None and a != b:
+            raise InputError(
+                f"{path}: sweep.latency.median_ms: {_ms(a)} differs from sweep.latency_ms {_ms(b)} (each latency is "
+                "a median: give one of them)"
+            )
+    return lat
 
 
 def sweep_config_from_file(path: Path | None) -> SweepConfig:
@@ -194,6 +276,19 @@ def sweep_config_from_file(path: Path | None) -> SweepConfig:
     if path is None:
         return SweepConfig()
     return from_mapping(SweepConfig, load_sweep_file(path), source=str(path), prefix="sweep")
+
+
+def config_fingerprint(config: SweepConfig, scenarios) -> dict:
+    """The resume fingerprint of a sweep (:func:`~lavqa_sumo.study.records.fingerprint`). The latency
+    table is left out while it is the default (fixed), so every folder of sweeps from before it existed
+    resumes; a drawn latency is in it by its settings and, for a file, by the file's sha256 (not its
+    path: the same delays from another folder are the same sweep)."""
+    d = json.loads(json.dumps(dataclasses.asdict(config), default=str))
+    if config.latency == LatencySpec():
+        del d["latency"]
+    else:
+        d["latency"].pop("file", None)
+    return fingerprint(d, scenarios, __version__)
 
 
 def load_scenarios(config: SweepConfig) -> list[Scenario]:
@@ -269,6 +364,12 @@ def run_sweep(
             import distributed  # noqa: F401
         except ImportError:
             raise InputError('--executor dask: Dask is not installed (pip install "lavqa_sumo[dask]")') from None
+    figures = figures if figures is not None else FigureOptions()
+    if figures.save_questions and config.latency.drawn:
+        raise InputError(
+            "--save-questions: the question images rerun each trial with a fixed tau; they cannot show a drawn "
+            f"latency ({config.latency.describe()})"
+        )
     scenarios = load_scenarios(config)  # every input checked before any simulation
     if dask_scheduler:  # a refused cluster is bad input too: found before the output folder is touched
         from lavqa_sumo.study.executor import check_dask_scheduler
@@ -281,11 +382,10 @@ def run_sweep(
         out = Path(scratch.name)
     else:
         out = Path(out_dir)
-    figures = figures if figures is not None else FigureOptions()
     try:
         if out.exists() and not out.is_dir():
             raise InputError(f"{out}: --out exists and is not a folder")
-        fp = fingerprint(json.loads(json.dumps(dataclasses.asdict(config), default=str)), scenarios, __version__)
+        fp = config_fingerprint(config, scenarios)
         old = read_run(out)
         if old is not None and old != fp and not fresh:
             what = "; ".join(differences(old, fp))

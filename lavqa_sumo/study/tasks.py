@@ -16,6 +16,7 @@ from typing import Iterator
 from lavqa_sumo.decision.methods import REGISTRY, OperatorSpec
 from lavqa_sumo.scenario.load import Scenario
 from lavqa_sumo.sim.boundary import STEP_S
+from lavqa_sumo.study.latency import LatencySpec
 from lavqa_sumo.study.records import task_key
 from lavqa_sumo.study.trial import TrialConfig, run_trial, trial_seed
 
@@ -32,7 +33,9 @@ class Task:
     """One trial to run; the key ``(scenario, method, latency_ms, trial)`` is unique in a sweep.
 
     ``latencies_ms``: the rows of ``trials.csv`` this run stands for (all the sweep's latencies for a
-    latency-free method, else just ``latency_ms``).
+    latency-free method, else just ``latency_ms``). ``latency``: the sweep's latency distribution when
+    it is drawn (``latency_ms`` its median), None for the paper's fixed tau; it carries an empirical
+    file's name and sha256, not its delays (each worker reads the file once, :meth:`LatencySpec.model`).
     """
 
     scenario: Scenario
@@ -44,6 +47,7 @@ class Task:
     step_s: float = STEP_S
     operator: OperatorSpec = OperatorSpec()
     latencies_ms: tuple[float, ...] = ()
+    latency: LatencySpec | None = None
 
     @property
     def trial_config(self) -> TrialConfig:
@@ -55,6 +59,7 @@ class Task:
             with_obstacle=self.obstacle,
             step_s=self.step_s,
             operator=self.operator,
+            latency=self.latency.model(self.latency_ms) if self.latency is not None else None,
         )
 
     @property
@@ -67,13 +72,14 @@ def iter_tasks(config, scenarios: list[Scenario]) -> Iterator[Task]:
     never holds them all), ordered so that one trial's methods and latencies are adjacent (they share a
     reference)."""
     lats = tuple(float(v) for v in config.latency_ms)
+    latency = config.latency if config.latency.drawn else None
     for sc in scenarios:
         for i in range(config.trials):
             seed = trial_seed(config.seed, sc.name, i)
             for m in config.methods:
                 rows = [lats] if REGISTRY[m].latency_free else [(lat,) for lat in lats]
                 for r in rows:
-                    yield Task(sc, m, r[0], i, seed, config.obstacle, config.step_s, config.operator, r)
+                    yield Task(sc, m, r[0], i, seed, config.obstacle, config.step_s, config.operator, r, latency)
 
 
 def build_tasks(config, scenarios: list[Scenario]) -> list[Task]:

@@ -20,10 +20,11 @@ from __future__ import annotations
 import json
 import zlib
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import Any, Callable, NamedTuple
 
 import numpy as np
 
+from lavqa_sumo.decision.latency import LATENCY_STREAM, LatencyModel
 from lavqa_sumo.decision.methods import OperatorSpec, Scene, make_method
 from lavqa_sumo.decision.vqa import Question, describe_vehicle
 from lavqa_sumo.ego.control import EgoPlan, EgoState, Limits, longitudinal_step
@@ -46,6 +47,7 @@ __all__ = [
     "trial_seed",
     "OBSTACLE_ID",
     "SeenUser",
+    "StepView",
     "STEP_S",
 ]
 
@@ -376,6 +378,34 @@ class TrialConfig:
     record_others: bool = False
     """Also record every other road user per step (its true footprint and, in sensor range, its track),
     for the figures and the sumo-gui export (implies ``track``)."""
+    latency: LatencyModel | None = None
+    """Each question's delay drawn from a distribution (None, or ``fixed``: every question waits
+    ``latency_ms``); drawn from the trial's latency stream (:data:`LATENCY_STREAM`)."""
+    human: Any = None
+    """The channel to the person who answers, for the console's ``human_*`` methods."""
+    on_step: Callable[["StepView"], None] | None = None
+    """Called every step, after the world is read and before the method plans (the console's real-time
+    pacing and its frames); it must not change anything it is handed."""
+
+
+class StepView(NamedTuple):
+    """What :attr:`TrialConfig.on_step` is handed at step ``k`` (the ego's view of the world)."""
+
+    k: int
+    ego: Any
+    """The ego's :class:`~lavqa_sumo.sim.boundary.VehicleState` as SUMO has it."""
+    state: EgoState
+    plan: EgoPlan
+    """The plan executed up to this step."""
+    scene: Scene
+    """The scene the method is handed (``risk(tau_s, plan)``; empty without an operator)."""
+    tracks: tuple
+    """``(id, mean5, cov5, size)`` of every tracked road user, the designated obstacle first."""
+    users: Callable[[float], list] | None
+    """``users(within_s)``: the tracked road users (``.get()`` gives their
+    :class:`~lavqa_sumo.risk.licp.TrackedObstacle`) that could reach the ego within ``within_s``."""
+    reference: ReferenceTrajectory
+    """The ego's reference trajectory of this trial."""
 
 
 def run_trial(simulator: Simulator, scenario: Scenario, config: TrialConfig) -> TrialResult:
@@ -403,7 +433,11 @@ def run_trial(simulator: Simulator, scenario: Scenario, config: TrialConfig) -> 
         decel_mps2=et.decel_mps2,
         step_s=step_s,
         respond=respond,
+        latency=config.latency,
+        latency_rng=np.random.default_rng(np.random.SeedSequence([int(seed), LATENCY_STREAM])),
+        human=config.human,
     )
+    on_step = config.on_step
     limits = Limits(et.accel_mps2, et.decel_mps2, et.emergency_decel_mps2)
     max_steps = ref.n_steps - 1 + int(round(scenario.spec.trial.extra_time_s / step_s))
     setup = trial_setup(scenario, start, seed, with_obstacle, step_s, trial_steps(scenario, ref, step_s))
@@ -516,6 +550,14 @@ def run_trial(simulator: Simulator, scenario: Scenario, config: TrialConfig) -> 
                     sd = float(np.sqrt(0.5 * (a + c) + np.hypot(0.5 * (a - c), b)))  # larger axis of the 2x2
                     risk = _risk_function(ref, state, limits, ego.size, users, op_licp, spec.prediction)
                     scene = Scene((about,), (sd,), risk)
+            if on_step is not None:
+                tracks: list[tuple] = []
+                if track:
+                    if tracker is not None and obs is not None:
+                        tracks.append((OBSTACLE_ID, tracker.x, tracker.P, obs.size))
+                    if other_tracks is not None:
+                        tracks += [(u, t.x, t.P, other_tracks.info[u][0]) for u, t in other_tracks.trackers.items()]
+                on_step(StepView(k, ego, state, plan, scene, tuple(tracks), users if track else None, ref))
             plan = policy.plan(k, state, scene)
             state = longitudinal_step(state, plan, ref, limits, step_s)
             x, y, h = ref.pose_at(state.s_m)

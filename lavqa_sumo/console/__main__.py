@@ -1,0 +1,5 @@
+import sys
+
+from lavqa_sumo.console.app import main
+
+sys.exit(main())

@@ -1,0 +1,212 @@
+"""The console end to end in a real browser: the server, SUMO in real time, Debian's headless Chromium
+driven by Playwright (never a downloaded browser: ``CHROMIUM`` or ``chromium`` on the PATH; .ci/run
+installs Debian's package). A question is answered by key; its effect time must be asked + injected
+network delay + measured response (within one step), and the trial's row written."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+STEP_S = 0.01
+NETWORK_MS = 400.0
+WAIT_S = 0.5
+"""The test waits this long after the question is on screen before pressing the key."""
+CHROMIUM_ARGS = [
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
+
+
+def chromium_path() -> str:
+    path = os.environ.get("CHROMIUM") or shutil.which("chromium") or shutil.which("chromium-browser")
+    assert path, "no Chromium: install Debian's chromium package (.ci/run does) or set CHROMIUM"
+    return path
+
+
+class Console:
+    """``python -m lavqa_sumo.console`` in a subprocess, its address read from its first line."""
+
+    def __init__(self, out: Path, *args: str):
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "lavqa_sumo.console", "--port", "0", "--out", str(out), *args],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        line = self.proc.stdout.readline()
+        m = re.search(r"(http://[^ ]+/)", line)
+        assert m, f"no address in {line!r}; stderr: {self.proc.stderr.read() if self.proc.poll() is not None else ''}"
+        self.url = m.group(1)
+
+    def stop(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.terminate()
+            self.proc.wait(timeout=20)
+
+
+def rows(out: Path) -> list[dict]:
+    with open(out / "trials.csv", newline="") as f:
+        return list(csv.DictReader(f))
+
+
+@pytest.fixture(scope="module")
+def browser():
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=chromium_path(), args=CHROMIUM_ARGS)
+        yield b
+        b.close()
+
+
+def open_page(browser, url):
+    page = browser.new_page(viewport={"width": 1280, "height": 800})
+    errors: list[str] = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+    page.goto(url)
+    page.wait_for_function("window.consoleState && window.consoleState.connected", timeout=20_000)
+    return page, errors
+
+
+def wait_question(page, after_id: int = 0, timeout_ms: int = 40_000) -> int:
+    page.wait_for_function(
+        f"(() => {{ const q = document.getElementById('question'); return q.dataset.state === 'open' "
+        f"&& Number(q.dataset.questionId) > {after_id}; }})()",
+        timeout=timeout_ms,
+    )
+    # the page takes its "shown" timestamp two animation frames after the question is in the DOM
+    page.wait_for_timeout(50)
+    return int(page.get_attribute("#question", "data-question-id"))
+
+
+@pytest.mark.sumo
+def test_a_person_answers_in_the_browser_and_the_answer_takes_effect_on_time(browser, tmp_path):
+    out = tmp_path / "console"
+    console = Console(
+        out, "--scenario", "right_turn", "--mode", "lavqa", "--trials", "1", "--network-ms", f"{NETWORK_MS:g}",
+        "--break-s", "0", "--exit-when-done",
+    )  # fmt: skip
+    try:
+        page, errors = open_page(browser, console.url)
+        page.wait_for_selector("#trial-state[data-state=waiting]", timeout=20_000)
+        page.keyboard.press("Space")
+        page.wait_for_selector("#trial-state[data-state=running]", timeout=20_000)
+        q1 = wait_question(page)
+        assert page.inner_text("#question-text").startswith("Can I turn right")
+        time.sleep(WAIT_S)
+        page.keyboard.press("y")  # yield, by its letter
+        page.wait_for_selector("#question[data-state=answered]", timeout=5_000)
+        q2 = wait_question(page, q1)
+        page.keyboard.press("1")  # turn, by its number: the yield is released
+        # every later question answered "turn" until the trial ends
+        last = q2
+        while True:
+            try:
+                last = wait_question(page, last, timeout_ms=15_000)
+            except Exception:
+                break
+            page.keyboard.press("1")
+        page.wait_for_selector("#trial-state[data-state=finished]", timeout=60_000)
+        state = page.evaluate("window.consoleState")
+        assert console.proc.wait(timeout=30) == 0  # --exit-when-done
+        assert not errors, errors
+    finally:
+        console.stop()
+
+    (row,) = rows(out)
+    assert row["method"] == "human_lavqa" and row["error"] == ""
+    log = {e["id"]: e for e in json.loads(row["question_log"])}
+    first = log[q1]
+    assert first["answer"] == "yield" and first["status"] == "executed" and first["via"] == "key"
+    # the measured response: at least the test's own wait, and not much more
+    assert WAIT_S * 1000 <= first["response_ms"] < WAIT_S * 1000 + 1500
+    # the effect: asked + injected network delay + measured response, within one step
+    assert first["network_ms"] == NETWORK_MS
+    expected = first["asked_s"] + (first["network_ms"] + first["response_ms"]) / 1000.0
+    assert abs(first["effect_s"] - expected) <= STEP_S
+    assert first["shown_s"] == pytest.approx(first["asked_s"] + NETWORK_MS / 2000.0)
+    # and it is what the ego did: it started braking then, and the go released it
+    assert row["braked"] == "True" and float(row["brake_time_s"]) == pytest.approx(first["effect_s"])
+    assert int(row["released"]) >= 1 and row["late_answers"] == "0"
+    # the clocks: one machine, so the offset estimate is near zero; the page's own display lag is small
+    assert abs(float(state["clockOffsetMs"])) < 50 and abs(first["clock_offset_ms"]) < 50
+    assert -50 < first["display_lag_ms"] < 1000
+    responses = [v for v in row["question_response_ms"].split(";") if v]
+    assert len(responses) == int(row["answered"]) >= 2
+    with open(out / "delays.csv", newline="") as f:
+        delays = list(csv.DictReader(f))
+    assert len(delays) == int(row["answered"])
+    assert float(delays[0]["delay_ms"]) == pytest.approx(NETWORK_MS + first["response_ms"], abs=1e-3)
+    assert (out / "summary.csv").exists() and (out / "config.json").exists()
+
+
+@pytest.mark.sumo
+def test_a_closed_tab_interrupts_the_trial_and_the_study_resumes_after_a_killed_server(browser, tmp_path):
+    out = tmp_path / "study"
+    args = ("--scenario", "right_turn", "--mode", "study", "--trials", "2", "--network-ms", "200", "--break-s", "0")
+    console = Console(out, *args)
+    try:
+        page, errors = open_page(browser, console.url)
+        page.keyboard.press("Space")
+        q = wait_question(page)
+        page.close()  # the tab closed mid-trial: the trial is interrupted, nothing recorded
+        time.sleep(1.0)
+        assert not (out / "trials.jsonl").exists() or (out / "trials.jsonl").read_text() == ""
+        page, errors = open_page(browser, console.url)
+        page.wait_for_selector("#trial-state[data-state=paused]", timeout=10_000)
+        page.keyboard.press("Space")  # resume: the interrupted trial runs again, answered "turn" throughout
+        last = 0
+        while not (out / "trials.jsonl").exists() or not (out / "trials.jsonl").read_text().strip():
+            try:
+                last = wait_question(page, last, timeout_ms=3_000)
+                page.keyboard.press("1")
+            except Exception:
+                pass
+        page.keyboard.press("p")  # pause before the next trial can start
+        assert q >= 1
+    finally:
+        console.proc.kill()  # a killed server: the finished trial's record survives
+        console.proc.wait(timeout=20)
+    done = [json.loads(line) for line in (out / "trials.jsonl").read_text().splitlines() if line.strip()]
+    assert len(done) == 1
+    console = Console(out, *args, "--exit-when-done")  # the same command resumes the study
+    try:
+        page, errors = open_page(browser, console.url)
+        page.wait_for_selector("#trial-state[data-state=paused]", timeout=10_000)
+        assert "1 of 2 trials already recorded" in page.inner_text("#status")
+        page.keyboard.press("Space")
+        last = 0
+        while console.proc.poll() is None:
+            try:
+                last = wait_question(page, last, timeout_ms=2_000)
+                page.keyboard.press("1")
+            except Exception:
+                pass
+        assert console.proc.returncode == 0
+        assert not errors, errors
+    finally:
+        console.stop()
+    table = rows(out)
+    assert sorted(r["method"] for r in table) == ["human_baseline", "human_lavqa"]
+    assert {r["trial"] for r in table} == {"0"}  # one trial, seen once in each view
+    config = json.loads((out / "config.json").read_text())
+    assert [o["method"] for o in config["order"]] in (
+        ["human_baseline", "human_lavqa"],
+        ["human_lavqa", "human_baseline"],
+    )
