@@ -288,3 +288,46 @@ def test_lavqa_tau_of_a_drawn_network_is_its_quantile_plus_the_response():
     net = LatencyModel("lognormal", 0.3, 0.5, lavqa_quantile=0.9)
     ch = ConsoleChannel(queue.Queue(), lambda m: None, STEP_S, net)
     assert ch.lavqa_tau_s() == pytest.approx(0.3 * np.exp(0.5 * 1.2815515655446004) + 1.0)
+
+
+def _view_frames(simulator, scenarios, network, expected):
+    """The LAVQA view's frames of trial 0 of the right turn (no pacing: the view alone)."""
+    from lavqa_sumo.console.runner import _View
+
+    sc = scenarios["right_turn"]
+    sent: list[dict] = []
+    channel = ConsoleChannel(queue.Queue(), sent.append, STEP_S, network)
+    view = _View(sc, channel, sent.append, True, STEP_S, expected=expected)
+
+    def on_step(v):
+        if v.k == 0:
+            view.start(v.reference)
+        channel.tick(v.k)
+        view.step(v)
+
+    seed = trial_seed(2026, sc.name, 0)
+    config = TrialConfig("human_lavqa", 300.0, 0, seed, latency=network, human=channel, on_step=on_step)
+    run_trial(simulator, sc, config)
+    return [m for m in sent if m["type"] == "frame"]
+
+
+@pytest.mark.sumo
+def test_the_expected_view_is_the_plain_one_for_a_fixed_delay_and_within_its_nodes_for_a_drawn_one(
+    simulator, scenarios
+):
+    fixed = LatencyModel.fixed(0.3)
+    plain, expected = (_view_frames(simulator, scenarios, fixed, e) for e in (False, True))
+    assert len(plain) == len(expected) > 50
+    with_map = [(a, b) for a, b in zip(plain, expected) if a["licom"]]
+    assert with_map and all(b["expected"] for _, b in with_map)
+    for a, b in zip(plain, expected):  # one node: the same figure and map
+        assert a["licp"] == pytest.approx(b["licp"], abs=1e-12)
+        assert (a["licom"] or {}).get("values_b64") == (b["licom"] or {}).get("values_b64")
+    drawn = LatencyModel("lognormal", 0.3, 0.8)
+    tau_view = _view_frames(simulator, scenarios, drawn, False)
+    exp_view = _view_frames(simulator, scenarios, drawn, True)
+    risky = [b["licp"] for b in exp_view if b["licp"]]
+    assert risky and max(risky) > 0.05  # the trial has a risky moment to compare at
+    # the expectation smears the risk over the delay: it is nonzero at moments the single tau misses
+    smeared = sum(1 for a, b in zip(tau_view, exp_view) if b["licp"] and b["licp"] > 1e-3 and a["licp"] < 1e-4)
+    assert smeared > 0

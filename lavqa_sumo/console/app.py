@@ -88,6 +88,11 @@ def parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--network-sigma", type=float, help="lognormal: sd of the log delay")
     p.add_argument("--lavqa-quantile", type=float, help="LAVQA shifts by this quantile of the network delay")
+    p.add_argument(
+        "--licom",
+        choices=("tau", "expected"),
+        help="the LAVQA view's map: at t + tau (default), or expected over the network delay's distribution",
+    )
     p.add_argument("--slowdown", type=float, help="wall seconds per simulated second (default: 1, real time)")
     p.add_argument("--break-s", type=float, help=f"pause between trials (default: {d.break_s:g} s)")
     p.add_argument("--host", help=f"address to listen on (default: {d.host})")
@@ -107,6 +112,7 @@ _FLAGS = (
     "network_kind",
     "network_sigma",
     "lavqa_quantile",
+    "licom",
     "slowdown",
     "break_s",
     "host",
@@ -357,6 +363,7 @@ class Session:
                     responses_ms=responses,
                     clock_offset_ms=self.clock["offset_ms"],
                     clock_rtt_ms=self.clock["rtt_ms"],
+                    licom=self.config.licom,
                 ),
             )
         )

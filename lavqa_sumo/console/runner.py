@@ -45,6 +45,9 @@ LICOM_CELLS = 120
 """The LICOM covers 120 x 120 cells of 0.5 m (60 m) around the ego's conflict point."""
 VIEW_MARGIN_M = 8.0
 """The page's view: the ego's path from its approach window on and the LICOM's grid, this much around."""
+EXPECTED_LICOM_NODES = 9
+"""The expected map's quadrature nodes in the console (the sweep's figures use 33: 9 are within 0.035 at
+sigma 0.5, and keep a map within 25 ms, so the view stays in real time)."""
 RESPONSE_PRIOR_S = 1.0
 """The LAVQA view's expected response before the person has answered anything [s]."""
 
@@ -66,6 +69,9 @@ class RunRequest:
     """The person's response times so far in this study (the LAVQA view's expected response)."""
     clock_offset_ms: float = math.nan
     clock_rtt_ms: float = math.nan
+    licom: str = "tau"
+    """The LAVQA view's map: ``"tau"`` (the LICOM at t + tau) or ``"expected"`` (the expected LICOM and
+    LICP over the delay: the network's distribution plus the expected response)."""
 
 
 class TrialAborted(Exception):
@@ -98,6 +104,22 @@ class Pacer:
                 self.behind_steps += 1
             if lag > self.max_lag_s:
                 self.max_lag_s, self.max_lag_step = lag, k
+
+
+class _Delay:
+    """The delay the LAVQA view accounts for: the network's distribution shifted by the expected
+    response (the ``nodes`` :func:`~lavqa_sumo.risk.licom.expected_collision_map` integrates over)."""
+
+    def __init__(self, network: LatencyModel, response_s: float):
+        self.network, self.response_s = network, float(response_s)
+
+    @property
+    def median_s(self) -> float:
+        return self.network.median_s + self.response_s
+
+    def nodes(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        taus, weights = self.network.nodes(n)
+        return taus + self.response_s, weights
 
 
 class ConsoleChannel:
@@ -181,9 +203,22 @@ def _pose_dict(x, y, h, size, speed) -> dict:
 class _View:
     """The operator's view of one trial: the page's frames (delayed by the uplink), and the LICOM."""
 
-    def __init__(self, scenario, channel: ConsoleChannel, emit, lavqa: bool, step_s: float, approach_s: float = 3.0):
+    def __init__(
+        self,
+        scenario,
+        channel: ConsoleChannel,
+        emit,
+        lavqa: bool,
+        step_s: float,
+        approach_s: float = 3.0,
+        expected: bool = False,
+    ):
         self.scenario, self.channel, self.emit, self.lavqa, self.step_s = scenario, channel, emit, lavqa, step_s
         self.approach_s = float(approach_s)
+        self.expected = bool(expected)
+        network, response = (channel.network, channel.expected_response_s) if channel else (LatencyModel.fixed(0), 0)
+        self.delay = _Delay(network, response)
+        """What the expected map and figure integrate over (with ``expected``)."""
         self.frames: deque[tuple[int, dict]] = deque()
         self.poses: Any = None
         self.grid: Any = None
@@ -241,20 +276,38 @@ class _View:
         if self.lavqa and view.tracks:
             tau = self.channel.lavqa_tau_s()
             frame["tau_s"] = round(tau, 3)
-            frame["licp"] = round(float(view.scene.risk(tau, view.plan)), 4)
+            if self.expected:
+                frame["tau_s"] = round(self.delay.median_s, 3)
+                frame["expected"] = True
+                taus, weights = self.delay.nodes(EXPECTED_LICOM_NODES)
+                p = sum(w * view.scene.risk(float(t), view.plan) for t, w in zip(taus, weights))
+                frame["licp"] = round(float(p), 4)
+            else:
+                frame["licp"] = round(float(view.scene.risk(tau, view.plan)), 4)
             if view.k % LICOM_STEPS == 0 and view.users is not None and self.poses is not None:
                 frame["licom"] = self._licom(view, tau)
         return frame
 
     def _licom(self, view, tau: float) -> dict:
-        from lavqa_sumo.risk.licom import latency_induced_collision_map
+        from lavqa_sumo.risk.licom import expected_collision_map, latency_induced_collision_map
 
         sc = self.scenario
         t0 = time.perf_counter()
-        obstacles = [u.get() for u in view.users(tau + 5.0)]  # generous: the map covers 60 m
-        m = latency_induced_collision_map(
-            obstacles, tau, self.poses, (sc.ego_type.length_m, sc.ego_type.width_m), prediction=sc.spec.prediction
-        )
+        ego_size = (sc.ego_type.length_m, sc.ego_type.width_m)
+        if self.expected:
+            taus, _ = self.delay.nodes(EXPECTED_LICOM_NODES)
+            obstacles = [u.get() for u in view.users(float(taus.max()) + 5.0)]
+            m = expected_collision_map(
+                obstacles,
+                self.delay,
+                self.poses,
+                ego_size,
+                n_nodes=EXPECTED_LICOM_NODES,
+                prediction=sc.spec.prediction,
+            )
+        else:
+            obstacles = [u.get() for u in view.users(tau + 5.0)]  # generous: the map covers 60 m
+            m = latency_induced_collision_map(obstacles, tau, self.poses, ego_size, prediction=sc.spec.prediction)
         self.licom_s += time.perf_counter() - t0
         self.licoms += 1
         v = m.values
@@ -281,7 +334,7 @@ def run_request(scenario, request: RunRequest, commands, emit, simulator=None, o
     channel = ConsoleChannel(commands, emit, step_s, request.network, request.responses_ms)
     lavqa = request.method == "human_lavqa"
     operator = operator or OperatorSpec()
-    view = _View(scenario, channel, emit, lavqa, step_s, operator.approach_s)
+    view = _View(scenario, channel, emit, lavqa, step_s, operator.approach_s, expected=request.licom == "expected")
     pacer = Pacer(step_s, request.slowdown)
 
     def on_step(v) -> None:
@@ -317,6 +370,7 @@ def run_request(scenario, request: RunRequest, commands, emit, simulator=None, o
         network=request.network.describe(),
         slowdown=request.slowdown,
         lavqa_tau_ms=round(channel.tau_s * 1000.0, 3) if lavqa else math.nan,
+        licom_view=request.licom if lavqa else "",
         clock_offset_ms=request.clock_offset_ms,
         clock_rtt_ms=request.clock_rtt_ms,
         max_pacing_lag_ms=round(pacer.max_lag_s * 1000.0, 3),

@@ -37,6 +37,7 @@ __all__ = ["ConsoleConfig", "study_order", "run_key", "write_tables", "human_sum
 MODES = ("baseline", "lavqa", "study")
 METHOD_OF_VIEW = {"baseline": "human_baseline", "lavqa": "human_lavqa"}
 NETWORK_KINDS = ("fixed", "lognormal")
+LICOM_VIEWS = ("tau", "expected")
 ORDER_STREAM = 15
 """The study's order is drawn from ``default_rng(SeedSequence([seed, ORDER_STREAM]))``."""
 
@@ -63,6 +64,11 @@ class ConsoleConfig:
     """``lognormal``: the standard deviation of the log of the delay."""
     lavqa_quantile: float = 0.5
     """The LAVQA view shifts by this quantile of the network delay, plus the expected response."""
+    licom: str = "tau"
+    """The LAVQA view's map and figure: ``"tau"`` (the LICOM and LICP at t + tau, tau the
+    ``lavqa_quantile`` quantile of the network delay plus the expected response) or ``"expected"``
+    (their expectation over the network delay's distribution, shifted by the expected response:
+    :func:`~lavqa_sumo.risk.licom.expected_collision_map`)."""
     slowdown: float = 1.0
     """Wall seconds per simulation second (1: real time; 2: half speed). Times in the records are
     simulation times; a response time is the person's, as measured."""
@@ -95,6 +101,7 @@ class ConsoleConfig:
             "a lognormal delay needs sigma > 0",
         )
         check(0 < self.lavqa_quantile < 1, "lavqa_quantile", f"must be in (0, 1), got {self.lavqa_quantile:g}")
+        check(self.licom in LICOM_VIEWS, "licom", f"must be one of {', '.join(LICOM_VIEWS)}, got {self.licom!r}")
         check(1 <= self.slowdown <= 20, "slowdown", f"must be in [1, 20], got {self.slowdown:g}")
         check(0 <= self.break_s <= 600, "break_s", f"must be in [0, 600] s, got {self.break_s:g}")
         check(0 <= self.port <= 65535, "port", f"must be in [0, 65535], got {self.port}")
