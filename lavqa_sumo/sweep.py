@@ -93,6 +93,12 @@ def parser() -> argparse.ArgumentParser:
         help=f"LICP planning horizon after the answer takes effect (default: {d.operator.horizon_s:g} s)",
     )
     g.add_argument(
+        "--ttc-threshold-s",
+        type=float,
+        metavar="S",
+        help=f"the ttc operators' time-to-collision threshold theta (default: {d.operator.ttc_threshold_s:g} s)",
+    )
+    g.add_argument(
         "--trigger",
         choices=TRIGGERS,
         help=f"when the ego asks (default: {d.operator.trigger}; rising_risk is the variant)",
@@ -114,6 +120,11 @@ def parser() -> argparse.ArgumentParser:
     )
     g.add_argument(
         "--no-obstacle", action="store_true", help="control run: every trial without its obstacle (nothing may collide)"
+    )
+    g.add_argument(
+        "--no-ssm",
+        action="store_true",
+        help="without SUMO's SSM device on the ego (no ssm_* columns in trials.csv; docs/ssm.md)",
     )
     g = p.add_argument_group("latency as a distribution ([sweep.latency]; default: every question waits tau)")
     g.add_argument(
@@ -239,11 +250,13 @@ def options_from_args(args: argparse.Namespace) -> SweepOptions:
             overrides[key] = getattr(args, key)
     if args.no_obstacle:
         overrides["obstacle"] = False
+    if args.no_ssm:
+        overrides["ssm"] = False
     if args.obstacle_speed is not None:
         overrides["obstacle_speed"] = args.obstacle_speed
     op = {
         k: getattr(args, k)
-        for k in ("risk_threshold", "horizon_s", "trigger", "yield_mode", "yield_decel")
+        for k in ("risk_threshold", "horizon_s", "trigger", "yield_mode", "yield_decel", "ttc_threshold_s")
         if getattr(args, k) is not None
     }
     latency = _latency_from_args(args, cfg.latency)
@@ -265,6 +278,7 @@ def options_from_args(args: argparse.Namespace) -> SweepOptions:
             "scenarios": "--scenario",
             "risk_threshold": "--lambda",
             "horizon_s": "--horizon-s",
+            "ttc_threshold_s": "--ttc-threshold-s",
             "trial_timeout_s": "--trial-timeout-s",
         }.get(exc.key, f"--{exc.key}")
         raise InputError(f"{flag}: {exc.problem}") from None

@@ -277,12 +277,14 @@ def test_a_default_configs_fingerprint_is_unchanged_by_the_latency_table():
     assert not any(k.startswith("sweep.latency.") for k in fp)
     # the fingerprint as it was before the field: the same dict without it
     d = json.loads(json.dumps(dataclasses.asdict(cfg), default=str))
-    del d["latency"]
+    del d["latency"], d["ssm"]  # both left out at their defaults (the SSM device only observes)
+    if not {"ttc", "ttc_lavqa"} & set(cfg.methods):
+        del d["operator"]["ttc_threshold_s"]  # left out without a ttc method: it changes no row
     assert fp == fingerprint(d, scenarios, fp["package_version"])
     # ... and its sweep keys are those of the committed default study's config.json
     committed = json.loads((REPO / "results" / "config.json").read_text())["sweep"]
     run_only = {"workers", "out", "trial_timeout_s", "workers_used", "tasks", "executor", "dask_scheduler"}
-    run_only |= {"resumed_tasks", "latency"}
+    run_only |= {"resumed_tasks", "latency", "ssm"}
     old = fingerprint({k: v for k, v in committed.items() if k not in run_only}, scenarios, fp["package_version"])
     assert old == fp
     # a drawn latency is in it, by its settings (an empirical file by its contents, not its path)
@@ -372,7 +374,13 @@ def test_a_fixed_sweep_is_the_committed_study_row_for_row(tmp_path):
     committed = pd.read_csv(REPO / "results" / "trials.csv", keep_default_na=False, na_values=[""])
     ref = committed[(committed["scenario"] == "merge") & (committed["latency_ms"] == 200.0) & (committed["trial"] < 2)]
     ref = ref[ref["method"].isin(["proceed", "baseline", "lavqa"])].reset_index(drop=True)
+    # the committed study has SUMO's SSM device on (the default): its 8 columns too, every column exact
+    assert len([c for c in t.columns if c.startswith("ssm_")]) == 8
     assert list(t.columns) == list(ref.columns)
+    # (ssm_foe: all empty in two trials reads as float NaN, the committed table's as text)
+    t, ref = (
+        f.assign(ssm_foe=f["ssm_foe"].astype(object).where(f["ssm_foe"].notna(), "").astype(str)) for f in (t, ref)
+    )
     pd.testing.assert_frame_equal(t, ref, check_exact=True)
 
 

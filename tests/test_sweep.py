@@ -217,7 +217,7 @@ def test_the_study_writes_the_papers_tables_and_plot(tmp_path):
     trials = pd.read_csv(out / "trials.csv", keep_default_na=False, na_values=[""])
     summary = pd.read_csv(out / "summary.csv")
     assert set(OPERATOR_COLUMNS) <= set(trials.columns)
-    assert set(trials.method) == {"proceed", "baseline", "lavqa", "zero_latency"}
+    assert set(trials.method) == {"proceed", "baseline", "lavqa", "zero_latency", "ttc", "ttc_lavqa"}
     ops = trials[trials.method != "proceed"]
     assert (ops.questions > 0).all() and (trials[trials.method == "proceed"].questions == 0).all()
     for _, t in ops.iterrows():

@@ -9,6 +9,8 @@ method-parametrized test take their list from :data:`REGISTRY`. The methods, aft
 * ``baseline``: the operator judges the current scene, ``LICP(t, 0)`` (the paper's Baseline VQA).
 * ``lavqa``: the operator sees ``LICP(t, tau)``, the risk when its answer takes effect.
 * ``zero_latency``: the same operator with ``tau = 0``, an oracle for the delay.
+* ``ttc``/``ttc_lavqa``: the same questions, latency and execution, but the operator perceives the time to
+  collision at t (``TTC(t)``) or at t + tau and withholds the maneuver below ``ttc_threshold_s``.
 
 The question loop of the operator methods is :class:`lavqa_sumo.decision.operator.RemoteOperator`;
 ``docs/study.md`` describes it step by step.
@@ -49,6 +51,11 @@ __all__ = [
 TRIGGERS = ("cadence", "rising_risk")
 YIELD_MODES = ("brake", "stop_line")
 YIELD_DECELS = ("decel", "emergency")
+TTC_THRESHOLD_S = 0.85  # python -m lavqa_sumo.calibrate_ttc --seed 777 --trials 100 (results/calibration/ttc.md)
+"""The TTC operators' default threshold theta [s], frozen from ``python -m lavqa_sumo.calibrate_ttc`` on the
+calibration seed 777, 100 proceed trials of each paper scenario; criterion: the same false-alarm rate as
+``LICP(t, 0) > lambda = 0.3`` (the share of the trials that do not collide under ``proceed`` on which the
+signal crosses its threshold at a question time: 18% of 51 for both)."""
 
 
 @dataclass(frozen=True)
@@ -85,6 +92,9 @@ class OperatorSpec:
     """The deceleration of a ``brake`` yield: the ego type's ``"decel"`` (the default: the braking a
     planner commands in normal operation, SUMO's "deceleration ability") or ``"emergency"``
     (``emergencyDecel``, the physical limit SUMO keeps for collision avoidance)."""
+    ttc_threshold_s: float = TTC_THRESHOLD_S
+    """theta: the ``ttc``/``ttc_lavqa`` operators withhold the maneuver when the perceived time to
+    collision (:func:`lavqa_sumo.risk.ttc.time_to_collision`) is below it [s]."""
 
     def __post_init__(self):
         check(0 < self.risk_threshold < 1, "risk_threshold", f"lambda must be in (0, 1), got {self.risk_threshold:g}")
@@ -113,6 +123,11 @@ class OperatorSpec:
             "yield_decel",
             f"must be one of {', '.join(YIELD_DECELS)}, got {self.yield_decel!r}",
         )
+        check(
+            0 < self.ttc_threshold_s <= 10,
+            "ttc_threshold_s",
+            f"must be in (0, 10] s, got {self.ttc_threshold_s:g}",
+        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -121,12 +136,15 @@ class Scene:
 
     ``obstacle_ids``/``position_sd_m``: the tracked obstacles (closest first) and the larger standard
     deviation of each one's position estimate; ``risk(tau_s, plan)``: LICP(t, tau) of carrying on after
-    ``tau_s`` of executing ``plan``, over all tracked obstacles (0 when none is tracked).
+    ``tau_s`` of executing ``plan``, over all tracked obstacles (0 when none is tracked);
+    ``ttc(tau_s, plan)``: the time to collision at t + tau in the same situation
+    (:func:`lavqa_sumo.risk.ttc.time_to_collision`, ``inf`` when none is tracked or none touches) [s].
     """
 
     obstacle_ids: tuple[str, ...] = ()
     position_sd_m: tuple[float, ...] = ()
     risk: Callable[[float, EgoPlan], float] = lambda tau_s, plan: 0.0
+    ttc: Callable[[float, EgoPlan], float] = lambda tau_s, plan: math.inf
 
 
 class DecisionMethod(Protocol):

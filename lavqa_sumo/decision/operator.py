@@ -8,7 +8,8 @@ parts, each with one job, after the paper's Sections "VQA Triggering Condition a
    window, several questions in flight; the ``rising_risk`` variant: one question in flight, a least
    interval, and rising risk, high uncertainty or yielding);
 2. :class:`BestEffortOperator`: the simulated operator's answer from the perceived collision probability
-   against lambda;
+   against lambda (:class:`TTCOperator`, of the ``ttc`` methods: from the perceived time to collision
+   against theta);
 3. :class:`AnswerExecutor`: parsing and checking an answer when it takes effect, tau later, and the plan
    it leaves the ego with;
 4. :class:`QuestionLog`: every question's entry and the trial's columns of ``trials.csv``.
@@ -30,7 +31,20 @@ from lavqa_sumo.decision.vqa import Answer, ParseError, Question, check_answer, 
 from lavqa_sumo.ego.control import EgoPlan, EgoState
 from lavqa_sumo.ego.reference import ReferenceTrajectory
 
-__all__ = ["QuestionTrigger", "BestEffortOperator", "AnswerExecutor", "QuestionLog", "RemoteOperator"]
+__all__ = [
+    "QuestionTrigger",
+    "BestEffortOperator",
+    "TTCOperator",
+    "AnswerExecutor",
+    "QuestionLog",
+    "RemoteOperator",
+    "SIGNALS",
+    "TTC_METHODS",
+]
+
+SIGNALS = ("risk", "ttc")
+"""What an operator perceives: ``"risk"``, LICP (``scene.risk``), or ``"ttc"``, the time to collision
+(``scene.ttc``)."""
 
 
 _NOT_REFUSED = ("pending", "unanswered", "withdrawn")
@@ -119,6 +133,18 @@ class BestEffortOperator:
 
     def __call__(self, question: Question, perceived_risk: float) -> str:
         word = question.answers[1] if perceived_risk > self.risk_threshold else question.answers[0]
+        return word.capitalize()
+
+
+class TTCOperator:
+    """The TTC operator: withhold the maneuver (the stop word) when the perceived time to collision is
+    below theta (``ttc_threshold_s``), else let the ego go."""
+
+    def __init__(self, ttc_threshold_s: float):
+        self.ttc_threshold_s = float(ttc_threshold_s)
+
+    def __call__(self, question: Question, perceived_ttc_s: float) -> str:
+        word = question.answers[1] if perceived_ttc_s < self.ttc_threshold_s else question.answers[0]
         return word.capitalize()
 
 
@@ -218,17 +244,29 @@ class QuestionLog:
     ``trials.csv``'s ``question_log`` holds the trial's *decisions*, not all of its questions (with the
     cadence trigger a trial asks 50-60, mostly repeating the previous answer): the first question, every
     one whose answer differs from the one before, every one not executed, and the last. ``questions``,
-    ``executed`` and ``rejected`` count them all; :attr:`entries` keeps them all in memory."""
+    ``executed`` and ``rejected`` count them all; :attr:`entries` keeps them all in memory.
 
-    def __init__(self, step_s: float):
+    ``signal = "ttc"`` (the ``ttc`` methods): the perceived value is a time to collision [s]; each entry's
+    ``perceived_risk`` and ``perceived_ttc_s`` hold it (null: no contact within the TTC horizon), the
+    trial's ``peak_perceived_risk`` is NaN (no collision probability was perceived) and
+    :attr:`min_ttc_s` is the least TTC perceived. Every method keeps the same columns of ``trials.csv``,
+    so the least TTC is not one of them (each kept entry of ``question_log`` has its ``perceived_ttc_s``)."""
+
+    def __init__(self, step_s: float, signal: str = "risk"):
         self.step_s = float(step_s)
         self.entries: list[dict] = []
         self.peak_risk = math.nan
+        self.ttc = signal == "ttc"
+        self.min_ttc_s = math.inf
 
     def add(
         self, question: Question, trigger: str, step: int, effect_step: int, perceived_risk: float, answer_text: str
     ) -> dict:
-        self.peak_risk = perceived_risk if math.isnan(self.peak_risk) else max(self.peak_risk, perceived_risk)
+        if self.ttc:
+            self.min_ttc_s = min(self.min_ttc_s, perceived_risk)
+        else:
+            self.peak_risk = perceived_risk if math.isnan(self.peak_risk) else max(self.peak_risk, perceived_risk)
+        perceived = round(perceived_risk, 6) if math.isfinite(perceived_risk) or not self.ttc else None
         entry = {
             "id": question.question_id,
             "text": question.text,
@@ -236,7 +274,8 @@ class QuestionLog:
             "trigger": trigger,
             "asked_s": round(step * self.step_s, 6),
             "effect_s": round(effect_step * self.step_s, 6),
-            "perceived_risk": round(perceived_risk, 6),
+            "perceived_risk": perceived,
+            **({"perceived_ttc_s": perceived} if self.ttc else {}),
             "answer": answer_text,
             "status": "pending",
         }
@@ -280,7 +319,10 @@ class RemoteOperator:
     ``latency`` (a drawn :class:`~lavqa_sumo.decision.latency.LatencyModel`): instead, each question's
     own delay, drawn from ``latency_rng`` as it is asked; ``perceived_tau_s``: the latency the operator
     accounts for (0 for ``baseline``, tau, or the stated quantile of a drawn latency, for ``lavqa``);
-    ``respond(question, p)`` produces the answer text (default :class:`BestEffortOperator`).
+    ``respond(question, p)`` produces the answer text (default :class:`BestEffortOperator`, or
+    :class:`TTCOperator` for ``signal = "ttc"``); ``signal``: what the operator perceives, LICP
+    (``scene.risk``) or the time to collision (``scene.ttc``), at ``perceived_tau_s``; everything else
+    (trigger, questions, delays, execution) is the same for both.
     The operator sees the scene of the step the question was asked.
     """
 
@@ -302,8 +344,12 @@ class RemoteOperator:
         decel_mps2: float | None = None,
         latency: LatencyModel | None = None,
         latency_rng: np.random.Generator | None = None,
+        signal: str = "risk",
     ):
+        if signal not in SIGNALS:
+            raise ValueError(f"signal must be one of {', '.join(SIGNALS)}, got {signal!r}")
         self.name = name
+        self.signal = signal
         self.spec = spec
         self.situation = situation
         self.vehicle = vehicle
@@ -315,11 +361,14 @@ class RemoteOperator:
         self.latency_rng = latency_rng
         self.delays_ms: list[float] = []
         self.perceived_tau_s = float(perceived_tau_s)
-        self.respond = respond or BestEffortOperator(spec.risk_threshold)
+        default: Callable[[Question, float], str] = (
+            TTCOperator(spec.ttc_threshold_s) if signal == "ttc" else BestEffortOperator(spec.risk_threshold)
+        )
+        self.respond = respond or default
         self.trigger = QuestionTrigger(spec, reference, step_s)
         yield_decel = emergency_decel_mps2 if spec.yield_decel == "emergency" or decel_mps2 is None else decel_mps2
         self.executor = AnswerExecutor(reference, emergency_decel_mps2, spec.yield_mode, yield_decel)
-        self.questions = QuestionLog(step_s)
+        self.questions = QuestionLog(step_s, signal)
         self.pending: deque[_Pending] = deque()
         self.next_id = 1
 
@@ -354,7 +403,8 @@ class RemoteOperator:
         if not self.trigger.cadence:  # one question in flight: a new one supersedes the pending one
             self.executor.current_question_id = q.question_id
         self.trigger.asked(step)
-        p = float(scene.risk(self.perceived_tau_s, self.executor.current))
+        perceive = scene.ttc if self.signal == "ttc" else scene.risk
+        p = float(perceive(self.perceived_tau_s, self.executor.current))
         try:
             text = self.respond(q, p)
         except Exception as exc:  # a broken operator is recorded, not raised
@@ -380,10 +430,10 @@ class RemoteOperator:
         return rec
 
 
-def _operator(name: str, perceived: str):
+def _operator(name: str, perceived: str, signal: str = "risk"):
     """The factory of an operator method; ``perceived``: the tau its operator accounts for, ``"none"``
     (0, baseline), ``"tau"`` (LAVQA: the latency, or the ``lavqa_quantile`` quantile of a drawn one) or
-    ``"zero"`` (no latency at all: the oracle)."""
+    ``"zero"`` (no latency at all: the oracle); ``signal``: LICP or the time to collision."""
 
     def factory(ctx: MethodContext) -> RemoteOperator:
         latency = ctx.latency if perceived != "zero" else None
@@ -397,6 +447,7 @@ def _operator(name: str, perceived: str):
             perceived_tau_s=perceived_tau,
             latency=latency,
             respond=ctx.respond,
+            signal=signal,
             **operator_context(ctx),
         )
 
@@ -422,3 +473,12 @@ register("lavqa", "operator sees the latency-induced risk, LICP(t, tau)", asks_o
 register(
     "zero_latency", "operator with no delay (tau = 0): an oracle for the latency", latency_free=True, asks_operator=True
 )(_operator("zero_latency", "zero"))
+register(
+    "ttc", "operator yields when the time to collision it perceives now, TTC(t), is below theta", asks_operator=True
+)(_operator("ttc", "none", "ttc"))
+register("ttc_lavqa", "operator yields when the time to collision at t + tau is below theta", asks_operator=True)(
+    _operator("ttc_lavqa", "tau", "ttc")
+)
+
+TTC_METHODS = ("ttc", "ttc_lavqa")
+"""The methods whose operator perceives the time to collision (``OperatorSpec.ttc_threshold_s``)."""

@@ -18,6 +18,9 @@ from typing import NamedTuple, Protocol, Union
 
 __all__ = [
     "VehicleSpawn",
+    "SSMSettings",
+    "SSMConflict",
+    "SSMResult",
     "TrialSetup",
     "VehicleState",
     "SumoCollision",
@@ -59,6 +62,108 @@ class VehicleSpawn:
 
 
 @dataclass(frozen=True)
+class SSMSettings:
+    """SUMO's SSM device (surrogate safety measures) on the ego: which measures, and the thresholds an
+    encounter must pass to be logged as a conflict. The defaults are SUMO's own (1.28:
+    ``MSDevice_SSM.cpp``'s ``DEFAULT_THRESHOLD_TTC``/``_DRAC``/``_PET`` and ``sumo --save-template``'s
+    ``device.ssm.range``/``device.ssm.extratime``); docs/ssm.md states what each means."""
+
+    ttc_threshold_s: float = 3.0
+    """An encounter is logged once its time-to-collision falls below this [s]."""
+    drac_threshold_mps2: float = 3.0
+    """... or its deceleration rate to avoid a crash rises above this [m/s^2]."""
+    pet_threshold_s: float = 2.0
+    """... or its post-encroachment time at a crossing is below this [s]."""
+    range_m: float = 50.0
+    """Other vehicles within this distance of the ego are traced [m]."""
+    extratime_s: float = 5.0
+    """An encounter is traced this long after it is over (needed for PET at crossings) [s]."""
+
+    def options(self, ego_id: str, file: str) -> list[str]:
+        """SUMO's command-line options for the device on ``ego_id`` alone, writing into ``file``."""
+        return [
+            "--device.ssm.explicit",
+            ego_id,
+            "--device.ssm.measures",
+            "TTC DRAC PET",
+            "--device.ssm.thresholds",
+            f"{self.ttc_threshold_s:g} {self.drac_threshold_mps2:g} {self.pet_threshold_s:g}",
+            "--device.ssm.range",
+            f"{self.range_m:g}",
+            "--device.ssm.extratime",
+            f"{self.extratime_s:g}",
+            "--device.ssm.trajectories",
+            "false",
+            "--device.ssm.file",
+            file,
+        ]
+
+
+NAN = float("nan")
+
+
+@dataclass(frozen=True)
+class SSMConflict:
+    """One conflict SUMO's SSM device logged for the ego: the extreme of each measure and its time (trial
+    time, step 0 = the ego's insertion); NaN where SUMO wrote ``NA`` (not defined for this encounter)."""
+
+    foe: str
+    begin_s: float
+    end_s: float
+    min_ttc_s: float = NAN
+    min_ttc_time_s: float = NAN
+    max_drac_mps2: float = NAN
+    max_drac_time_s: float = NAN
+    pet_s: float = NAN
+    pet_time_s: float = NAN
+
+
+@dataclass(frozen=True)
+class SSMResult:
+    """Every conflict of the ego in one trial, as SUMO's SSM device logged it (empty: none, or no device)."""
+
+    conflicts: tuple[SSMConflict, ...] = ()
+
+    def _extreme(self, value: str, time: str, largest: bool) -> tuple[float, float, str]:
+        best: tuple[float, float, str] = (NAN, NAN, "")
+        for c in self.conflicts:
+            v = getattr(c, value)
+            if v != v:
+                continue
+            if best[0] != best[0] or (v > best[0] if largest else v < best[0]):
+                best = (v, getattr(c, time), c.foe)
+        return best
+
+    @property
+    def min_ttc(self) -> tuple[float, float, str]:
+        """``(value_s, time_s, foe)`` of the smallest TTC over all conflicts (NaN, NaN, "" without one)."""
+        return self._extreme("min_ttc_s", "min_ttc_time_s", largest=False)
+
+    @property
+    def max_drac(self) -> tuple[float, float, str]:
+        return self._extreme("max_drac_mps2", "max_drac_time_s", largest=True)
+
+    @property
+    def min_pet(self) -> tuple[float, float, str]:
+        return self._extreme("pet_s", "pet_time_s", largest=False)
+
+    def row(self) -> dict:
+        """The trial's columns of ``trials.csv``: NaN, "" and 0 without an encounter. ``ssm_foe`` is the
+        foe of the smallest TTC, else of the largest DRAC, else of the smallest PET."""
+        ttc, drac, pet = self.min_ttc, self.max_drac, self.min_pet
+        return {
+            "ssm_min_ttc_s": ttc[0],
+            "ssm_min_ttc_time_s": ttc[1],
+            "ssm_max_drac_mps2": drac[0],
+            "ssm_max_drac_time_s": drac[1],
+            "ssm_min_pet_s": pet[0],
+            "ssm_min_pet_time_s": pet[1],
+            "ssm_conflicts": len(self.conflicts),
+            "ssm_foe": ttc[2] or drac[2] or pet[2],
+        }
+
+
+@dataclass(frozen=True)
 class TrialSetup:
     """Everything a simulator needs to start one trial.
 
@@ -84,6 +189,10 @@ class TrialSetup:
     ego_strategic_lane_changes: bool = False
     """Autopilot only: the ego makes SUMO's strategic lane changes (to reach the lane its route needs,
     e.g. a dedicated turn lane); otherwise only commanded ones."""
+    ssm: bool = False
+    """Equip the ego with SUMO's SSM device (:class:`SSMSettings`); its conflicts are
+    :meth:`Simulation.ssm` after :meth:`Simulation.close`."""
+    ssm_settings: SSMSettings = SSMSettings()
 
 
 class VehicleState(NamedTuple):
@@ -170,6 +279,10 @@ class Simulation(Protocol):
 
     def close(self) -> None:
         """End the trial and free the simulator."""
+
+    def ssm(self) -> SSMResult:
+        """After :meth:`close`: the ego's conflicts as the simulator's SSM device logged them (empty
+        without ``TrialSetup.ssm`` or without a device, as in the kinematic stand-in)."""
 
 
 class Simulator(Protocol):

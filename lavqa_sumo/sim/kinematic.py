@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 
-from lavqa_sumo.sim.boundary import EGO_ID, PlaceEgo, TrialSetup, VehicleState, World
+from lavqa_sumo.sim.boundary import EGO_ID, PlaceEgo, SSMResult, TrialSetup, VehicleState, World
 
 __all__ = ["KinematicSimulator", "KinematicSimulation", "LENGTH", "WIDTH"]
 
@@ -86,6 +86,10 @@ class KinematicSimulation:
 
     def close(self):
         pass
+
+    def ssm(self) -> SSMResult:
+        """No SSM device here: always the empty result."""
+        return SSMResult()
 
 
 class KinematicSimulator:

@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import math
 import os
+import shutil
 import tempfile
+from pathlib import Path
 
 import numpy as np
 
@@ -19,13 +21,15 @@ from lavqa_sumo.sim.boundary import (
     EgoCommand,
     PlaceEgo,
     SimulationError,
+    SSMConflict,
+    SSMResult,
     SumoCollision,
     TrialSetup,
     VehicleState,
     World,
 )
 
-__all__ = ["SumoSimulator", "SumoSimulation", "sumo_options", "process_simulator", "raw_replay"]
+__all__ = ["SumoSimulator", "SumoSimulation", "sumo_options", "process_simulator", "raw_replay", "parse_ssm"]
 
 # speedMode 32: all of SUMO's safety checks off, so the vehicle holds the commanded speed regardless of
 # other vehicles, junction right of way or red lights (../shared/notes/sumo.md, "Forcing a real conflict").
@@ -61,6 +65,47 @@ def sumo_options(step_s: float, seed: int, lane_change_duration_s: float) -> lis
         "--no-step-log",
         "true",
     ]
+
+
+def _ssm_number(elements, attr: str) -> float:
+    """An attribute of the first of a conflict's ``minTTC``/``maxDRAC``/``PET`` children as a float:
+    NaN where the child is absent or SUMO wrote ``NA``."""
+    if not elements:
+        return math.nan
+    raw = elements[0].getAttributeSecure(attr, "NA")
+    try:
+        return float(raw)
+    except (TypeError, ValueError):  # "NA": the measure is not defined for this encounter
+        return math.nan
+
+
+def parse_ssm(path: str | Path, ego_id: str = EGO_ID, time_offset_s: float = 0.0) -> SSMResult:
+    """The conflicts of ``ego_id`` in an SSM device output file, read with sumolib; times become trial
+    times (SUMO's time minus ``time_offset_s``). A missing or empty file is no conflict."""
+    import sumolib  # deferred, like libsumo
+
+    path = Path(path)
+    if not path.is_file() or path.stat().st_size == 0:
+        return SSMResult()
+    out = []
+    for c in sumolib.xml.parse(str(path), "conflict"):
+        if c.getAttributeSecure("ego", "") != ego_id:
+            continue
+        ttc, drac, pet = (getattr(c, name, None) for name in ("minTTC", "maxDRAC", "PET"))
+        out.append(
+            SSMConflict(
+                foe=c.getAttributeSecure("foe", ""),
+                begin_s=float(c.getAttributeSecure("begin", "nan")) - time_offset_s,
+                end_s=float(c.getAttributeSecure("end", "nan")) - time_offset_s,
+                min_ttc_s=_ssm_number(ttc, "value"),
+                min_ttc_time_s=_ssm_number(ttc, "time") - time_offset_s,
+                max_drac_mps2=_ssm_number(drac, "value"),
+                max_drac_time_s=_ssm_number(drac, "time") - time_offset_s,
+                pet_s=_ssm_number(pet, "value"),
+                pet_time_s=_ssm_number(pet, "time") - time_offset_s,
+            )
+        )
+    return SSMResult(tuple(out))
 
 
 _arctan2 = np.arctan2
@@ -116,6 +161,9 @@ class SumoSimulation:
         self._classes: dict[str, str] = {}
         fd, self._error_log = tempfile.mkstemp(prefix="lavqa_sumo_", suffix=".log")
         os.close(fd)
+        self._ssm_dir: str | None = tempfile.mkdtemp(prefix="lavqa_sumo_ssm_") if setup.ssm else None
+        self._ssm_result = SSMResult()
+        self._t0_s = 0.0
         args = [
             "sumo",
             "-n",
@@ -128,6 +176,7 @@ class SumoSimulation:
             "true",
             "--error-log",
             self._error_log,
+            *(setup.ssm_settings.options(EGO_ID, self._ssm_file) if self._ssm_dir is not None else []),
         ]
         self._guard(self._ls.start, args)
         self._running = True
@@ -151,6 +200,9 @@ class SumoSimulation:
                     departSpeed=f"{spawn.depart_speed_mps:.6f}",
                 )
             self._world = self._advance(first=True)
+            # step 0's SUMO time: the SSM device stamps the step being computed, so its times are one step
+            # before getTime() at the same world (checked against SUMO's collision step, tests/test_ssm.py)
+            self._t0_s = float(self._ls.simulation.getTime()) - setup.step_s
             if self._world.ego is None:
                 raise SimulationError(f"ego was not inserted at {setup.ego.edges[0]} pos {setup.ego.depart_pos_m:.2f}")
         except BaseException:
@@ -305,17 +357,32 @@ class SumoSimulation:
         self._world = self._advance()
         return self._world
 
+    @property
+    def _ssm_file(self) -> str:
+        return os.path.join(self._ssm_dir or "", "ssm.xml")
+
     def close(self) -> None:
         if getattr(self, "_running", False):
             self._running = False
             try:
-                self._ls.close()
+                self._ls.close()  # the SSM device writes its open conflicts here
             except (self._ls.TraCIException, self._ls.FatalTraCIError):
                 pass
         try:
             os.unlink(self._error_log)
         except OSError:
             pass
+        if getattr(self, "_ssm_dir", None) is not None:
+            try:
+                self._ssm_result = parse_ssm(self._ssm_file, EGO_ID, self._t0_s)
+            finally:
+                shutil.rmtree(self._ssm_dir or "", ignore_errors=True)
+                self._ssm_dir = None
+
+    def ssm(self) -> SSMResult:
+        if getattr(self, "_running", False):
+            raise SimulationError("the SSM result is read after close()")
+        return self._ssm_result
 
     def __enter__(self):
         return self

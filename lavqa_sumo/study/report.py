@@ -59,6 +59,8 @@ METHOD_LABELS = {
     "baseline": "Baseline VQA",
     "lavqa": "LAVQA",
     "zero_latency": "Zero latency (oracle)",
+    "ttc": "TTC(t) operator",
+    "ttc_lavqa": "TTC(t + tau) operator",
 }
 
 
@@ -245,7 +247,14 @@ def plot_collision_rates(summary, path: Path) -> None:
 
     scenarios = list(dict.fromkeys(summary["scenario"]))
     fig, axes = plt.subplots(1, len(scenarios), figsize=(4.2 * len(scenarios), 3.6), sharey=True, squeeze=False)
-    colours = {"proceed": "#7f7f7f", "baseline": "#d62728", "lavqa": "#1f77b4", "zero_latency": "#2ca02c"}
+    colours = {
+        "proceed": "#7f7f7f",
+        "baseline": "#d62728",
+        "lavqa": "#1f77b4",
+        "zero_latency": "#2ca02c",
+        "ttc": "#ff7f0e",
+        "ttc_lavqa": "#9467bd",
+    }
     for ax, sc in zip(axes[0], scenarios):
         g = summary[summary["scenario"] == sc]
         for m, gm in g.groupby("method", sort=False):

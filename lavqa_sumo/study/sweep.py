@@ -72,7 +72,7 @@ class SweepConfig:
     latency_ms: tuple[float, ...] = DEFAULT_LATENCY_MS
     """Decision latencies tau [ms] (with a lognormal ``latency``: the medians; with an empirical one: the
     file's median, set from it)."""
-    methods: tuple[str, ...] = ("proceed", "baseline", "lavqa", "zero_latency")
+    methods: tuple[str, ...] = ("proceed", "baseline", "lavqa", "zero_latency", "ttc", "ttc_lavqa")
     trials: int = 100
     """Trials per scenario, latency and method."""
     seed: int = 2026
@@ -93,6 +93,9 @@ class SweepConfig:
     latency: LatencySpec = LatencySpec()
     """Table ``[sweep.latency]``: each question's delay fixed (the paper, the default) or drawn from a
     lognormal or a file of measured delays, and the quantile LAVQA shifts by."""
+    ssm: bool = True
+    """SUMO's SSM device on the ego of every trial: the ``ssm_*`` columns of ``trials.csv`` (docs/ssm.md);
+    it only observes, so a trial's outcome is the same without it (``--no-ssm``)."""
 
     def __post_init__(self):
         self._resolve_latency_grid()
@@ -282,12 +285,18 @@ def config_fingerprint(config: SweepConfig, scenarios) -> dict:
     """The resume fingerprint of a sweep (:func:`~lavqa_sumo.study.records.fingerprint`). The latency
     table is left out while it is the default (fixed), so every folder of sweeps from before it existed
     resumes; a drawn latency is in it by its settings and, for a file, by the file's sha256 (not its
-    path: the same delays from another folder are the same sweep)."""
+    path: the same delays from another folder are the same sweep). ``ssm`` is left out while it is the
+    default (on): the device only observes, so the trials' outcomes are those of folders from before it
+    (whose rows lack the ``ssm_*`` columns until rerun with ``--fresh``)."""
     d = json.loads(json.dumps(dataclasses.asdict(config), default=str))
     if config.latency == LatencySpec():
         del d["latency"]
     else:
         d["latency"].pop("file", None)
+    if config.ssm:
+        del d["ssm"]
+    if not set(config.methods) & {"ttc", "ttc_lavqa"}:  # theta changes no row of the other methods
+        d["operator"].pop("ttc_threshold_s", None)
     return fingerprint(d, scenarios, __version__)
 
 

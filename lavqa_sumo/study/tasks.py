@@ -48,6 +48,8 @@ class Task:
     operator: OperatorSpec = OperatorSpec()
     latencies_ms: tuple[float, ...] = ()
     latency: LatencySpec | None = None
+    ssm: bool = False
+    """Equip the ego with SUMO's SSM device (``TrialConfig.ssm``, docs/ssm.md)."""
 
     @property
     def trial_config(self) -> TrialConfig:
@@ -60,6 +62,7 @@ class Task:
             step_s=self.step_s,
             operator=self.operator,
             latency=self.latency.model(self.latency_ms) if self.latency is not None else None,
+            ssm=self.ssm,
         )
 
     @property
@@ -79,7 +82,9 @@ def iter_tasks(config, scenarios: list[Scenario]) -> Iterator[Task]:
             for m in config.methods:
                 rows = [lats] if REGISTRY[m].latency_free else [(lat,) for lat in lats]
                 for r in rows:
-                    yield Task(sc, m, r[0], i, seed, config.obstacle, config.step_s, config.operator, r, latency)
+                    yield Task(
+                        sc, m, r[0], i, seed, config.obstacle, config.step_s, config.operator, r, latency, config.ssm
+                    )
 
 
 def build_tasks(config, scenarios: list[Scenario]) -> list[Task]:

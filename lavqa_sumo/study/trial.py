@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import json
 import zlib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Callable, NamedTuple
 
 import numpy as np
@@ -32,6 +32,7 @@ from lavqa_sumo.ego.reference import ReferenceTrajectory
 from lavqa_sumo.risk.geometry import footprint_series
 from lavqa_sumo.risk.licp import LICPSpec, TrackedObstacle, latency_induced_collision_probability
 from lavqa_sumo.risk.tracking import CTRVTracker, observe
+from lavqa_sumo.risk.ttc import TTCSpec, time_to_collision
 from lavqa_sumo.scenario.load import Scenario, StartConditions, draw_start_conditions
 from lavqa_sumo.sim.boundary import EGO_ID, STEP_S, PlaceEgo, SimulationError, Simulator, TrialSetup, VehicleSpawn
 from lavqa_sumo.study.arrival import arrival_start
@@ -278,6 +279,22 @@ def _risk_function(ref, state, limits, ego_size, users, licp_spec, prediction):
     return risk
 
 
+def _ttc_function(ref, state, limits, ego_size, users, ttc_spec, prediction):
+    """``ttc(tau_s, plan)``: TTC(t, tau) against the tracked road users at this step, memoised (as
+    :func:`_risk_function`); ``users(within_s)`` gives those that could reach the ego within
+    ``tau + horizon``."""
+    memo = {}
+
+    def ttc(tau_s: float, plan: EgoPlan) -> float:
+        key = (round(tau_s / ref.step_s), plan)
+        if key not in memo:
+            obstacles = [u.get() for u in users(tau_s + ttc_spec.horizon_s)]
+            memo[key] = time_to_collision(tau_s, ref, state, plan, limits, ego_size, obstacles, ttc_spec, prediction)
+        return memo[key]
+
+    return ttc
+
+
 def obstacle_speed_profile(scenario: Scenario, start: StartConditions, seed: int, n_steps: int, step_s: float):
     """The obstacle's speeds from insertion on under its scenario's driver model (:mod:`lavqa_sumo.study.obstacle`,
     seeded by the trial); empty for a constant-speed obstacle."""
@@ -383,6 +400,9 @@ class TrialConfig:
     ``latency_ms``); drawn from the trial's latency stream (:data:`LATENCY_STREAM`)."""
     human: Any = None
     """The channel to the person who answers, for the console's ``human_*`` methods."""
+    ssm: bool = False
+    """Equip the ego with SUMO's SSM device (``TrialSetup.ssm``) and add its ``ssm_*`` columns to the row
+    (docs/ssm.md)."""
     on_step: Callable[["StepView"], None] | None = None
     """Called every step, after the world is read and before the method plans (the console's real-time
     pacing and its frames); it must not change anything it is handed."""
@@ -441,6 +461,8 @@ def run_trial(simulator: Simulator, scenario: Scenario, config: TrialConfig) -> 
     limits = Limits(et.accel_mps2, et.decel_mps2, et.emergency_decel_mps2)
     max_steps = ref.n_steps - 1 + int(round(scenario.spec.trial.extra_time_s / step_s))
     setup = trial_setup(scenario, start, seed, with_obstacle, step_s, trial_steps(scenario, ref, step_s))
+    if config.ssm:
+        setup = replace(setup, ssm=True)
     state = EgoState(float(ref.s_m[0]), float(ref.speed_mps[0]))
     ego_rows: list[tuple] = []
     obs_rows: list[tuple] = []
@@ -549,7 +571,8 @@ def run_trial(simulator: Simulator, scenario: Scenario, config: TrialConfig) -> 
                     a, b, c = cov[0, 0], cov[0, 1], cov[1, 1]
                     sd = float(np.sqrt(0.5 * (a + c) + np.hypot(0.5 * (a - c), b)))  # larger axis of the 2x2
                     risk = _risk_function(ref, state, limits, ego.size, users, op_licp, spec.prediction)
-                    scene = Scene((about,), (sd,), risk)
+                    ttc = _ttc_function(ref, state, limits, ego.size, users, TTCSpec(step_s=step_s), spec.prediction)
+                    scene = Scene((about,), (sd,), risk, ttc)
             if on_step is not None:
                 tracks: list[tuple] = []
                 if track:
@@ -603,6 +626,7 @@ def run_trial(simulator: Simulator, scenario: Scenario, config: TrialConfig) -> 
         "sumo_collision": bool(sumo_hits),
         "sumo_collision_time_s": float(sumo_hits[0].step * step_s) if sumo_hits else np.nan,
         "sumo_collision_type": sumo_hits[0].kind if sumo_hits else "",
+        **(sim.ssm().row() if config.ssm else {}),  # SUMO's SSM device on the ego (docs/ssm.md)
         "ego_depart_pos_m": start.ego_depart_pos_m,
         "ego_depart_speed_mps": start.ego_depart_speed_mps,
         "obstacle_depart_time_s": start.obstacle_depart_time_s,
