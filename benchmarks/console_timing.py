@@ -19,16 +19,11 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import os
-import re
 import shutil
 import statistics
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
-
-ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update"]
 
 
 def main(argv=None) -> int:
@@ -39,19 +34,19 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     from playwright.sync_api import sync_playwright
 
-    chromium = os.environ.get("CHROMIUM") or shutil.which("chromium")
+    from lavqa_sumo.console.drive import CHROMIUM_ARGS, chromium_path, start_console
+
+    chromium = chromium_path()
     if not chromium:
         print("console_timing: no chromium (apt-get install chromium)", file=sys.stderr)
         return 2
     out = Path(tempfile.mkdtemp(prefix="lavqa_console_timing_"))
-    cmd = [sys.executable, "-m", "lavqa_sumo.console", "--scenario", "right_turn", "--mode", "lavqa", "--port", "0"]
-    cmd += ["--trials", str(args.trials), "--network-ms", f"{args.network_ms:g}", "--out", str(out)]
-    cmd += ["--break-s", "0", "--exit-when-done"]
-    console = subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True)
+    cmd = ["--scenario", "right_turn", "--mode", "lavqa", "--trials", str(args.trials)]
+    cmd += ["--network-ms", f"{args.network_ms:g}", "--out", str(out), "--break-s", "0", "--exit-when-done"]
+    console, url = start_console(*cmd)
     try:
-        url = re.search(r"(http://[^ ]+/)", console.stdout.readline()).group(1)
         with sync_playwright() as pw:
-            browser = pw.chromium.launch(executable_path=chromium, args=ARGS)
+            browser = pw.chromium.launch(executable_path=chromium, args=CHROMIUM_ARGS)
             page = browser.new_page(viewport={"width": 1280, "height": 800})
             page.goto(url)
             page.wait_for_function("window.consoleState && window.consoleState.connected")

@@ -9,16 +9,12 @@ trials and answers "turn" to every question until one is on screen while the LIC
 from __future__ import annotations
 
 import argparse
-import os
 import re
 import shutil
-import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
-
-ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update"]
 
 
 def main(argv=None) -> int:
@@ -29,18 +25,18 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     from playwright.sync_api import sync_playwright
 
-    chromium = os.environ.get("CHROMIUM") or shutil.which("chromium")
+    from lavqa_sumo.console.drive import CHROMIUM_ARGS, chromium_path, start_console
+
+    chromium = chromium_path()
     if not chromium:
         print("console_screenshot: no chromium (apt-get install chromium)", file=sys.stderr)
         return 2
     scratch = tempfile.mkdtemp(prefix="lavqa_console_")
-    cmd = [sys.executable, "-m", "lavqa_sumo.console", "--scenario", "right_turn", "--mode", "lavqa"]
-    cmd += ["--trials", str(args.trials), "--port", "0", "--out", scratch, "--break-s", "0"]
-    console = subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True)
+    cmd = ["--scenario", "right_turn", "--mode", "lavqa", "--trials", str(args.trials), "--out", scratch]
+    console, url = start_console(*cmd, "--break-s", "0")
     try:
-        url = re.search(r"(http://[^ ]+/)", console.stdout.readline()).group(1)
         with sync_playwright() as pw:
-            browser = pw.chromium.launch(executable_path=chromium, args=ARGS)
+            browser = pw.chromium.launch(executable_path=chromium, args=CHROMIUM_ARGS)
             page = browser.new_page(viewport={"width": 1280, "height": 800})
             page.goto(url)
             page.wait_for_function("window.consoleState && window.consoleState.connected")

@@ -7,15 +7,13 @@ from __future__ import annotations
 
 import csv
 import json
-import os
-import re
-import shutil
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import pytest
+
+from lavqa_sumo.console.drive import CHROMIUM_ARGS, chromium_path, start_console
 
 STEP_S = 0.01
 NETWORK_MS = 800.0
@@ -23,37 +21,13 @@ NETWORK_MS = 800.0
 it and the answer arrives before its effect time (else it is recorded as late and takes effect at once)."""
 WAIT_S = 0.5
 """The test waits this long after the question is on screen before pressing the key."""
-CHROMIUM_ARGS = [
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-quic",
-    "--no-first-run",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-]
-
-
-def chromium_path() -> str:
-    path = os.environ.get("CHROMIUM") or shutil.which("chromium") or shutil.which("chromium-browser")
-    assert path, "no Chromium: install Debian's chromium package (.ci/run does) or set CHROMIUM"
-    return path
 
 
 class Console:
-    """``python -m lavqa_sumo.console`` in a subprocess, its address read from its first line."""
+    """``python -m lavqa_sumo.console`` in a subprocess (:func:`lavqa_sumo.console.drive.start_console`)."""
 
     def __init__(self, out: Path, *args: str):
-        self.proc = subprocess.Popen(
-            [sys.executable, "-m", "lavqa_sumo.console", "--port", "0", "--out", str(out), *args],
-            stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE,
-            text=True,
-        )
-        line = self.proc.stdout.readline()
-        m = re.search(r"(http://[^ ]+/)", line)
-        assert m, f"no address in {line!r}; stderr: {self.proc.stderr.read() if self.proc.poll() is not None else ''}"
-        self.url = m.group(1)
+        self.proc, self.url = start_console("--out", str(out), *args, stderr=subprocess.PIPE)
 
     def stop(self) -> None:
         if self.proc.poll() is None:
@@ -71,7 +45,9 @@ def browser():
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as p:
-        b = p.chromium.launch(executable_path=chromium_path(), args=CHROMIUM_ARGS)
+        path = chromium_path()
+        assert path, "no Chromium: install Debian's chromium package (.ci/run does) or set CHROMIUM"
+        b = p.chromium.launch(executable_path=path, args=CHROMIUM_ARGS)
         yield b
         b.close()
 
