@@ -1,0 +1,124 @@
+"""Assess: the latency-induced collision probability (and the time to collision) at one step.
+
+Two jobs, both against the tracked road users (:class:`~lavqa_sumo.study.stages.track.Tracks`):
+
+* :meth:`Assess.series`: LICP(t, tau) (the paper's Eq. for P_c at t + tau, :func:`lavqa_sumo.risk.licp.
+  latency_induced_collision_probability`) for each recorded latency, every ``every_steps`` steps, at the
+  trial's LICP horizon: the series a trial records (``TrialResult.licp``);
+* :meth:`Assess.scene`: the :class:`~lavqa_sumo.decision.methods.Scene` a method is handed, whose
+  ``risk(tau_s, plan)`` (LICP at the operator's horizon) and ``ttc(tau_s, plan)``
+  (:func:`lavqa_sumo.risk.ttc.time_to_collision`) are evaluated only when the method asks, and memoised.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from lavqa_sumo.decision.methods import Scene
+from lavqa_sumo.ego.control import EgoPlan
+from lavqa_sumo.risk.licp import LICPSpec, latency_induced_collision_probability
+from lavqa_sumo.risk.ttc import TTCSpec, time_to_collision
+from lavqa_sumo.study.stages.sense import Sensed
+from lavqa_sumo.study.stages.track import Tracks
+
+__all__ = ["Assess", "risk_function", "ttc_function"]
+
+NO_SCENE = Scene()
+
+
+def risk_function(ref, state, limits, ego_size, users, licp_spec, prediction):
+    """``risk(tau_s, plan)``: LICP(t, tau) against the tracked road users at this step, memoised;
+    ``users(within_s)`` gives those that could reach the ego within ``tau + horizon``."""
+    memo = {}
+    horizon_s = licp_spec.horizon_steps * licp_spec.step_s
+
+    def risk(tau_s: float, plan: EgoPlan) -> float:
+        key = (round(tau_s / licp_spec.step_s), plan)
+        if key not in memo:
+            obstacles = [u.get() for u in users(tau_s + horizon_s)]
+            memo[key] = (
+                latency_induced_collision_probability(
+                    tau_s, ref, state, plan, limits, ego_size, obstacles, licp_spec, prediction
+                ).value
+                if obstacles
+                else 0.0
+            )
+        return memo[key]
+
+    return risk
+
+
+def ttc_function(ref, state, limits, ego_size, users, ttc_spec, prediction):
+    """``ttc(tau_s, plan)``: TTC(t, tau) against the tracked road users at this step, memoised (as
+    :func:`risk_function`); ``users(within_s)`` gives those that could reach the ego within
+    ``tau + horizon``."""
+    memo = {}
+
+    def ttc(tau_s: float, plan: EgoPlan) -> float:
+        key = (round(tau_s / ref.step_s), plan)
+        if key not in memo:
+            obstacles = [u.get() for u in users(tau_s + ttc_spec.horizon_s)]
+            memo[key] = time_to_collision(tau_s, ref, state, plan, limits, ego_size, obstacles, ttc_spec, prediction)
+        return memo[key]
+
+    return ttc
+
+
+class Assess:
+    """The risk of a trial's ego (reference ``ref``, acceleration ``limits``) against its tracks.
+
+    ``taus_s``/``every_steps``/``licp_spec``: the recorded series (none when ``taus_s`` is empty);
+    ``operator_licp``: the LICP a method's scene evaluates (the operator's horizon); ``prediction``: the
+    scenario's :class:`~lavqa_sumo.risk.prediction.PredictionSpec`.
+    """
+
+    def __init__(self, ref, limits, prediction, taus_s, every_steps: int, licp_spec: LICPSpec, operator_licp, step_s):
+        self.ref, self.limits, self.prediction = ref, limits, prediction
+        self.taus_s = tuple(float(t) for t in taus_s)
+        self.every_steps = int(every_steps)
+        self.licp_spec = licp_spec
+        self.operator_licp = operator_licp
+        self.ttc_spec = TTCSpec(step_s=step_s)
+        self._not_evaluated = np.full(len(self.taus_s), np.nan)
+
+    def series(self, sensed: Sensed, tracks: Tracks | None, state, plan: EgoPlan) -> np.ndarray:
+        """LICP(t, tau) for each of ``taus_s`` at step ``sensed.k`` (0 with nobody tracked; NaN where the
+        step is not one of every ``every_steps``)."""
+        if tracks is None or not tracks.any:
+            return np.zeros(len(self.taus_s))  # nobody in the network: no risk
+        if sensed.k % self.every_steps or (tracks.obstacle is None and tracks.others is None):
+            return self._not_evaluated
+        users = tracks.users(sensed.ego, state.v_mps)
+        h_s = self.licp_spec.horizon_steps * self.licp_spec.step_s
+        vals = []
+        for tau in self.taus_s:
+            obstacles = [u.get() for u in users(tau + h_s)]
+            vals.append(
+                latency_induced_collision_probability(
+                    tau, self.ref, state, plan, self.limits, sensed.ego.size, obstacles, self.licp_spec, self.prediction
+                ).value
+                if obstacles
+                else 0.0
+            )
+        return np.array(vals)
+
+    def scene(self, sensed: Sensed, tracks: Tracks | None, state) -> Scene:
+        """The method's :class:`Scene`: the road user the question is about (the designated obstacle, else
+        the closest other tracked one), the larger standard deviation of its position estimate, and
+        ``risk``/``ttc`` on demand; the empty scene with nobody tracked."""
+        if tracks is None:
+            return NO_SCENE
+        ego = sensed.ego
+        if tracks.obstacle is not None and sensed.obstacle is not None:
+            about, cov = sensed.obstacle.vehicle_id, tracks.obstacle.cov5
+        elif tracks.others is not None and tracks.others.trackers:
+            about = tracks.others.closest((ego.x_m, ego.y_m))
+            cov = tracks.others.trackers[about].P
+        else:
+            return NO_SCENE
+        a, b, c = cov[0, 0], cov[0, 1], cov[1, 1]
+        sd = float(np.sqrt(0.5 * (a + c) + np.hypot(0.5 * (a - c), b)))  # larger axis of the 2x2
+        users = tracks.users(ego, state.v_mps)
+        risk = risk_function(self.ref, state, self.limits, ego.size, users, self.operator_licp, self.prediction)
+        ttc = ttc_function(self.ref, state, self.limits, ego.size, users, self.ttc_spec, self.prediction)
+        return Scene((about,), (sd,), risk, ttc)

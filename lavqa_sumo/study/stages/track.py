@@ -1,0 +1,190 @@
+"""Track: the EKFs of the road users the ego senses.
+
+:class:`Track` keeps one :class:`~lavqa_sumo.risk.tracking.CTRVTracker` for the designated obstacle
+(born when it enters the network, retired when it leaves) and, with ``others``, one for every other
+road user within sensor range (association by SUMO id; born when it comes into range, retired when it
+leaves). Each step it hands on a :class:`Tracks`: the estimates, and ``users(within_s)``, the tracks
+that could reach the ego within ``within_s`` (what the risk is evaluated against). Pedestrians are
+predicted at constant velocity, vehicles and cyclists along the road network (map matching is done
+only when a risk asks, :class:`LazyTracked`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, NamedTuple
+
+import numpy as np
+
+from lavqa_sumo.risk.licp import TrackedObstacle
+from lavqa_sumo.risk.tracking import CTRVTracker
+from lavqa_sumo.study.stages.sense import OBSTACLE_ID, Sensed
+
+__all__ = ["LazyTracked", "OtherTracks", "SeenUser", "Track", "Tracks"]
+
+
+@dataclass(frozen=True)
+class SeenUser:
+    """A road user other than the ego and the designated obstacle at one step: its true footprint and,
+    when it is in sensor range, its track."""
+
+    user_id: str
+    vclass: str
+    pose: tuple
+    """``(x_m, y_m, heading_rad)`` of its centre, the truth."""
+    size: tuple
+    """``(length_m, width_m)``."""
+    estimate: np.ndarray | None = None
+    """(5,) its EKF state, None out of sensor range."""
+    estimate_cov: np.ndarray | None = None
+
+    def tracked(self, graph) -> TrackedObstacle | None:
+        """Its track as the risk saw it in the trial (None out of sensor range)."""
+        if self.estimate is None:
+            return None
+        return LazyTracked(self.estimate, self.estimate_cov, self.size, graph, self.vclass != "pedestrian").get()
+
+
+class LazyTracked:
+    """The tracker's state at one step; its map-matched paths are looked up only if the risk is asked."""
+
+    def __init__(self, mean5, cov5, size, graph, on_roads: bool = True):
+        self.mean5, self.cov5, self.size, self._graph = mean5, cov5, size, graph
+        self._tracked: TrackedObstacle | None = None
+        self.on_roads = on_roads
+        """False for a pedestrian: predicted at constant velocity, not along the road network."""
+
+    def get(self) -> TrackedObstacle:
+        if self._tracked is None:
+            lane = self._graph.match(*self.mean5[:3]) if self.on_roads else None
+            self._tracked = TrackedObstacle(self.mean5, self.cov5, self.size, self._graph.paths(lane) if lane else ())
+        return self._tracked
+
+
+class OtherTracks:
+    """One EKF for every road user other than the designated obstacle within sensor range."""
+
+    def __init__(self, spec, graph):
+        self.spec, self.graph = spec, graph
+        self.trackers: dict[str, CTRVTracker] = {}
+        self.info: dict[str, tuple] = {}
+        """Road user id -> ``(size, vclass)``."""
+
+    def update(self, z_others, step_s: float) -> None:
+        """Steps (or starts) the tracker of each observed ``(user, z)``; retires those not observed."""
+        seen = set()
+        for u, z in z_others:
+            uid = u.vehicle_id
+            tr = self.trackers.get(uid)
+            if tr is None:
+                self.trackers[uid] = CTRVTracker(z, self.spec.perception, self.spec.tracking)
+            else:
+                tr.step(z, step_s)
+            self.info[uid] = (u.size, u.vclass)
+            seen.add(uid)
+        for uid in [uid for uid in self.trackers if uid not in seen]:
+            del self.trackers[uid]
+
+    def seen(self, users) -> tuple[SeenUser, ...]:
+        """Every road user but the designated obstacle, with its track where it has one."""
+        out = []
+        for u in users:
+            if u.vehicle_id == OBSTACLE_ID:
+                continue
+            tr = self.trackers.get(u.vehicle_id)
+            out.append(
+                SeenUser(
+                    u.vehicle_id,
+                    u.vclass,
+                    u.pose,
+                    u.size,
+                    None if tr is None else tr.x.copy(),
+                    None if tr is None else tr.P.copy(),
+                )
+            )
+        return tuple(out)
+
+    def relevant(self, ego_xy, ego_speed_mps: float, ego_size, within_s: float) -> list[LazyTracked]:
+        """The tracks that could reach the ego within ``within_s`` (a prefilter on distance and speeds),
+        so the risk's cost grows with the road users that matter, not with the network."""
+        reach_ego = 0.5 * float(np.hypot(*ego_size))
+        out = []
+        for uid, tr in self.trackers.items():
+            size, vclass = self.info[uid]
+            x = tr.x
+            gap = float(np.hypot(x[0] - ego_xy[0], x[1] - ego_xy[1])) - reach_ego - 0.5 * float(np.hypot(*size))
+            if gap > (max(float(x[3]), 0.0) + ego_speed_mps) * within_s + 1.0:
+                continue
+            out.append(LazyTracked(x.copy(), tr.P.copy(), size, self.graph, on_roads=vclass != "pedestrian"))
+        return out
+
+    def closest(self, ego_xy) -> str:
+        """The id of the tracked road user closest to ``ego_xy`` (there must be one)."""
+        return min(self.trackers, key=lambda u: np.hypot(*(self.trackers[u].x[:2] - ego_xy)))
+
+
+class Tracks(NamedTuple):
+    """What the trackers know at one step."""
+
+    mean5: np.ndarray | None
+    """The designated obstacle's EKF state (None while it is not in the network)."""
+    cov5: np.ndarray | None
+    obstacle: LazyTracked | None
+    """Its track for the risk (None without it, or without a road graph to predict along)."""
+    others: OtherTracks | None
+    """The other road users' tracks (None when they are not tracked)."""
+
+    @property
+    def any(self) -> bool:
+        """Whether anybody is tracked."""
+        return self.mean5 is not None or bool(self.others and self.others.trackers)
+
+    def users(self, ego, v_mps: float) -> Callable[[float], list]:
+        """``users(within_s)``: the designated obstacle's track and every other that could reach the ego
+        (at its pose ``ego``, speed ``v_mps``) within ``within_s``."""
+        obstacle, others = self.obstacle, self.others
+
+        def users(within_s: float) -> list:
+            out = [obstacle] if obstacle is not None else []
+            if others is not None:
+                out += others.relevant((ego.x_m, ego.y_m), v_mps, ego.size, within_s)
+            return out
+
+        return users
+
+    def listing(self, obstacle_size) -> tuple:
+        """``(id, mean5, cov5, size)`` of every tracked road user, the designated obstacle first."""
+        out: list[tuple] = []
+        if self.mean5 is not None and obstacle_size is not None:
+            out.append((OBSTACLE_ID, self.mean5, self.cov5, obstacle_size))
+        if self.others is not None:
+            out += [(u, t.x, t.P, self.others.info[u][0]) for u, t in self.others.trackers.items()]
+        return tuple(out)
+
+
+class Track:
+    """The EKFs of a trial: the designated obstacle's, and the others' when ``others``; ``graph`` (the
+    network's :class:`~lavqa_sumo.sim.network.RoadGraph`, or None) is what the tracks are predicted
+    along."""
+
+    def __init__(self, spec, graph, others: bool, step_s: float):
+        self.spec, self.graph, self.step_s = spec, graph, float(step_s)
+        self.tracker: CTRVTracker | None = None
+        self.others = OtherTracks(spec, graph) if others else None
+
+    def step(self, sensed: Sensed) -> Tracks:
+        obs = sensed.obstacle
+        if obs is None:
+            self.tracker = None
+        elif self.tracker is None:
+            self.tracker = CTRVTracker(sensed.z_obstacle, self.spec.perception, self.spec.tracking)
+        else:
+            self.tracker.step(sensed.z_obstacle, self.step_s)
+        if self.others is not None:
+            self.others.update(sensed.z_others, self.step_s)
+        tr = self.tracker
+        if tr is None or obs is None:
+            return Tracks(None, None, None, self.others)
+        # the tracker replaces its x and P each step, never writes into them: no copies needed
+        lazy = LazyTracked(tr.x, tr.P, obs.size, self.graph) if self.graph is not None else None
+        return Tracks(tr.x, tr.P, lazy, self.others)
