@@ -20,6 +20,7 @@ nav:
   - Home: index.md
   - The study:
       - The study and its verdict: study.md
+      - Latency as a distribution: latency.md
       - "Surrogate safety: SSM, TTC, ROC": ssm.md
   - Using it:
       - Scenarios: scenarios.md
