@@ -22,6 +22,7 @@ nav:
       - The study and its verdict: study.md
       - Latency as a distribution: latency.md
       - "Surrogate safety: SSM, TTC, ROC": ssm.md
+      - "Traffic engineers' networks": networks.md
   - Using it:
       - Scenarios: scenarios.md
       - Sweeps: sweeps.md
