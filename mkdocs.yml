@@ -23,6 +23,7 @@ nav:
       - Latency as a distribution: latency.md
       - "Surrogate safety: SSM, TTC, ROC": ssm.md
       - "Traffic engineers' networks": networks.md
+      - Calibration: calibration.md
   - Using it:
       - Scenarios: scenarios.md
       - Sweeps: sweeps.md
