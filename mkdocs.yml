@@ -20,6 +20,7 @@ nav:
   - Home: index.md
   - The study:
       - The study and its verdict: study.md
+      - Sensitivity: sensitivity.md
       - Latency as a distribution: latency.md
       - "Surrogate safety: SSM, TTC, ROC": ssm.md
       - "Traffic engineers' networks": networks.md
