@@ -1,4 +1,4 @@
-"""The README's screenshot of the console: ``python docs/console_screenshot.py`` (writes docs/console.png).
+"""The console's screenshot in docs/console.md: ``python docs/console_screenshot.py`` (writes docs/console.png).
 
 Starts ``python -m lavqa_sumo.console --scenario right_turn --mode lavqa`` into a scratch folder, opens
 it in Debian's headless Chromium (Playwright, ``CHROMIUM`` or ``chromium`` on the PATH), starts the
