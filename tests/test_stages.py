@@ -311,3 +311,20 @@ def test_act_steps_the_controller_and_commands_the_reference_pose():
     # a controller of one's own plugs in
     creep = Act(_Commands(), ref, LIMITS, DT, controller=lambda st, plan, r, lim, dt: EgoState(st.s_m + 0.01, 1.0))
     assert creep.step(EgoState(5.0, 10.0), EgoPlan.CONTINUE) == EgoState(5.01, 1.0)
+
+
+# --- the loop ------------------------------------------------------------------------------------------------
+
+
+def test_run_trial_s_loop_body_stays_one_screen_of_stage_calls():
+    import ast
+    import inspect
+
+    from lavqa_sumo.study import trial
+
+    tree = ast.parse(inspect.getsource(trial.run_trial))
+    (loop,) = [n for n in ast.walk(tree) if isinstance(n, ast.For)]
+    assert loop.end_lineno - loop.lineno + 1 <= 60
+    calls = [n.func for n in ast.walk(loop) if isinstance(n, ast.Call) and isinstance(n.func, ast.Attribute)]
+    called = {f.value.id for f in calls if isinstance(f.value, ast.Name)}
+    assert {"sense", "judge", "tracker", "assess", "record", "decide", "act", "sim"} <= called
