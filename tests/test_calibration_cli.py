@@ -64,8 +64,8 @@ def test_the_scaling_benchmark_parks_its_road_users_off_the_two_routes(tmp_path)
     import xml.etree.ElementTree as ET
 
     from lavqa_sumo.bench import main as bench_main
-    from lavqa_sumo.bench import parked_users_routes
     from lavqa_sumo.scenario.load import load_scenario
+    from lavqa_sumo.study.bench import parked_users_routes
 
     sc = load_scenario("left_turn")
     root = ET.fromstring(parked_users_routes(sc, 12))
