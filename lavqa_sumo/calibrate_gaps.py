@@ -15,28 +15,14 @@ the scenario's TOML by hand, with the seed in a comment, and frozen.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import sys
 
-import numpy as np
+from lavqa_sumo.core.config import InputError
+from lavqa_sumo.study.gap_calibration import candidate_order, gap_trials, meets_criterion
 
-from lavqa_sumo.core.config import InputError, Range
-
-__all__ = ["main", "candidates", "meets_criterion"]
+__all__ = ["main"]
 
 PROG = "python -m lavqa_sumo.calibrate_gaps"
-COLLISION_RATE = (0.8, 1.0)
-CONTACT_AFTER_ZONE_S = 1.0
-
-
-def candidates(centres, half_width_s: float) -> list[Range]:
-    """The candidate ranges in the order the criterion takes them (by ``|centre|``, then centre)."""
-    return [Range(c - half_width_s, c + half_width_s) for c in sorted(centres, key=lambda c: (abs(c), c))]
-
-
-def meets_criterion(collision_rate: float, median_contact_after_zone_s: float) -> bool:
-    lo, hi = COLLISION_RATE
-    return lo <= collision_rate <= hi and median_contact_after_zone_s <= CONTACT_AFTER_ZONE_S
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -49,7 +35,6 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     from lavqa_sumo.scenario.load import load_scenario
     from lavqa_sumo.sim.sumo import process_simulator
-    from lavqa_sumo.study.trial import TrialConfig, run_trial, trial_seed
 
     if args.trials < 1 or not all(0 < w <= 5 for w in args.half_widths_s):
         print(f"{PROG}: error: --trials must be >= 1 and each --half-widths-s in (0, 5]", file=sys.stderr)
@@ -65,35 +50,18 @@ def main(argv: list[str] | None = None) -> int:
     print("|---|---|---:|---:|---|")
     for sc in scenarios:
         chosen = None
-        order = [c for w in sorted(args.half_widths_s, reverse=True) for c in candidates(args.centres_s, w)]
-        for cand in order:
-            ob = dataclasses.replace(
-                sc.spec.obstacle, arrival_gap_s=cand, depart_pos_m=Range(0.0, 0.0), depart_time_s=Range(0.0, 0.0)
-            )
-            trial_sc = dataclasses.replace(sc, spec=dataclasses.replace(sc.spec, obstacle=ob))
-            hits, after = 0, []
-            for i in range(args.trials):
-                try:
-                    r = run_trial(
-                        sim,
-                        trial_sc,
-                        TrialConfig(method="proceed", latency_ms=0.0, trial=i, seed=trial_seed(args.seed, sc.name, i)),
-                    )
-                except InputError as exc:
-                    print(f"{PROG}: {sc.name} {cand.low:g}..{cand.high:g}: {exc}", file=sys.stderr)
-                    break
-                if r.row["collided"] and r.row["collision_with"] == "obstacle":
-                    hits += 1
-                    after.append(r.row["collision_time_s"] - r.reference.conflict_time_s)
-            else:
-                rate = hits / args.trials
-                med = float(np.median(after)) if after else float("inf")
-                ok = meets_criterion(rate, med)
-                verdict = "yes" if ok else "no"
-                print(f"| {sc.name} | [{cand.low:g}, {cand.high:g}] | {100 * rate:.0f}% | {med:.2f} | {verdict} |")
-                if ok:
-                    chosen = cand
-                    break
+        for cand in candidate_order(args.centres_s, args.half_widths_s):
+            try:
+                rate, med = gap_trials(sim, sc, cand, args.trials, args.seed)
+            except InputError as exc:
+                print(f"{PROG}: {sc.name} {cand.low:g}..{cand.high:g}: {exc}", file=sys.stderr)
+                continue
+            ok = meets_criterion(rate, med)
+            verdict = "yes" if ok else "no"
+            print(f"| {sc.name} | [{cand.low:g}, {cand.high:g}] | {100 * rate:.0f}% | {med:.2f} | {verdict} |")
+            if ok:
+                chosen = cand
+                break
         print(f"{sc.name}: chosen arrival_gap_s = " + (f"[{chosen.low:g}, {chosen.high:g}]" if chosen else "none"))
     return 0
 

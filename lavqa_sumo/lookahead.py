@@ -19,12 +19,10 @@ import argparse
 import sys
 from pathlib import Path
 
-import numpy as np
-
 from lavqa_sumo.core.config import InputError
-from lavqa_sumo.study.lookahead import needed_lookahead
+from lavqa_sumo.study.lookahead import brake_table, lookahead_table, needed_lookahead, prompted_table
 
-__all__ = ["main", "brake_table"]
+__all__ = ["main"]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -65,66 +63,13 @@ def main(argv: list[str] | None = None) -> int:
     from lavqa_sumo.sim.sumo import process_simulator
 
     df = needed_lookahead(hit, scenarios, process_simulator())
-    print(
-        f"look-ahead a yield needed, per collision of `proceed` in {path} (t_collision - latest feasible stop; seconds)"
-    )
-    head = "| scenario | collisions | collision after conflict entry (median) | look-ahead needed: min / median / max |"
-    head += "".join(f" seen with horizon {h:g} s |" for h in args.horizons_s)
-    print(head)
-    print("|---|---:|---:|---:|" + "---:|" * len(args.horizons_s))
-    for sc, g in df.groupby("scenario", sort=False):
-        n = len(g)
-        seen = "".join(
-            f" {int((g['needed_s'] <= h).sum())} ({100 * (g['needed_s'] <= h).mean():.0f}%) |" for h in args.horizons_s
-        )
-        print(
-            f"| {sc} | {n} | {np.median(g['after_entry_s']):.2f} s | {g['needed_s'].min():.2f} / "
-            f"{np.median(g['needed_s']):.2f} / {g['needed_s'].max():.2f} s |{seen}"
-        )
-    # LAVQA's risk at t covers [t + tau, t + tau + H]: it sees what needs <= H. The baseline's covers
-    # [t, t + H] while its answer also takes effect at t + tau: it sees what needs <= H - tau.
+    print(lookahead_table(df, path, args.horizons_s))
     print()
-    print(
-        "collisions whose yield could be prompted in time: LAVQA (look-ahead needed <= horizon) / "
-        "baseline (<= horizon - tau)"
-    )
-    print("| scenario | horizon [s] | " + " | ".join(f"tau {t:g} ms" for t in args.latency_ms) + " |")
-    print("|---|---:|" + "---:|" * len(args.latency_ms))
-    for sc, g in df.groupby("scenario", sort=False):
-        for h in args.horizons_s:
-            cells = [
-                f"{int((g['needed_s'] <= h).sum())} / {int((g['needed_s'] <= h - t / 1000).sum())}"
-                for t in args.latency_ms
-            ]
-            print(f"| {sc} | {h:g} | " + " | ".join(cells) + " |")
+    print(prompted_table(df, args.horizons_s, args.latency_ms))
     if {"braked", "brake_time_s", "maneuver_start_s"} <= set(trials.columns):
         print()
         print(brake_table(trials))
     return 0
-
-
-def brake_table(trials) -> str:
-    """How the operators' yields came: per scenario and operator method (all latencies), the share of
-    trials that braked, of those the share that braked before the maneuver started (withheld it), and in
-    the braked trials that still collided the median time from the brake to the collision."""
-    ops = trials[trials["method"] != "proceed"]
-    lines = [
-        "the operators' yields (all latencies): braked, braked before the maneuver started, and in braked "
-        "trials that still collided the time from the brake to the collision",
-        "| scenario | method | trials | braked | before the maneuver | braked and collided | brake to collision "
-        "(median, min-max) |",
-        "|---|---|---:|---:|---:|---:|---:|",
-    ]
-    for (sc, m), g in ops.groupby(["scenario", "method"], sort=False):
-        b = g[g["braked"].astype(bool)]
-        early = (b["brake_time_s"] < b["maneuver_start_s"]).mean() if len(b) else float("nan")
-        bc = b[b["collided"].astype(bool)]
-        lead = bc["collision_time_s"] - bc["brake_time_s"]
-        lead_s = f"{lead.median():.2f} s ({lead.min():.2f}-{lead.max():.2f})" if len(lead) else "-"
-        lines.append(
-            f"| {sc} | {m} | {len(g)} | {100 * len(b) / len(g):.0f}% | {100 * early:.0f}% | {len(bc)} | {lead_s} |"
-        )
-    return "\n".join(lines)
 
 
 if __name__ == "__main__":

@@ -13,8 +13,6 @@ import argparse
 import sys
 from pathlib import Path
 
-import numpy as np
-
 from lavqa_sumo.core.config import InputError
 from lavqa_sumo.scenario.load import load_scenario
 from lavqa_sumo.sim.boundary import SimulationError
@@ -51,50 +49,14 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2
     from lavqa_sumo.sim.sumo import process_simulator
-    from lavqa_sumo.study.trial import TrialConfig, run_trial, trial_seed
+    from lavqa_sumo.study.trace import licp_crossings, trace_table, trace_trial
 
-    taus = tuple(v / 1000.0 for v in args.latency_ms)
     try:
-        r = run_trial(
-            process_simulator(),
-            scenario,
-            TrialConfig(
-                method="proceed",
-                latency_ms=0.0,
-                trial=args.trial,
-                seed=trial_seed(args.seed, scenario.name, args.trial),
-                risk_taus_s=taus,
-                risk_every_steps=args.every,
-            ),
-        )
+        r = trace_trial(process_simulator(), scenario, args.trial, args.seed, args.latency_ms, args.every)
     except SimulationError as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2
-    import pandas as pd  # at the edge
-
-    k = len(r.ego_pose)
-    est, est_cov, licp = r.series("estimate"), r.series("estimate_cov"), r.series("licp")
-    table = pd.DataFrame(
-        {
-            "time_s": np.arange(k) * r.reference.step_s,
-            "ego_x_m": r.ego_pose[:, 0],
-            "ego_y_m": r.ego_pose[:, 1],
-            "ego_heading_rad": r.ego_pose[:, 2],
-            "obstacle_x_m": r.obstacle_pose[:, 0],
-            "obstacle_y_m": r.obstacle_pose[:, 1],
-            "obstacle_heading_rad": r.obstacle_pose[:, 2],
-            "estimate_x_m": est[:, 0],
-            "estimate_y_m": est[:, 1],
-            "estimate_heading_rad": est[:, 2],
-            "estimate_speed_mps": est[:, 3],
-            "estimate_x_sd_m": np.sqrt(est_cov[:, 0, 0]),
-            "estimate_y_sd_m": np.sqrt(est_cov[:, 1, 1]),
-            "estimate_heading_sd_rad": np.sqrt(est_cov[:, 2, 2]),
-            "overlap": r.overlap,
-        }
-    )
-    for j, ms in enumerate(args.latency_ms):
-        table[f"licp_{ms:g}ms"] = licp[:, j]
+    table = trace_table(r, args.latency_ms)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     table.to_csv(out, index=False)
@@ -108,10 +70,7 @@ def main(argv: list[str] | None = None) -> int:
         f"{'latency [ms]':>12} {'LICP >= ' + format(args.threshold, 'g') + ' from [s]':>22} "
         f"{'before the collision [s]':>25}"
     )
-    for j, ms in enumerate(args.latency_ms):
-        above = np.flatnonzero(np.nan_to_num(licp[:, j]) >= args.threshold)
-        first = above[0] * r.reference.step_s if above.size else float("nan")
-        lead = hit - first if r.row["collided"] and above.size else float("nan")
+    for ms, first, lead in licp_crossings(r, args.latency_ms, args.threshold):
         print(f"{ms:>12g} {first:>22.2f} {lead:>25.2f}")
     print(f"wrote {out}")
     return 0

@@ -4,9 +4,10 @@ import math
 
 import pandas as pd
 
-from lavqa_sumo.calibrate_gaps import candidates, main, meets_criterion
-from lavqa_sumo.calibration import calibration_markdown
-from lavqa_sumo.lookahead import brake_table
+from lavqa_sumo.calibrate_gaps import main
+from lavqa_sumo.study.calibration import calibration_markdown
+from lavqa_sumo.study.gap_calibration import candidates, meets_criterion
+from lavqa_sumo.study.lookahead import brake_table
 
 
 def test_candidates_are_taken_closest_to_simultaneous_arrival_first():

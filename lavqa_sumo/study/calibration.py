@@ -15,7 +15,9 @@ operator's horizon (the paper's curves cross lambda about 0.75-1.1 s before the 
 
 from __future__ import annotations
 
+import json
 import math
+from pathlib import Path
 
 import numpy as np
 
@@ -27,7 +29,18 @@ from lavqa_sumo.sim.network import load_road_graph
 from lavqa_sumo.study.analysis import study_trial
 from lavqa_sumo.study.trial import TrialResult, trial_seed
 
-__all__ = ["inside_hdr", "coverage_rows", "lead_time_rows", "calibration_trial"]
+__all__ = [
+    "inside_hdr",
+    "coverage_rows",
+    "lead_time_rows",
+    "calibration_trial",
+    "calibration_tables",
+    "calibration_markdown",
+    "write_calibration",
+]
+
+PAPER_LEAD_S = "0.75-1.1"
+"""The paper's curves' lead time of the perceived risk before the impact [s]."""
 
 
 def _mixture_xy_density(points, weights, means, covs):
@@ -120,3 +133,66 @@ def lead_time_rows(scenario: Scenario, result: TrialResult, trial: int, operator
             }
         )
     return out
+
+
+def calibration_tables(simulator: Simulator, scenarios, trials: int, seed: int, horizons_s, operator: OperatorSpec):
+    """``trials`` calibration trials per scenario: ``(coverage, leads)``, the rows of
+    :func:`coverage_rows` (every 0.5 s) and :func:`lead_time_rows` as pandas DataFrames."""
+    import pandas as pd
+
+    cov_rows, lead_rows = [], []
+    for sc in scenarios:
+        rng = np.random.default_rng(np.random.SeedSequence([seed, 7]))
+        for i in range(trials):
+            r = calibration_trial(simulator, sc, i, seed, operator)
+            cov_rows += coverage_rows(sc, r, i, horizons_s, 0.5, rng)
+            lead_rows += lead_time_rows(sc, r, i, operator)
+    coverage, leads = pd.DataFrame(cov_rows), pd.DataFrame(lead_rows)
+    if leads.empty:
+        leads = pd.DataFrame(columns=["scenario", "trial", "perceived_tau_s", "collision_time_s", "lead_time_s"])
+    return coverage, leads
+
+
+def calibration_markdown(coverage, leads, lam: float, horizon_s: float) -> str:
+    """The two tables: coverage per scenario and horizon, lead times per scenario and perceived tau."""
+    lines = [
+        "# Calibration of the prediction, and the perceived risk's lead time",
+        "",
+        "Share of the obstacle's true future centre inside the predicted 95% region (target 90-98%), "
+        "over every 0.5 s of the `proceed` trials; median error of the nearest mode and median predicted "
+        "position sd.",
+        "",
+        "| scenario | horizon [s] | predictions | inside 95% region | median error [m] | median sd [m] |",
+        "|---|---:|---:|---:|---:|---:|",
+    ]
+    for (sc, h), g in coverage.groupby(["scenario", "horizon_s"], sort=False):
+        lines.append(
+            f"| {sc} | {h:g} | {len(g)} | {100 * g['inside_95'].mean():.1f}% | "
+            f"{g['nearest_mode_error_m'].median():.2f} | {g['position_sd_m'].median():.2f} |"
+        )
+    lines += [
+        "",
+        f"Lead time of the perceived risk (LICP at the operator's horizon {horizon_s:g} s) crossing "
+        f"lambda = {lam:g} before the collision, over the `proceed` trials that collide (the paper's "
+        f"curves: about {PAPER_LEAD_S} s before the impact). tau 0 is what the baseline perceives.",
+        "",
+        "| scenario | perceived tau [s] | collisions | crossed | lead time median [s] | min-max [s] |",
+        "|---|---:|---:|---:|---:|---:|",
+    ]
+    for (sc, tau), g in leads.groupby(["scenario", "perceived_tau_s"], sort=False):
+        x = g["lead_time_s"].dropna()
+        rng = f"{x.min():.2f}-{x.max():.2f}" if len(x) else "-"
+        med = f"{x.median():.2f}" if len(x) else "-"
+        lines.append(f"| {sc} | {tau:g} | {len(g)} | {len(x)} | {med} | {rng} |")
+    return "\n".join(lines)
+
+
+def write_calibration(out: Path, coverage, leads, markdown: str, settings: dict) -> None:
+    """Write ``coverage.csv``, ``lead_times.csv``, ``calibration.md`` and ``config.json`` (``settings``)."""
+    from lavqa_sumo.core.files import atomic_write_text
+
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(out / "coverage.csv", coverage.to_csv(index=False))
+    atomic_write_text(out / "lead_times.csv", leads.to_csv(index=False))
+    atomic_write_text(out / "calibration.md", markdown + "\n")
+    atomic_write_text(out / "config.json", json.dumps(settings, indent=2) + "\n")

@@ -1,14 +1,17 @@
 """How far ahead an operator must see to stop the ego in time: the latest feasible stop on a reference and
-the look-ahead each collision of a sweep needed (``python -m lavqa_sumo.lookahead`` prints the tables)."""
+the look-ahead each collision of a sweep needed and the tables of both
+(``python -m lavqa_sumo.lookahead`` prints them)."""
 
 from __future__ import annotations
+
+import numpy as np
 
 from lavqa_sumo.ego.control import required_deceleration
 from lavqa_sumo.ego.reference import ReferenceTrajectory
 from lavqa_sumo.sim.boundary import Simulator
 from lavqa_sumo.study.reference import reference_for
 
-__all__ = ["latest_feasible_stop_s", "needed_lookahead"]
+__all__ = ["latest_feasible_stop_s", "needed_lookahead", "lookahead_table", "prompted_table", "brake_table"]
 
 
 def latest_feasible_stop_s(reference: ReferenceTrajectory, emergency_decel_mps2: float) -> float:
@@ -45,3 +48,70 @@ def needed_lookahead(collisions, scenarios: dict, simulator: Simulator):
             }
         )
     return pd.DataFrame(rows)
+
+
+def lookahead_table(df, source, horizons_s) -> str:
+    """Per scenario of :func:`needed_lookahead`'s ``df`` (from the trials file ``source``): the collisions,
+    the median time from the maneuver's start to the collision, the look-ahead needed, and how many of
+    the collisions a horizon of each of ``horizons_s`` sees coming."""
+    lines = [
+        f"look-ahead a yield needed, per collision of `proceed` in {source} (t_collision - latest feasible stop; "
+        "seconds)"
+    ]
+    head = "| scenario | collisions | collision after conflict entry (median) | look-ahead needed: min / median / max |"
+    head += "".join(f" seen with horizon {h:g} s |" for h in horizons_s)
+    lines += [head, "|---|---:|---:|---:|" + "---:|" * len(horizons_s)]
+    for sc, g in df.groupby("scenario", sort=False):
+        n = len(g)
+        seen = "".join(
+            f" {int((g['needed_s'] <= h).sum())} ({100 * (g['needed_s'] <= h).mean():.0f}%) |" for h in horizons_s
+        )
+        lines.append(
+            f"| {sc} | {n} | {np.median(g['after_entry_s']):.2f} s | {g['needed_s'].min():.2f} / "
+            f"{np.median(g['needed_s']):.2f} / {g['needed_s'].max():.2f} s |{seen}"
+        )
+    return "\n".join(lines)
+
+
+def prompted_table(df, horizons_s, latencies_ms) -> str:
+    """Per scenario and horizon the collisions whose yield could be prompted in time: LAVQA's risk at t
+    covers [t + tau, t + tau + H], so it sees what needs <= H; the baseline's covers [t, t + H] while its
+    answer also takes effect at t + tau, so it sees what needs <= H - tau."""
+    lines = [
+        "collisions whose yield could be prompted in time: LAVQA (look-ahead needed <= horizon) / "
+        "baseline (<= horizon - tau)",
+        "| scenario | horizon [s] | " + " | ".join(f"tau {t:g} ms" for t in latencies_ms) + " |",
+        "|---|---:|" + "---:|" * len(latencies_ms),
+    ]
+    for sc, g in df.groupby("scenario", sort=False):
+        for h in horizons_s:
+            cells = [
+                f"{int((g['needed_s'] <= h).sum())} / {int((g['needed_s'] <= h - t / 1000).sum())}"
+                for t in latencies_ms
+            ]
+            lines.append(f"| {sc} | {h:g} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def brake_table(trials) -> str:
+    """How the operators' yields came: per scenario and operator method (all latencies), the share of
+    trials that braked, of those the share that braked before the maneuver started (withheld it), and in
+    the braked trials that still collided the median time from the brake to the collision."""
+    ops = trials[trials["method"] != "proceed"]
+    lines = [
+        "the operators' yields (all latencies): braked, braked before the maneuver started, and in braked "
+        "trials that still collided the time from the brake to the collision",
+        "| scenario | method | trials | braked | before the maneuver | braked and collided | brake to collision "
+        "(median, min-max) |",
+        "|---|---|---:|---:|---:|---:|---:|",
+    ]
+    for (sc, m), g in ops.groupby(["scenario", "method"], sort=False):
+        b = g[g["braked"].astype(bool)]
+        early = (b["brake_time_s"] < b["maneuver_start_s"]).mean() if len(b) else float("nan")
+        bc = b[b["collided"].astype(bool)]
+        lead = bc["collision_time_s"] - bc["brake_time_s"]
+        lead_s = f"{lead.median():.2f} s ({lead.min():.2f}-{lead.max():.2f})" if len(lead) else "-"
+        lines.append(
+            f"| {sc} | {m} | {len(g)} | {100 * len(b) / len(g):.0f}% | {100 * early:.0f}% | {len(bc)} | {lead_s} |"
+        )
+    return "\n".join(lines)
