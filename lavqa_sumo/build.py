@@ -10,39 +10,14 @@ from __future__ import annotations
 
 import argparse
 import sys
-import tempfile
-from pathlib import Path
 
 from lavqa_sumo.core.config import InputError
 from lavqa_sumo.core.files import atomic_write_text
-from lavqa_sumo.core.resources import BUILTIN_SCENARIOS, data_root
-from lavqa_sumo.scenario.load import load_scenario
-from lavqa_sumo.scenario.sumo_files import demo_routes_text, sumocfg_text
-from lavqa_sumo.sim.netbuild import build_network, is_current
+from lavqa_sumo.core.resources import data_root
+from lavqa_sumo.scenario.builtins import network_outputs, scenario_outputs
+from lavqa_sumo.sim.netbuild import is_current
 
 __all__ = ["main"]
-
-
-def _network_outputs(root: Path) -> list[tuple[Path, str]]:
-    """(path, text) of every built network."""
-    out = []
-    with tempfile.TemporaryDirectory() as tmp:
-        for name in BUILTIN_SCENARIOS:
-            built = Path(tmp) / f"{name}.net.xml"
-            build_network(root / "networks", name, built)
-            out.append((root / "networks" / f"{name}.net.xml", built.read_text()))
-    return out
-
-
-def _scenario_outputs(root: Path) -> list[tuple[Path, str]]:
-    """(path, text) of every demo route file and ``.sumocfg`` (the scenarios are checked against the networks)."""
-    out = []
-    for name in BUILTIN_SCENARIOS:
-        scenario = load_scenario(root / "experiments" / f"{name}.toml")
-        demo = root / "routes" / f"{name}.demo.rou.xml"
-        out.append((demo, demo_routes_text(scenario)))
-        out.append((root / "experiments" / f"{name}.sumocfg", sumocfg_text(scenario, root / "experiments", demo)))
-    return out
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -52,12 +27,12 @@ def main(argv: list[str] | None = None) -> int:
     root = data_root()
     try:
         if args.check:
-            outputs = _network_outputs(root) + _scenario_outputs(root)
+            outputs = network_outputs(root) + scenario_outputs(root)
             stale = [path for path, text in outputs if not is_current(path, text)]
             for path in stale:
                 print(f"out of date: {path.relative_to(root)} (run python -m lavqa_sumo.build)", file=sys.stderr)
             return 1 if stale else 0
-        for make in (_network_outputs, _scenario_outputs):  # networks first: scenarios are checked against them
+        for make in (network_outputs, scenario_outputs):  # networks first: scenarios are checked against them
             for path, text in make(root):
                 atomic_write_text(path, text)
                 print(f"wrote {path.relative_to(root)}")

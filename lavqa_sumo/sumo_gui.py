@@ -17,7 +17,6 @@ import sys
 from pathlib import Path
 
 from lavqa_sumo.decision.methods import method_names
-from lavqa_sumo.sim.gui_export import write_sumo_gui
 
 __all__ = ["main"]
 
@@ -56,37 +55,30 @@ def main(argv: list[str] | None = None) -> int:
     except InputError as exc:
         print(f"{p.prog}: error: {exc}", file=sys.stderr)
         return 2
-    from lavqa_sumo.sim.sumo import process_simulator
-    from lavqa_sumo.study.analysis import footprints_at, map_at, tracked_trial
-    from lavqa_sumo.study.trial import trial_seed
-
-    st = tracked_trial(
-        process_simulator(),
-        scenario,
-        args.trial,
-        trial_seed(args.seed, scenario.name, args.trial),
-        args.method,
-        args.latency_s * 1000.0,
-    )
-    step_s = st.step_s
-    k = int(round(args.time_s / step_s))
-    if not 0 <= k < len(st.result.ego_pose):
-        print(
-            f"{p.prog}: error: --time-s: the trial lasts {(len(st.result.ego_pose) - 1) * step_s:.2f} s, "
-            f"got {args.time_s:g}",
-            file=sys.stderr,
-        )
-        return 2
-    m = map_at(st, k, args.latency_s)
-    name = f"{scenario.name}_{args.method}_t{k * step_s:.2f}s_tau{args.latency_s:g}s"
     from lavqa_sumo import __version__
+    from lavqa_sumo.sim.sumo import process_simulator
+    from lavqa_sumo.study.sumo_gui import trial_gui_export
 
     note = (
         f"lavqa_sumo {__version__}, python -m lavqa_sumo.sumo_gui: scenario {args.scenario}, trial {args.trial}, "
         f"method {args.method}, "
         f"seed {args.seed}, time_s {args.time_s:g}, latency_s {args.latency_s:g}"
     )
-    add, cfg = write_sumo_gui(m, scenario.network, Path(args.out), name, note, footprints_at(st, k))
+    try:
+        add, cfg = trial_gui_export(
+            process_simulator(),
+            scenario,
+            args.trial,
+            args.seed,
+            args.method,
+            args.latency_s,
+            args.time_s,
+            Path(args.out),
+            note,
+        )
+    except InputError as exc:
+        print(f"{p.prog}: error: {exc}", file=sys.stderr)
+        return 2
     print(f"wrote {add} and {cfg}: sumo-gui -c {cfg}")
     return 0
 

@@ -142,8 +142,8 @@ def test_perceived_curves_and_detection_times():
 
 
 def test_sumo_accepts_the_exported_licom(scenes, tmp_path):
+    from lavqa_sumo.sim.gui_export import write_sumo_gui
     from lavqa_sumo.sim.netbuild import sumo_binary
-    from lavqa_sumo.sumo_gui import write_sumo_gui
 
     sc, st, k, grid, poses = scenes["right_turn"]
     m = latency_induced_collision_map(tracked_at(st, k), 1.0, poses, (sc.ego_type.length_m, sc.ego_type.width_m))
