@@ -11,7 +11,6 @@ stderr), 130 interrupted (the finished trials kept, tables written for them).
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,9 +20,16 @@ from lavqa_sumo.core.progress import Progress
 from lavqa_sumo.core.resources import BUILTIN_SCENARIOS, PAPER_SCENARIOS, paper_study_file
 from lavqa_sumo.decision.latency import LATENCY_KINDS
 from lavqa_sumo.decision.methods import TRIGGERS, YIELD_DECELS, YIELD_MODES, method_names
-from lavqa_sumo.study.latency import MAX_SIGMA, LatencySpec
-from lavqa_sumo.study.report import format_ratio
-from lavqa_sumo.study.sweep import DEFAULT_LATENCY_MS, FigureOptions, SweepConfig, run_sweep, sweep_config_from_file
+from lavqa_sumo.study.latency import MAX_SIGMA
+from lavqa_sumo.study.report import summary_text
+from lavqa_sumo.study.sweep import (
+    FigureOptions,
+    SweepConfig,
+    override_config,
+    override_latency,
+    run_sweep,
+    sweep_config_from_file,
+)
 
 __all__ = ["main", "parser", "options_from_args", "SweepOptions", "split_sweep_args"]
 
@@ -213,23 +219,16 @@ _LATENCY_FLAGS = {
     "file": "--latency-file",
     "lavqa_quantile": "--lavqa-quantile",
 }
-_EMPIRICAL_GRID = "--latency-ms: an empirical latency's grid is one point, its file's median: drop --latency-ms"
-
-
-def _latency_from_args(args: argparse.Namespace, current: LatencySpec) -> LatencySpec | None:
-    """The latency the flags ask for (None: the file's, untouched). A kind other than the file's starts
-    from the defaults (the file's sigma or file belong to its kind); the other flags replace its keys."""
-    flags = {k: getattr(args, f.removeprefix("--").replace("-", "_")) for k, f in _LATENCY_FLAGS.items()}
-    flags = {k: v for k, v in flags.items() if v is not None}
-    if not flags:
-        return None
-    base = current if flags.get("kind", current.kind) == current.kind else LatencySpec()
-    if flags.get("kind", base.kind) == "empirical" and args.latency_ms is not None:
-        raise InputError(_EMPIRICAL_GRID)
-    try:
-        return dataclasses.replace(base, **flags)
-    except FieldError as exc:
-        raise InputError(f"{_LATENCY_FLAGS.get(exc.key, '--' + exc.key)}: {exc.problem}") from None
+"""The flag of each key of the latency (an error's key named as the flag that set it)."""
+_CONFIG_FLAGS = {
+    "latency_ms": "--latency-ms",
+    "scenarios": "--scenario",
+    "risk_threshold": "--lambda",
+    "horizon_s": "--horizon-s",
+    "ttc_threshold_s": "--ttc-threshold-s",
+    "trial_timeout_s": "--trial-timeout-s",
+}
+"""The flag of each key of the sweep and its operator whose flag is not ``--key``."""
 
 
 def options_from_args(args: argparse.Namespace) -> SweepOptions:
@@ -259,29 +258,17 @@ def options_from_args(args: argparse.Namespace) -> SweepOptions:
         for k in ("risk_threshold", "horizon_s", "trigger", "yield_mode", "yield_decel", "ttc_threshold_s")
         if getattr(args, k) is not None
     }
-    latency = _latency_from_args(args, cfg.latency)
-    if latency is not None:
-        overrides["latency"] = latency
-        if latency.kind == "empirical":
-            overrides["latency_ms"] = (latency.file_median_ms,)  # its grid (--latency-ms refused above)
-        elif cfg.latency.kind == "empirical" and args.latency_ms is None:
-            overrides["latency_ms"] = DEFAULT_LATENCY_MS  # not the file's median: the default grid
-    elif cfg.latency.kind == "empirical" and args.latency_ms is not None:
-        raise InputError(_EMPIRICAL_GRID)
+    flags = {k: getattr(args, f.removeprefix("--").replace("-", "_")) for k, f in _LATENCY_FLAGS.items()}
+    grid_given = args.latency_ms is not None
     try:
-        if op:
-            overrides["operator"] = dataclasses.replace(cfg.operator, **op)
-        cfg = dataclasses.replace(cfg, **overrides)
+        latency = override_latency(cfg.latency, {k: v for k, v in flags.items() if v is not None}, grid_given)
     except FieldError as exc:
-        flag = {
-            "latency_ms": "--latency-ms",
-            "scenarios": "--scenario",
-            "risk_threshold": "--lambda",
-            "horizon_s": "--horizon-s",
-            "ttc_threshold_s": "--ttc-threshold-s",
-            "trial_timeout_s": "--trial-timeout-s",
-        }.get(exc.key, f"--{exc.key}")
+        flag = {**_LATENCY_FLAGS, "latency_ms": "--latency-ms"}.get(exc.key, "--" + exc.key)
         raise InputError(f"{flag}: {exc.problem}") from None
+    try:
+        cfg = override_config(cfg, overrides, op, latency, grid_given)
+    except FieldError as exc:
+        raise InputError(f"{_CONFIG_FLAGS.get(exc.key, '--' + exc.key)}: {exc.problem}") from None
     # a scheduler implies Dask; run_sweep refuses it together with an explicit --executor processes
     executor = args.executor or ("dask" if args.dask_scheduler else "processes")
     return SweepOptions(
@@ -293,28 +280,6 @@ def options_from_args(args: argparse.Namespace) -> SweepOptions:
         args.quiet,
         FigureOptions(study=not args.no_figures, save_questions=args.save_questions, gif=args.gif),
     )
-
-
-def _print_summary(summary, stream) -> None:
-    cols = [
-        "scenario",
-        "latency_ms",
-        "method",
-        "trials",
-        "collisions",
-        "collision_rate",
-        "ci_low",
-        "ci_high",
-        "reduction_ratio",
-        "mcnemar_p",
-        "completion_rate",
-    ]
-    table = summary[cols].copy()
-    for c in ("collision_rate", "ci_low", "ci_high", "completion_rate"):
-        table[c] = table[c].map(lambda v: f"{v:.1%}")
-    table["reduction_ratio"] = table["reduction_ratio"].map(format_ratio)
-    table["mcnemar_p"] = table["mcnemar_p"].map(lambda v: "-" if v != v else f"{v:.3g}")
-    stream.write(table.to_string(index=False) + "\n")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -359,7 +324,7 @@ def main(argv: list[str] | None = None) -> int:
         )
         return 130
     if not opts.quiet:
-        _print_summary(result.summary, sys.stdout)
+        sys.stdout.write(summary_text(result.summary) + "\n")
         print(
             f"wrote {out / 'trials.csv'}, {out / 'summary.csv'}, {out / 'summary.md'}, collision_rate_vs_latency.png, "
             f"{out / 'config.json'}" + (f" and {len(result.figures)} figure files" if result.figures else "")

@@ -23,6 +23,7 @@ __all__ = [
     "add_paired_statistics",
     "add_paired_statistics_of",
     "summary_markdown",
+    "summary_text",
     "plot_collision_rates",
     "format_ratio",
 ]
@@ -236,6 +237,30 @@ def summary_markdown(summary, title: str = "Collision rates by latency and metho
             )
         lines.append("")
     return "\n".join(lines)
+
+
+def summary_text(summary) -> str:
+    """The summary as a plain-text table (the sweep prints it): per scenario, latency and method the
+    trials, collisions, collision rate and its interval, reduction ratio, McNemar p and completion rate."""
+    cols = [
+        "scenario",
+        "latency_ms",
+        "method",
+        "trials",
+        "collisions",
+        "collision_rate",
+        "ci_low",
+        "ci_high",
+        "reduction_ratio",
+        "mcnemar_p",
+        "completion_rate",
+    ]
+    table = summary[cols].copy()
+    for c in ("collision_rate", "ci_low", "ci_high", "completion_rate"):
+        table[c] = table[c].map(lambda v: f"{v:.1%}")
+    table["reduction_ratio"] = table["reduction_ratio"].map(format_ratio)
+    table["mcnemar_p"] = table["mcnemar_p"].map(lambda v: "-" if v != v else f"{v:.3g}")
+    return table.to_string(index=False)
 
 
 def plot_collision_rates(summary, path: Path) -> None:

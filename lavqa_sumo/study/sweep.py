@@ -29,7 +29,7 @@ from pathlib import Path
 from typing import Any, Callable, Iterator
 
 from lavqa_sumo import __version__
-from lavqa_sumo.core.config import InputError, check, from_mapping, load_toml
+from lavqa_sumo.core.config import FieldError, InputError, check, from_mapping, load_toml
 from lavqa_sumo.core.files import atomic_path, atomic_write_text
 from lavqa_sumo.core.resources import BUILTIN_SCENARIOS, PAPER_SCENARIOS
 from lavqa_sumo.decision.methods import REGISTRY, OperatorSpec, method_names
@@ -50,6 +50,8 @@ __all__ = [
     "summarise",
     "load_scenarios",
     "config_fingerprint",
+    "override_latency",
+    "override_config",
     "BATCH_TASKS",
     "DEFAULT_LATENCY_MS",
     "LatencySpec",
@@ -279,6 +281,43 @@ def sweep_config_from_file(path: Path | None) -> SweepConfig:
     if path is None:
         return SweepConfig()
     return from_mapping(SweepConfig, load_sweep_file(path), source=str(path), prefix="sweep")
+
+
+EMPIRICAL_GRID = "an empirical latency's grid is one point, its file's median: drop --latency-ms"
+
+
+def override_latency(current: LatencySpec, changes: dict, grid_given: bool) -> LatencySpec | None:
+    """The latency ``changes`` (keys of :class:`LatencySpec`) make of ``current`` (None: no changes, the
+    current one stays). A kind other than the current one's starts from the defaults (its sigma or file
+    belong to its kind); the changes replace its keys. A bad value is a ``FieldError`` of its key, a grid
+    (``grid_given``) with an empirical latency one of ``latency_ms``."""
+    if not changes:
+        return None
+    base = current if changes.get("kind", current.kind) == current.kind else LatencySpec()
+    if changes.get("kind", base.kind) == "empirical" and grid_given:
+        raise FieldError("latency_ms", EMPIRICAL_GRID)
+    return dataclasses.replace(base, **changes)
+
+
+def override_config(
+    config: SweepConfig, changes: dict, operator: dict, latency: LatencySpec | None, grid_given: bool
+) -> SweepConfig:
+    """``config`` with ``changes`` (keys of :class:`SweepConfig`), ``operator`` (keys of its
+    :class:`OperatorSpec`) and ``latency`` (from :func:`override_latency`; None: unchanged) applied. An
+    empirical latency's grid is its file's median; a file's empirical latency changed to another kind
+    without a grid (``grid_given``) has the default grid. A bad value is a ``FieldError`` of its key."""
+    changes = dict(changes)
+    if latency is not None:
+        changes["latency"] = latency
+        if latency.kind == "empirical":
+            changes["latency_ms"] = (latency.file_median_ms,)  # its grid (a given grid refused above)
+        elif config.latency.kind == "empirical" and not grid_given:
+            changes["latency_ms"] = DEFAULT_LATENCY_MS  # not the file's median: the default grid
+    elif config.latency.kind == "empirical" and grid_given:
+        raise FieldError("latency_ms", EMPIRICAL_GRID)
+    if operator:
+        changes["operator"] = dataclasses.replace(config.operator, **operator)
+    return dataclasses.replace(config, **changes)
 
 
 def config_fingerprint(config: SweepConfig, scenarios) -> dict:
