@@ -229,6 +229,8 @@ _CONFIG_FLAGS = {
     "trial_timeout_s": "--trial-timeout-s",
 }
 """The flag of each key of the sweep and its operator whose flag is not ``--key``."""
+_TUPLES = {"scenario": "scenarios", "latency_ms": "latency_ms", "methods": "methods"}
+"""The flags of the sweep's lists, and their keys."""
 
 
 def options_from_args(args: argparse.Namespace) -> SweepOptions:
@@ -237,22 +239,11 @@ def options_from_args(args: argparse.Namespace) -> SweepOptions:
     if config_file is None and paper_study_file().is_file():
         config_file = str(paper_study_file())  # no --config: the paper's study (equal to the code defaults)
     cfg = sweep_config_from_file(Path(config_file) if config_file else None)
-    overrides: dict = {}
-    if args.scenario is not None:
-        overrides["scenarios"] = tuple(args.scenario)
-    if args.latency_ms is not None:
-        overrides["latency_ms"] = tuple(args.latency_ms)
-    if args.methods is not None:
-        overrides["methods"] = tuple(args.methods)
-    for key in ("trials", "seed", "workers", "out", "trial_timeout_s"):
+    overrides: dict = {key: tuple(getattr(args, a)) for a, key in _TUPLES.items() if getattr(args, a) is not None}
+    for key in ("trials", "seed", "workers", "out", "trial_timeout_s", "obstacle_speed"):
         if getattr(args, key) is not None:
             overrides[key] = getattr(args, key)
-    if args.no_obstacle:
-        overrides["obstacle"] = False
-    if args.no_ssm:
-        overrides["ssm"] = False
-    if args.obstacle_speed is not None:
-        overrides["obstacle_speed"] = args.obstacle_speed
+    overrides |= {key: False for key, off in (("obstacle", args.no_obstacle), ("ssm", args.no_ssm)) if off}
     op = {
         k: getattr(args, k)
         for k in ("risk_threshold", "horizon_s", "trigger", "yield_mode", "yield_decel", "ttc_threshold_s")
@@ -334,10 +325,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{PROG}: the figures failed: {result.figures_error}", file=sys.stderr)
         rc = 1
     if result.failed:
-        rows, first = result.rows, result.first_error  # counted as the tables were written
-        if rows is None:  # not counted: from the table
-            trials = result.trials
-            rows, first = len(trials), trials.loc[trials["error"] != "", "error"].iloc[0]
+        rows, first = result.failures()
         print(f"{PROG}: {result.failed} of {rows} trials failed; first: {first}", file=sys.stderr)
         rc = 1
     return rc

@@ -224,6 +224,14 @@ class SweepResult:
             return 0
         return int((self.trials["error"] != "").sum())
 
+    def failures(self) -> tuple[int, str]:
+        """``(rows, first)``: the rows of ``trials.csv`` and the error of its first failed row (as counted
+        when the tables were written, else from the trials table); call it when :attr:`failed`."""
+        if self.rows is not None:
+            return self.rows, self.first_error
+        trials = self.trials
+        return len(trials), trials.loc[trials["error"] != "", "error"].iloc[0]
+
 
 def load_sweep_file(path: Path) -> dict:
     """The ``[sweep]`` table of a sweep file, with scenario paths made relative to the file."""
