@@ -11,7 +11,6 @@ stderr), 130 interrupted (the finished trials kept, tables written for them).
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,9 +20,16 @@ from lavqa_sumo.core.progress import Progress
 from lavqa_sumo.core.resources import BUILTIN_SCENARIOS, PAPER_SCENARIOS, paper_study_file
 from lavqa_sumo.decision.latency import LATENCY_KINDS
 from lavqa_sumo.decision.methods import TRIGGERS, YIELD_DECELS, YIELD_MODES, method_names
-from lavqa_sumo.study.latency import MAX_SIGMA, LatencySpec
-from lavqa_sumo.study.report import format_ratio
-from lavqa_sumo.study.sweep import DEFAULT_LATENCY_MS, FigureOptions, SweepConfig, run_sweep, sweep_config_from_file
+from lavqa_sumo.study.latency import MAX_SIGMA
+from lavqa_sumo.study.report import summary_text
+from lavqa_sumo.study.sweep import (
+    FigureOptions,
+    SweepConfig,
+    override_config,
+    override_latency,
+    run_sweep,
+    sweep_config_from_file,
+)
 
 __all__ = ["main", "parser", "options_from_args", "SweepOptions", "split_sweep_args"]
 
@@ -213,23 +219,18 @@ _LATENCY_FLAGS = {
     "file": "--latency-file",
     "lavqa_quantile": "--lavqa-quantile",
 }
-_EMPIRICAL_GRID = "--latency-ms: an empirical latency's grid is one point, its file's median: drop --latency-ms"
-
-
-def _latency_from_args(args: argparse.Namespace, current: LatencySpec) -> LatencySpec | None:
-    """The latency the flags ask for (None: the file's, untouched). A kind other than the file's starts
-    from the defaults (the file's sigma or file belong to its kind); the other flags replace its keys."""
-    flags = {k: getattr(args, f.removeprefix("--").replace("-", "_")) for k, f in _LATENCY_FLAGS.items()}
-    flags = {k: v for k, v in flags.items() if v is not None}
-    if not flags:
-        return None
-    base = current if flags.get("kind", current.kind) == current.kind else LatencySpec()
-    if flags.get("kind", base.kind) == "empirical" and args.latency_ms is not None:
-        raise InputError(_EMPIRICAL_GRID)
-    try:
-        return dataclasses.replace(base, **flags)
-    except FieldError as exc:
-        raise InputError(f"{_LATENCY_FLAGS.get(exc.key, '--' + exc.key)}: {exc.problem}") from None
+"""The flag of each key of the latency (an error's key named as the flag that set it)."""
+_CONFIG_FLAGS = {
+    "latency_ms": "--latency-ms",
+    "scenarios": "--scenario",
+    "risk_threshold": "--lambda",
+    "horizon_s": "--horizon-s",
+    "ttc_threshold_s": "--ttc-threshold-s",
+    "trial_timeout_s": "--trial-timeout-s",
+}
+"""The flag of each key of the sweep and its operator whose flag is not ``--key``."""
+_TUPLES = {"scenario": "scenarios", "latency_ms": "latency_ms", "methods": "methods"}
+"""The flags of the sweep's lists, and their keys."""
 
 
 def options_from_args(args: argparse.Namespace) -> SweepOptions:
@@ -238,50 +239,27 @@ def options_from_args(args: argparse.Namespace) -> SweepOptions:
     if config_file is None and paper_study_file().is_file():
         config_file = str(paper_study_file())  # no --config: the paper's study (equal to the code defaults)
     cfg = sweep_config_from_file(Path(config_file) if config_file else None)
-    overrides: dict = {}
-    if args.scenario is not None:
-        overrides["scenarios"] = tuple(args.scenario)
-    if args.latency_ms is not None:
-        overrides["latency_ms"] = tuple(args.latency_ms)
-    if args.methods is not None:
-        overrides["methods"] = tuple(args.methods)
-    for key in ("trials", "seed", "workers", "out", "trial_timeout_s"):
+    overrides: dict = {key: tuple(getattr(args, a)) for a, key in _TUPLES.items() if getattr(args, a) is not None}
+    for key in ("trials", "seed", "workers", "out", "trial_timeout_s", "obstacle_speed"):
         if getattr(args, key) is not None:
             overrides[key] = getattr(args, key)
-    if args.no_obstacle:
-        overrides["obstacle"] = False
-    if args.no_ssm:
-        overrides["ssm"] = False
-    if args.obstacle_speed is not None:
-        overrides["obstacle_speed"] = args.obstacle_speed
+    overrides |= {key: False for key, off in (("obstacle", args.no_obstacle), ("ssm", args.no_ssm)) if off}
     op = {
         k: getattr(args, k)
         for k in ("risk_threshold", "horizon_s", "trigger", "yield_mode", "yield_decel", "ttc_threshold_s")
         if getattr(args, k) is not None
     }
-    latency = _latency_from_args(args, cfg.latency)
-    if latency is not None:
-        overrides["latency"] = latency
-        if latency.kind == "empirical":
-            overrides["latency_ms"] = (latency.file_median_ms,)  # its grid (--latency-ms refused above)
-        elif cfg.latency.kind == "empirical" and args.latency_ms is None:
-            overrides["latency_ms"] = DEFAULT_LATENCY_MS  # not the file's median: the default grid
-    elif cfg.latency.kind == "empirical" and args.latency_ms is not None:
-        raise InputError(_EMPIRICAL_GRID)
+    flags = {k: getattr(args, f.removeprefix("--").replace("-", "_")) for k, f in _LATENCY_FLAGS.items()}
+    grid_given = args.latency_ms is not None
     try:
-        if op:
-            overrides["operator"] = dataclasses.replace(cfg.operator, **op)
-        cfg = dataclasses.replace(cfg, **overrides)
+        latency = override_latency(cfg.latency, {k: v for k, v in flags.items() if v is not None}, grid_given)
     except FieldError as exc:
-        flag = {
-            "latency_ms": "--latency-ms",
-            "scenarios": "--scenario",
-            "risk_threshold": "--lambda",
-            "horizon_s": "--horizon-s",
-            "ttc_threshold_s": "--ttc-threshold-s",
-            "trial_timeout_s": "--trial-timeout-s",
-        }.get(exc.key, f"--{exc.key}")
+        flag = {**_LATENCY_FLAGS, "latency_ms": "--latency-ms"}.get(exc.key, "--" + exc.key)
         raise InputError(f"{flag}: {exc.problem}") from None
+    try:
+        cfg = override_config(cfg, overrides, op, latency, grid_given)
+    except FieldError as exc:
+        raise InputError(f"{_CONFIG_FLAGS.get(exc.key, '--' + exc.key)}: {exc.problem}") from None
     # a scheduler implies Dask; run_sweep refuses it together with an explicit --executor processes
     executor = args.executor or ("dask" if args.dask_scheduler else "processes")
     return SweepOptions(
@@ -293,28 +271,6 @@ def options_from_args(args: argparse.Namespace) -> SweepOptions:
         args.quiet,
         FigureOptions(study=not args.no_figures, save_questions=args.save_questions, gif=args.gif),
     )
-
-
-def _print_summary(summary, stream) -> None:
-    cols = [
-        "scenario",
-        "latency_ms",
-        "method",
-        "trials",
-        "collisions",
-        "collision_rate",
-        "ci_low",
-        "ci_high",
-        "reduction_ratio",
-        "mcnemar_p",
-        "completion_rate",
-    ]
-    table = summary[cols].copy()
-    for c in ("collision_rate", "ci_low", "ci_high", "completion_rate"):
-        table[c] = table[c].map(lambda v: f"{v:.1%}")
-    table["reduction_ratio"] = table["reduction_ratio"].map(format_ratio)
-    table["mcnemar_p"] = table["mcnemar_p"].map(lambda v: "-" if v != v else f"{v:.3g}")
-    stream.write(table.to_string(index=False) + "\n")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -359,7 +315,7 @@ def main(argv: list[str] | None = None) -> int:
         )
         return 130
     if not opts.quiet:
-        _print_summary(result.summary, sys.stdout)
+        sys.stdout.write(summary_text(result.summary) + "\n")
         print(
             f"wrote {out / 'trials.csv'}, {out / 'summary.csv'}, {out / 'summary.md'}, collision_rate_vs_latency.png, "
             f"{out / 'config.json'}" + (f" and {len(result.figures)} figure files" if result.figures else "")
@@ -369,10 +325,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{PROG}: the figures failed: {result.figures_error}", file=sys.stderr)
         rc = 1
     if result.failed:
-        rows, first = result.rows, result.first_error  # counted as the tables were written
-        if rows is None:  # not counted: from the table
-            trials = result.trials
-            rows, first = len(trials), trials.loc[trials["error"] != "", "error"].iloc[0]
+        rows, first = result.failures()
         print(f"{PROG}: {result.failed} of {rows} trials failed; first: {first}", file=sys.stderr)
         rc = 1
     return rc

@@ -4,9 +4,10 @@ import math
 
 import pandas as pd
 
-from lavqa_sumo.calibrate_gaps import candidates, main, meets_criterion
-from lavqa_sumo.calibration import calibration_markdown
-from lavqa_sumo.lookahead import brake_table
+from lavqa_sumo.calibrate_gaps import main
+from lavqa_sumo.study.calibration import calibration_markdown
+from lavqa_sumo.study.gap_calibration import candidates, meets_criterion
+from lavqa_sumo.study.lookahead import brake_table
 
 
 def test_candidates_are_taken_closest_to_simultaneous_arrival_first():
@@ -64,8 +65,8 @@ def test_the_scaling_benchmark_parks_its_road_users_off_the_two_routes(tmp_path)
     import xml.etree.ElementTree as ET
 
     from lavqa_sumo.bench import main as bench_main
-    from lavqa_sumo.bench import parked_users_routes
     from lavqa_sumo.scenario.load import load_scenario
+    from lavqa_sumo.study.bench import parked_users_routes
 
     sc = load_scenario("left_turn")
     root = ET.fromstring(parked_users_routes(sc, 12))

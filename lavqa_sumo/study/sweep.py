@@ -29,7 +29,7 @@ from pathlib import Path
 from typing import Any, Callable, Iterator
 
 from lavqa_sumo import __version__
-from lavqa_sumo.core.config import InputError, check, from_mapping, load_toml
+from lavqa_sumo.core.config import FieldError, InputError, check, from_mapping, load_toml
 from lavqa_sumo.core.files import atomic_path, atomic_write_text
 from lavqa_sumo.core.resources import BUILTIN_SCENARIOS, PAPER_SCENARIOS
 from lavqa_sumo.decision.methods import REGISTRY, OperatorSpec, method_names
@@ -50,6 +50,8 @@ __all__ = [
     "summarise",
     "load_scenarios",
     "config_fingerprint",
+    "override_latency",
+    "override_config",
     "BATCH_TASKS",
     "DEFAULT_LATENCY_MS",
     "LatencySpec",
@@ -222,6 +224,14 @@ class SweepResult:
             return 0
         return int((self.trials["error"] != "").sum())
 
+    def failures(self) -> tuple[int, str]:
+        """``(rows, first)``: the rows of ``trials.csv`` and the error of its first failed row (as counted
+        when the tables were written, else from the trials table); call it when :attr:`failed`."""
+        if self.rows is not None:
+            return self.rows, self.first_error
+        trials = self.trials
+        return len(trials), trials.loc[trials["error"] != "", "error"].iloc[0]
+
 
 def load_sweep_file(path: Path) -> dict:
     """The ``[sweep]`` table of a sweep file, with scenario paths made relative to the file."""
@@ -279,6 +289,43 @@ def sweep_config_from_file(path: Path | None) -> SweepConfig:
     if path is None:
         return SweepConfig()
     return from_mapping(SweepConfig, load_sweep_file(path), source=str(path), prefix="sweep")
+
+
+EMPIRICAL_GRID = "an empirical latency's grid is one point, its file's median: drop --latency-ms"
+
+
+def override_latency(current: LatencySpec, changes: dict, grid_given: bool) -> LatencySpec | None:
+    """The latency ``changes`` (keys of :class:`LatencySpec`) make of ``current`` (None: no changes, the
+    current one stays). A kind other than the current one's starts from the defaults (its sigma or file
+    belong to its kind); the changes replace its keys. A bad value is a ``FieldError`` of its key, a grid
+    (``grid_given``) with an empirical latency one of ``latency_ms``."""
+    if not changes:
+        return None
+    base = current if changes.get("kind", current.kind) == current.kind else LatencySpec()
+    if changes.get("kind", base.kind) == "empirical" and grid_given:
+        raise FieldError("latency_ms", EMPIRICAL_GRID)
+    return dataclasses.replace(base, **changes)
+
+
+def override_config(
+    config: SweepConfig, changes: dict, operator: dict, latency: LatencySpec | None, grid_given: bool
+) -> SweepConfig:
+    """``config`` with ``changes`` (keys of :class:`SweepConfig`), ``operator`` (keys of its
+    :class:`OperatorSpec`) and ``latency`` (from :func:`override_latency`; None: unchanged) applied. An
+    empirical latency's grid is its file's median; a file's empirical latency changed to another kind
+    without a grid (``grid_given``) has the default grid. A bad value is a ``FieldError`` of its key."""
+    changes = dict(changes)
+    if latency is not None:
+        changes["latency"] = latency
+        if latency.kind == "empirical":
+            changes["latency_ms"] = (latency.file_median_ms,)  # its grid (a given grid refused above)
+        elif config.latency.kind == "empirical" and not grid_given:
+            changes["latency_ms"] = DEFAULT_LATENCY_MS  # not the file's median: the default grid
+    elif config.latency.kind == "empirical" and grid_given:
+        raise FieldError("latency_ms", EMPIRICAL_GRID)
+    if operator:
+        changes["operator"] = dataclasses.replace(config.operator, **operator)
+    return dataclasses.replace(config, **changes)
 
 
 def config_fingerprint(config: SweepConfig, scenarios) -> dict:
