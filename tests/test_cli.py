@@ -64,18 +64,41 @@ def test_lavqa_help_imports_neither_sumo_nor_the_heavy_libraries(tmp_path):
     assert not imported & {"libsumo", "traci", "sumolib", "numba", "matplotlib", "numpy", "pandas", "scipy"}
 
 
+def _help_of(run, monkeypatch, capsys) -> str:
+    """What ``run()`` prints on stdout before it exits 0 (argparse's ``--help``)."""
+    with pytest.raises(SystemExit) as exc:
+        run()
+    out, err = capsys.readouterr()
+    assert exc.value.code in (0, None) and err == "", err
+    return out
+
+
 @pytest.mark.parametrize("module", COMMANDS)
-def test_lavqa_command_help_is_python_m_help(module, tmp_path):
+def test_lavqa_command_help_is_python_m_help(module, tmp_path, monkeypatch, capsys):
+    """``lavqa X --help`` against ``python -m lavqa_sumo.X --help``, the latter as ``python -m`` runs it
+    (``runpy`` with ``__main__``), both in this process, so the 14 commands cost one import each; the
+    test below runs one command's ``python -m`` for real."""
+    import runpy
+
+    monkeypatch.setenv("COLUMNS", ENV["COLUMNS"])
+    monkeypatch.chdir(tmp_path)
     name = module.removeprefix("lavqa_sumo.").replace("_", "-")
-    direct = subprocess.Popen(
-        [sys.executable, "-m", module, "--help"], cwd=tmp_path, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE
-    )
-    via = _run("-m", "lavqa_sumo.cli", name, "--help", cwd=tmp_path)
-    out, err = direct.communicate(timeout=120)
-    assert direct.returncode == 0 and err == b"", err
-    assert via.returncode == 0 and via.stderr == "", via.stderr
-    assert via.stdout == out.decode() and via.stdout.startswith(f"usage: python -m {module} ")
+    monkeypatch.setattr(sys, "argv", [module, "--help"])
+    monkeypatch.delitem(sys.modules, module, raising=False)  # python -m runs a module not yet imported
+    direct = _help_of(lambda: runpy.run_module(module, run_name="__main__", alter_sys=True), monkeypatch, capsys)
+    via = _help_of(lambda: sys.exit(cli.main([name, "--help"])), monkeypatch, capsys)
+    assert via == direct and via.startswith(f"usage: python -m {module} ")
     assert not list(tmp_path.iterdir())  # help writes nothing
+
+
+def test_python_m_help_in_its_own_process_is_lavqa_s(tmp_path, monkeypatch, capsys):
+    direct = subprocess.Popen(
+        [sys.executable, "-m", "lavqa_sumo.sweep", "--help"], cwd=tmp_path, env=ENV, stdout=subprocess.PIPE
+    )
+    via = _run("-m", "lavqa_sumo.cli", "sweep", "--help", cwd=tmp_path)
+    out, _ = direct.communicate(timeout=120)
+    assert direct.returncode == 0 and via.returncode == 0 and via.stderr == ""
+    assert via.stdout == out.decode() and via.stdout.startswith("usage: python -m lavqa_sumo.sweep ")
 
 
 @pytest.mark.parametrize("argv", [["nosuch"], ["nosuch", "--help"], [], ["--bogus"]])

@@ -56,12 +56,16 @@ PROFILE_COMPONENTS: tuple[tuple[str, tuple[str, ...]], ...] = (
     # (component, the code that is its: "file suffix" or "file suffix:function"), in order of precedence
     (
         "LICP: map matching, prediction, collision probability",
-        ("risk/licp.py", "risk/prediction.py", "risk/collision.py", "sim/network.py", "study/trial.py:get"),
+        ("risk/licp.py", "risk/prediction.py", "risk/collision.py", "sim/network.py", "study/stages/track.py:get"),
     ),
     ("tracking: observation noise and EKF", ("risk/tracking.py",)),
     (
         "judging: footprints, near misses",
-        ("risk/geometry.py:rectangles_overlap", "risk/geometry.py:rectangles_distance", "study/trial.py:observe"),
+        (
+            "risk/geometry.py:rectangles_overlap",
+            "risk/geometry.py:rectangles_distance",
+            "study/stages/judge.py:observe",
+        ),
     ),
     ("ego control: controller and reference pose", ("ego/control.py", "ego/reference.py:pose_at")),
     ("operator: trigger, questions, answers", ("decision/operator.py", "decision/methods.py", "decision/vqa.py")),
