@@ -37,6 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from lavqa_sumo.core.config import InputError
+from lavqa_sumo.core.machine import cpu_name
 from lavqa_sumo.scenario.load import load_scenario
 from lavqa_sumo.sim.boundary import STEP_S
 
@@ -225,7 +226,7 @@ def method_benchmark(sim, scenarios, methods, trials: int, base_seed: int, laten
                     raw_steps, raw_s = raw_steps + n_raw, raw_s + t_raw
     n = len(bare[methods[0]])
     print(
-        f"machine: {_cpu_name()}, {os.cpu_count()} cpus, python {platform.python_version()}; "
+        f"machine: {cpu_name()}, {os.cpu_count()} cpus, python {platform.python_version()}; "
         f"{n} trials per method ({', '.join(s.name for s in scenarios)}), tau {latency_ms:g} ms, "
         f"horizon {operator.horizon_s:g} s"
     )
@@ -309,7 +310,7 @@ def study_benchmark(workers: int = 2, sample_trials: int = 6, base_seed: int = 2
         floor += float(group["steps"].sum()) * per_step[str(name)]
     floor /= workers
     print(
-        f"machine: {_cpu_name()}, {os.cpu_count()} cpus, python {platform.python_version()}; default study "
+        f"machine: {cpu_name()}, {os.cpu_count()} cpus, python {platform.python_version()}; default study "
         f"({len(runs)} trial runs, {len(trials)} rows, figures included), --workers {workers}"
     )
     print(
@@ -359,7 +360,7 @@ def profile_trials(sim, scenarios, trials: int, base_seed: int, latency_ms: floa
         for label in order
     ]
     print(
-        f"machine: {_cpu_name()}, {os.cpu_count()} cpus, python {platform.python_version()}; {n} samples of "
+        f"machine: {cpu_name()}, {os.cpu_count()} cpus, python {platform.python_version()}; {n} samples of "
         f"{len(configs)} {method} trials ({', '.join(s.name for s in scenarios)}), tau {latency_ms:g} ms; "
         f"{1000 * cpu_s / len(configs):.1f} ms CPU per trial"
     )
@@ -367,16 +368,6 @@ def profile_trials(sim, scenarios, trials: int, base_seed: int, latency_ms: floa
     for r in rows:
         print(f"{r['component']:<62}{r['ms_per_trial']:>11.1f}{100 * float(r['share']):>7.1f}%")
     return rows
-
-
-def _cpu_name() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def parked_users_routes(scenario, n: int) -> str:
@@ -443,7 +434,7 @@ def licom_benchmark(sim, scenarios, base_seed: int, repeats: int = 7) -> list[di
     from lavqa_sumo.study.trial import TrialConfig, run_trial, trial_seed
 
     print(
-        f"machine: {_cpu_name()}, {os.cpu_count()} cpus, python {platform.python_version()}; "
+        f"machine: {cpu_name()}, {os.cpu_count()} cpus, python {platform.python_version()}; "
         f"LICOM 200 x 200 cells of 0.5 m, fastest of {repeats}"
     )
     print(f"{'scenario':<12}{'tau':>6}{'poses':>7}{'fast':>10}{'exact':>11}{'ratio':>8}{'max |diff|':>12}")

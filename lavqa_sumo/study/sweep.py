@@ -31,6 +31,7 @@ from typing import Any, Callable, Iterator
 from lavqa_sumo import __version__
 from lavqa_sumo.core.config import FieldError, InputError, check, from_mapping, load_toml
 from lavqa_sumo.core.files import atomic_path, atomic_write_text
+from lavqa_sumo.core.machine import machine
 from lavqa_sumo.core.resources import BUILTIN_SCENARIOS, PAPER_SCENARIOS
 from lavqa_sumo.decision.methods import REGISTRY, OperatorSpec, method_names
 from lavqa_sumo.scenario.load import Scenario, display_path, load_scenario, scenario_summary
@@ -367,7 +368,7 @@ def load_scenarios(config: SweepConfig) -> list[Scenario]:
 
 def _versions() -> dict:
     out: dict[str, str | None] = {"lavqa_sumo": __version__, "python": platform.python_version()}
-    for dist in ("eclipse-sumo", "libsumo", "sumolib", "numpy", "pandas", "scipy", "filterpy"):
+    for dist in ("eclipse-sumo", "libsumo", "sumolib", "numpy", "pandas", "scipy", "filterpy", "numba", "llvmlite"):
         try:
             out[dist] = metadata.version(dist)
         except metadata.PackageNotFoundError:
@@ -507,6 +508,7 @@ def _run(
         "package": "lavqa_sumo",
         "version": __version__,
         "versions": _versions(),
+        "machine": machine(),  # the compiled kernels' last bits follow the CPU (lavqa_sumo.core.machine)
         "started_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         "argv": list(provenance.get("argv", [])),
         "config_file": display_path(Path(provenance["config_file"])) if provenance.get("config_file") else None,
