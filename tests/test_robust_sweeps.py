@@ -115,11 +115,25 @@ def test_kill_9_twice_and_resume_ends_identical(uninterrupted, tmp_path):
     assert len(keys) == len(set(keys)) == 24  # nothing lost, nothing run twice
 
 
+def _start_as_a_foreground_job(cmd):
+    """Start ``cmd`` with Ctrl-C (SIGINT) at its default, as a terminal's shell starts the job it runs in the
+    foreground, whatever this test process inherited: a process started as a background job of a
+    non-interactive shell (``pytest ... &``, a CI step or a load test sent to the background) has SIGINT
+    ignored, its children inherit that, and Python keeps an inherited SIG_IGN (it installs the handler that
+    raises KeyboardInterrupt only over SIG_DFL), so the sweep would rightly ignore the Ctrl-C and run to
+    its end. A handler caught here is reset to SIG_DFL in the child by exec."""
+    old = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        return subprocess.Popen(
+            cmd, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True
+        )
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
 def test_ctrl_c_keeps_what_is_done_and_says_how_to_resume(uninterrupted, tmp_path):
     out = tmp_path / "out"
-    proc = subprocess.Popen(
-        _sweep_cmd(out, 12), start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True
-    )
+    proc = _start_as_a_foreground_job(_sweep_cmd(out, 12))
     _wait_for_records(out, 6, proc)
     os.killpg(proc.pid, signal.SIGINT)  # what a terminal's Ctrl-C does: the whole process group
     _, err = proc.communicate(timeout=120)
