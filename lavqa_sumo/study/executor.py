@@ -51,6 +51,12 @@ class _Failure:
         self.reason = reason
 
 
+class _Started:
+    """Sent (the class itself) by a worker as it takes an item: the item's time limit runs from then, not
+    from when it was handed to a worker still starting (a fresh process's imports take seconds, more on a
+    loaded machine)."""
+
+
 def _worker_main(conn, work) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C and stops the workers
     while True:
@@ -61,6 +67,7 @@ def _worker_main(conn, work) -> None:
         if msg is None:
             return
         index, item = msg
+        conn.send((index, _Started))
         try:
             result = work(item)
         except BaseException as exc:  # anything an item raises becomes its error record
@@ -158,7 +165,8 @@ class _Queue:
 
 def run_isolated(items, work, on_done, workers: int = 1, timeout_s: float | None = None, groups=None) -> None:
     """Run ``work(item)`` for every item in ``workers`` isolated processes (module docstring); an item
-    still running after ``timeout_s`` is killed with its worker and reported as timed out.
+    still running ``timeout_s`` after its worker took it is killed with its worker and reported as timed
+    out (as is one whose worker has not taken it ``timeout_s`` after it was handed over).
 
     ``work`` must be importable by name (it is sent to spawned processes). Items are handed out in
     order; with ``groups`` (a key per item) a worker keeps to the items of one group while it has any,
@@ -227,6 +235,9 @@ def run_isolated(items, work, on_done, workers: int = 1, timeout_s: float | None
                         replace(w)
                         on_done(index, None, reason)
                         continue
+                if got is not None and got[1] is _Started:
+                    w.started = time.monotonic()  # its start-up had a limit of its own, the same
+                    continue
                 if got is not None:
                     index, result = got
                     w.index = None
