@@ -11,6 +11,7 @@ import subprocess
 import time
 from pathlib import Path
 
+import psutil
 import pytest
 
 from lavqa_sumo.console.drive import CHROMIUM_ARGS, chromium_path, start_console
@@ -135,8 +136,21 @@ def test_a_person_answers_in_the_browser_and_the_answer_takes_effect_on_time(bro
     assert (out / "summary.csv").exists() and (out / "config.json").exists()
 
 
+@pytest.fixture
+def orphans():
+    """Processes to kill when the test is over: a killed server's simulation process outlives it (an
+    orphan that would otherwise stay, with its libsumo, until the machine restarts)."""
+    procs: list = []
+    yield procs
+    for p in procs:
+        try:
+            p.kill()
+        except psutil.NoSuchProcess:
+            pass
+
+
 @pytest.mark.sumo
-def test_a_closed_tab_interrupts_the_trial_and_the_study_resumes_after_a_killed_server(browser, tmp_path):
+def test_a_closed_tab_interrupts_the_trial_and_the_study_resumes_after_a_killed_server(browser, tmp_path, orphans):
     out = tmp_path / "study"
     args = ("--scenario", "right_turn", "--mode", "study", "--trials", "2", "--network-ms", "200", "--break-s", "0")
     console = Console(out, *args)
@@ -160,6 +174,7 @@ def test_a_closed_tab_interrupts_the_trial_and_the_study_resumes_after_a_killed_
         page.keyboard.press("p")  # pause before the next trial can start
         assert q >= 1
     finally:
+        orphans.extend(psutil.Process(console.proc.pid).children(recursive=True))
         console.proc.kill()  # a killed server: the finished trial's record survives
         console.proc.wait(timeout=20)
     done = [json.loads(line) for line in (out / "trials.jsonl").read_text().splitlines() if line.strip()]
