@@ -2,9 +2,14 @@
 
 from __future__ import annotations
 
+import json
+import os
+import re
 import shutil
+from pathlib import Path
 
 import pytest
+from filelock import FileLock
 
 from lavqa_sumo.core.resources import data_root
 from lavqa_sumo.scenario.load import BUILTIN_SCENARIOS, load_scenario
@@ -69,6 +74,53 @@ FAULT_SWEEP = [
 of ``baseline`` is the one their faults hit."""
 
 
+def shared_once(tmp_path_factory, name: str, make) -> Path:
+    """The folder ``name``, made by ``make(folder)`` once per test run and shared by every test that asks
+    for it, in this process and in pytest-xdist's other workers (the first one to ask makes it under a file
+    lock, the others wait and reuse it). Made beside the workers' own temporary folders, in this run's
+    folder; a failed ``make`` leaves no folder behind, so the next test to ask tries again (and fails the
+    same way). The tests only read it."""
+    base = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        base = base.parent  # the run's folder, above popen-gw0, popen-gw1, ...
+    folder = base / "shared" / name
+    folder.parent.mkdir(parents=True, exist_ok=True)
+    with FileLock(f"{folder}.lock"):
+        if not (folder.parent / f"{name}.done").is_file():
+            shutil.rmtree(folder, ignore_errors=True)
+            folder.mkdir()
+            try:
+                make(folder)
+            except BaseException:
+                shutil.rmtree(folder, ignore_errors=True)
+                raise
+            (folder.parent / f"{name}.done").touch()
+    return folder
+
+
+def run_main_once(tmp_path_factory, name: str, argv: list[str]) -> tuple[int, Path]:
+    """``lavqa_sumo.sweep.main(argv + ["--out", out])`` once per test run (:func:`shared_once`): its exit
+    code and ``out``."""
+
+    def make(folder: Path) -> None:
+        from lavqa_sumo.sweep import main
+
+        rc = main([*argv, "--out", str(folder / "out")])
+        (folder / "rc.json").write_text(json.dumps(rc))
+
+    folder = shared_once(tmp_path_factory, name, make)
+    return json.loads((folder / "rc.json").read_text()), folder / "out"
+
+
+@pytest.fixture(scope="session")
+def fault_reference(tmp_path_factory) -> Path:
+    """:data:`FAULT_SWEEP` with 3 trials on 2 worker processes and no fault: the numbers the fault tests
+    compare theirs with (test_robust_sweeps.py, test_dask_faults.py), run once per test run."""
+    rc, out = run_main_once(tmp_path_factory, "fault_reference", [*FAULT_SWEEP, "--trials", "3", "--workers", "2"])
+    assert rc == 0
+    return out
+
+
 SUMO_FILES = {
     "test_sumo_trials.py",
     "test_sumo_risk.py",
@@ -79,11 +131,55 @@ SUMO_FILES = {
 }
 """Test files that run SUMO throughout (sweeps, netconvert, libsumo trials)."""
 
+SUMO_FIXTURES = {"simulator", "fault_reference", "uninterrupted", "real_sweep"}
+"""Fixtures that run SUMO: the real simulator, and real sweeps shared by several tests."""
+
+
+DURATIONS = Path(__file__).with_name("durations.txt")
+"""How long the slower tests take (seconds, as ``pytest --durations`` prints them: setup and call), for
+running the slowest first. Regenerate it (one process, an idle machine) with ``python -m pytest
+--durations=0 -q | grep -E '^[0-9.]+s (setup|call)' | awk '$1+0 >= 0.5' > tests/durations.txt``; a
+test missing from it counts as quick."""
+
+
+def _durations() -> dict[str, float]:
+    cost: dict[str, float] = {}
+    if DURATIONS.is_file():
+        for line in DURATIONS.read_text().splitlines():
+            m = re.match(r"\s*([\d.]+)s\s+(?:setup|call|teardown)\s+(\S.*?)\s*$", line)
+            if m:
+                cost[m[2]] = cost.get(m[2], 0.0) + float(m[1])
+    return cost
+
+
+def _module_fixture(item) -> bool:
+    """Whether ``item`` uses a module- or class-scoped fixture (made once per module, if its tests are
+    run by one process)."""
+    info = getattr(item, "_fixtureinfo", None)
+    defs = info.name2fixturedefs.values() if info is not None else ()
+    return any(d.scope in ("module", "class") for ds in defs for d in ds)
+
 
 def pytest_collection_modifyitems(config, items):
-    """The ``sumo`` marker: every test of :data:`SUMO_FILES` and every test that uses the real simulator
-    (the ``simulator`` fixture, directly or through another fixture). ``pytest -m "not sumo"`` runs the
-    SUMO-free unit tests alone."""
+    """The ``sumo`` marker: every test of :data:`SUMO_FILES` and every test that uses a fixture of
+    :data:`SUMO_FIXTURES` (directly or through another fixture). ``pytest -m "not sumo"`` runs the
+    SUMO-free unit tests alone.
+
+    For running in parallel processes (pytest-xdist, ``--dist loadgroup``): the tests of a module that
+    use a module-scoped fixture are one group (one process runs them, one after the other: the fixture is
+    made once); then the groups and the other tests, slowest first (:data:`DURATIONS`), so that the
+    processes finish together. The order is the same in every process, and a group's tests keep theirs."""
     for item in items:
-        if item.path.name in SUMO_FILES or "simulator" in getattr(item, "fixturenames", ()):
+        if item.path.name in SUMO_FILES or SUMO_FIXTURES & set(getattr(item, "fixturenames", ())):
             item.add_marker(pytest.mark.sumo)
+    units: dict[str, list] = {}
+    for item in items:
+        if _module_fixture(item):
+            name = item.path.stem
+            item.add_marker(pytest.mark.xdist_group(name))
+            units.setdefault(f"group {name}", []).append(item)
+        else:
+            units[item.nodeid] = [item]
+    cost = _durations()
+    ordered = sorted(units.values(), key=lambda unit: -sum(cost.get(i.nodeid, 0.0) for i in unit))
+    items[:] = [item for unit in ordered for item in unit]

@@ -23,11 +23,12 @@ def _read(out):
     return pd.read_csv(out / "trials.csv", dtype=str, keep_default_na=False)
 
 
-def test_a_trial_that_keeps_killing_its_dask_worker_fails_alone_and_the_sweep_goes_on(tmp_path, capsys, monkeypatch):
+def test_a_trial_that_keeps_killing_its_dask_worker_fails_alone_and_the_sweep_goes_on(
+    fault_reference, tmp_path, capsys, monkeypatch
+):
     import dask
 
-    clean = tmp_path / "clean"
-    assert main([*SMALL, "--out", str(clean)]) == 0  # worker processes, no fault: the reference
+    clean = fault_reference  # SMALL on worker processes, no fault: the reference (run once per test run)
     monkeypatch.setenv(FAULT_ENV, "right_turn:baseline:1")  # the LocalCluster's workers inherit it
     out = tmp_path / "dask"
     capsys.readouterr()

@@ -10,7 +10,7 @@ import time
 
 import pandas as pd
 import pytest
-from conftest import FAULT_SWEEP, MERGE_SCENARIO, sweep_argv
+from conftest import FAULT_SWEEP, MERGE_SCENARIO, shared_once, sweep_argv
 from fakes import work_or_die
 
 from lavqa_sumo.study.executor import run_isolated
@@ -38,9 +38,8 @@ def test_a_dying_worker_costs_only_its_item_and_is_replaced():
     assert got[0][0][0] == got[2][0][0] == "1" and got[0][0][1] != got[2][0][1]
 
 
-def test_a_crashed_trial_is_recorded_and_the_sweep_goes_on(tmp_path, capsys, monkeypatch):
-    clean = tmp_path / "clean"
-    assert main([*SMALL, "--trials", "3", "--workers", "2", "--out", str(clean)]) == 0
+def test_a_crashed_trial_is_recorded_and_the_sweep_goes_on(fault_reference, tmp_path, capsys, monkeypatch):
+    clean = fault_reference  # the same sweep without the fault (3 trials, 2 workers), run once per test run
     monkeypatch.setenv("LAVQA_SUMO_FAULT", "right_turn:baseline:1")
     out = tmp_path / "crash"
     capsys.readouterr()
@@ -82,11 +81,15 @@ def _wait_for_records(out, n, proc, timeout_s=120):
     raise AssertionError("no progress")
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def uninterrupted(tmp_path_factory):
-    out = tmp_path_factory.mktemp("whole") / "out"
-    subprocess.run(_sweep_cmd(out, 12), check=True, capture_output=True)
-    return out
+    """The 12-trial sweep the interrupted ones must end identical to, run once per test run (shared by
+    pytest-xdist's workers, :func:`conftest.shared_once`)."""
+
+    def make(folder):
+        subprocess.run(_sweep_cmd(folder / "out", 12), check=True, capture_output=True)
+
+    return shared_once(tmp_path_factory, "uninterrupted", make) / "out"
 
 
 def _same_results(a, b):

@@ -6,7 +6,7 @@ import sys
 
 import pandas as pd
 import pytest
-from conftest import sweep_argv
+from conftest import run_main_once, sweep_argv
 
 from lavqa_sumo.sweep import main
 
@@ -25,34 +25,26 @@ TRIAL_COLUMNS = [
 SUMMARY_COLUMNS = ["scenario", "latency_ms", "method", "trials", "collisions", "collision_rate", "ci_low", "ci_high"]
 
 
+SWEEP = [
+    *("--scenario", "right_turn", "left_turn", "--latency-ms", "200", "400", "--trials", "3", "--seed", "11"),
+    *("--methods", "proceed", "--quiet", "--no-figures"),
+]
+
+
 def sweep(tmp_path, *extra, name="out"):
     out = tmp_path / name
-    rc = main(
-        [
-            "--scenario",
-            "right_turn",
-            "left_turn",
-            "--latency-ms",
-            "200",
-            "400",
-            "--trials",
-            "3",
-            "--seed",
-            "11",
-            "--methods",
-            "proceed",
-            "--out",
-            str(out),
-            "--quiet",
-            "--no-figures",
-            *extra,
-        ]
-    )
+    rc = main([*SWEEP, "--out", str(out), *extra])
     return rc, out
 
 
-def test_sweep_writes_trials_summary_and_config(tmp_path):
-    rc, out = sweep(tmp_path, "--workers", "1")
+@pytest.fixture(scope="session")
+def one_worker(tmp_path_factory):
+    """``SWEEP`` on one worker process, run once per test run (two tests read it)."""
+    return run_main_once(tmp_path_factory, "test_sweep_one_worker", [*SWEEP, "--workers", "1"])
+
+
+def test_sweep_writes_trials_summary_and_config(one_worker):
+    rc, out = one_worker
     assert rc == 0
     trials = pd.read_csv(out / "trials.csv", keep_default_na=False, na_values=[""])
     summary = pd.read_csv(out / "summary.csv")
@@ -73,8 +65,8 @@ def test_sweep_writes_trials_summary_and_config(tmp_path):
     assert config["scenarios"][0]["obstacle"]["speed_mps"]["low"] > 0
 
 
-def test_results_do_not_depend_on_the_number_of_workers(tmp_path):
-    _, one = sweep(tmp_path, "--workers", "1", name="one")
+def test_results_do_not_depend_on_the_number_of_workers(one_worker, tmp_path):
+    _, one = one_worker
     _, two = sweep(tmp_path, "--workers", "2", name="two")
     assert (one / "trials.csv").read_text() == (two / "trials.csv").read_text()
     assert (one / "summary.csv").read_text() == (two / "summary.csv").read_text()

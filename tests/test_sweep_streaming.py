@@ -139,6 +139,7 @@ def test_shuffled_duplicated_stale_and_torn_records_and_whom_columns(real_sweep,
     assert len(trials) == 64
 
 
+@pytest.mark.sumo
 def test_the_sweep_runs_in_bounded_batches_with_the_same_results(tmp_path, monkeypatch):
     from lavqa_sumo.study import executor
 
