@@ -10,7 +10,7 @@ import time
 
 import pandas as pd
 import pytest
-from conftest import FAULT_SWEEP, MERGE_SCENARIO, sweep_argv
+from conftest import FAULT_SWEEP, MERGE_SCENARIO, shared_once, sweep_argv
 from fakes import work_or_die
 
 from lavqa_sumo.study.executor import run_isolated
@@ -38,9 +38,8 @@ def test_a_dying_worker_costs_only_its_item_and_is_replaced():
     assert got[0][0][0] == got[2][0][0] == "1" and got[0][0][1] != got[2][0][1]
 
 
-def test_a_crashed_trial_is_recorded_and_the_sweep_goes_on(tmp_path, capsys, monkeypatch):
-    clean = tmp_path / "clean"
-    assert main([*SMALL, "--trials", "3", "--workers", "2", "--out", str(clean)]) == 0
+def test_a_crashed_trial_is_recorded_and_the_sweep_goes_on(fault_reference, tmp_path, capsys, monkeypatch):
+    clean = fault_reference  # the same sweep without the fault (3 trials, 2 workers), run once per test run
     monkeypatch.setenv("LAVQA_SUMO_FAULT", "right_turn:baseline:1")
     out = tmp_path / "crash"
     capsys.readouterr()
@@ -82,11 +81,15 @@ def _wait_for_records(out, n, proc, timeout_s=120):
     raise AssertionError("no progress")
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def uninterrupted(tmp_path_factory):
-    out = tmp_path_factory.mktemp("whole") / "out"
-    subprocess.run(_sweep_cmd(out, 12), check=True, capture_output=True)
-    return out
+    """The 12-trial sweep the interrupted ones must end identical to, run once per test run (shared by
+    pytest-xdist's workers, :func:`conftest.shared_once`)."""
+
+    def make(folder):
+        subprocess.run(_sweep_cmd(folder / "out", 12), check=True, capture_output=True)
+
+    return shared_once(tmp_path_factory, "uninterrupted", make) / "out"
 
 
 def _same_results(a, b):
@@ -115,11 +118,25 @@ def test_kill_9_twice_and_resume_ends_identical(uninterrupted, tmp_path):
     assert len(keys) == len(set(keys)) == 24  # nothing lost, nothing run twice
 
 
+def _start_as_a_foreground_job(cmd):
+    """Start ``cmd`` with Ctrl-C (SIGINT) at its default, as a terminal's shell starts the job it runs in the
+    foreground, whatever this test process inherited: a process started as a background job of a
+    non-interactive shell (``pytest ... &``, a CI step or a load test sent to the background) has SIGINT
+    ignored, its children inherit that, and Python keeps an inherited SIG_IGN (it installs the handler that
+    raises KeyboardInterrupt only over SIG_DFL), so the sweep would rightly ignore the Ctrl-C and run to
+    its end. A handler caught here is reset to SIG_DFL in the child by exec."""
+    old = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        return subprocess.Popen(
+            cmd, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True
+        )
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
 def test_ctrl_c_keeps_what_is_done_and_says_how_to_resume(uninterrupted, tmp_path):
     out = tmp_path / "out"
-    proc = subprocess.Popen(
-        _sweep_cmd(out, 12), start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True
-    )
+    proc = _start_as_a_foreground_job(_sweep_cmd(out, 12))
     _wait_for_records(out, 6, proc)
     os.killpg(proc.pid, signal.SIGINT)  # what a terminal's Ctrl-C does: the whole process group
     _, err = proc.communicate(timeout=120)
