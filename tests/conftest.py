@@ -183,3 +183,15 @@ def pytest_collection_modifyitems(config, items):
     cost = _durations()
     ordered = sorted(units.values(), key=lambda unit: -sum(cost.get(i.nodeid, 0.0) for i in unit))
     items[:] = [item for unit in ordered for item in unit]
+
+
+@pytest.fixture(scope="session")
+def warm_kernels(simulator):
+    """One operator trial of the fault sweep's scenario in this process, so the compiled kernels (numba,
+    ``cache=True``) are on disk before a test times trials in fresh worker processes: in a fresh clone a
+    worker's first trial would otherwise compile them, seconds of CPU inside the trial's time limit, the
+    more on a loaded machine (the time-limit tests' limits are for trials, not for compiling)."""
+    from lavqa_sumo.study.trial import TrialConfig, run_trial, trial_seed
+
+    scenario = load_scenario("right_turn")
+    run_trial(simulator, scenario, TrialConfig("baseline", 300.0, 0, trial_seed(21, scenario.name, 0)))

@@ -48,7 +48,7 @@ def test_a_trial_that_keeps_killing_its_dask_worker_fails_alone_and_the_sweep_go
         assert (out / name).is_file(), name
 
 
-def test_a_hung_trial_on_dask_is_stopped_at_its_time_limit_and_its_worker_restarted(monkeypatch):
+def test_a_hung_trial_on_dask_is_stopped_at_its_time_limit_and_its_worker_restarted(warm_kernels, monkeypatch):
     import dask
     from distributed import Client, LocalCluster
 
@@ -89,7 +89,7 @@ def test_a_hung_trial_on_dask_is_stopped_at_its_time_limit_and_its_worker_restar
 
 
 @pytest.mark.sumo
-def test_a_hung_trial_on_dask_is_killed_at_the_sweeps_time_limit(tmp_path, capsys, monkeypatch):
+def test_a_hung_trial_on_dask_is_killed_at_the_sweeps_time_limit(warm_kernels, tmp_path, capsys, monkeypatch):
     """Through the sweep's command line: ``--trial-timeout-s`` on Dask records the hung trial as timed
     out and the rest complete."""
     monkeypatch.setenv(FAULT_ENV, "hang:right_turn:baseline:1")

@@ -319,7 +319,7 @@ def test_an_edited_input_file_counts_as_another_configuration(own, capsys):
     assert "scenario.my_merge.routes changed (file contents)" in capsys.readouterr().err
 
 
-def test_a_hung_trial_is_killed_at_its_time_limit_and_the_sweep_goes_on(tmp_path, capsys, monkeypatch):
+def test_a_hung_trial_is_killed_at_its_time_limit_and_the_sweep_goes_on(warm_kernels, tmp_path, capsys, monkeypatch):
     # the fault hook makes one trial's worker hang (as a SUMO stuck in a step would)
     monkeypatch.setenv("LAVQA_SUMO_FAULT", "hang:right_turn:baseline:1")
     out = tmp_path / "hang"

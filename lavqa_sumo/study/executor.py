@@ -57,6 +57,12 @@ class _Started:
     loaded machine)."""
 
 
+STARTUP_LIMIT_S = 120.0
+"""The least time a worker is given to start and take its item (its imports: libsumo, numba, scipy),
+however short the items' own limit: a start-up is not a trial, and on a loaded machine it takes many
+seconds (a hung trial is still killed at the items' limit once its worker has taken it)."""
+
+
 def _worker_main(conn, work) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C and stops the workers
     while True:
@@ -111,7 +117,8 @@ class _Worker:
         child.close()
         self.index = None  # the item it is running
         self.group = None  # that item's group
-        self.started = 0.0  # when it was handed that item (time.monotonic)
+        self.started = 0.0  # when it was handed that item, then when it took it (time.monotonic)
+        self.taken = False  # whether it has taken that item (sent _Started)
 
     def stop(self, kill: bool = False) -> None:
         if self.process.is_alive():
@@ -166,7 +173,8 @@ class _Queue:
 def run_isolated(items, work, on_done, workers: int = 1, timeout_s: float | None = None, groups=None) -> None:
     """Run ``work(item)`` for every item in ``workers`` isolated processes (module docstring); an item
     still running ``timeout_s`` after its worker took it is killed with its worker and reported as timed
-    out (as is one whose worker has not taken it ``timeout_s`` after it was handed over).
+    out (as is one whose worker has not taken it :data:`STARTUP_LIMIT_S`, or ``timeout_s`` if longer,
+    after it was handed over).
 
     ``work`` must be importable by name (it is sent to spawned processes). Items are handed out in
     order; with ``groups`` (a key per item) a worker keeps to the items of one group while it has any,
@@ -188,7 +196,7 @@ def run_isolated(items, work, on_done, workers: int = 1, timeout_s: float | None
             got = queue.take(id(w), last_group)
             if got is not None:
                 w.index, w.group = got
-                w.started = time.monotonic()
+                w.started, w.taken = time.monotonic(), False
                 w.conn.send((w.index, items[w.index]))
                 running += 1
 
@@ -201,21 +209,26 @@ def run_isolated(items, work, on_done, workers: int = 1, timeout_s: float | None
                 pool.append(fresh)
                 assign(fresh, w.group)  # it carries on with the dead one's group
 
+        def limit_s(w: _Worker) -> float:
+            assert timeout_s is not None
+            return timeout_s if w.taken else max(timeout_s, STARTUP_LIMIT_S)
+
         for w in pool:
             assign(w)
         while running:
             busy = [w for w in pool if w.index is not None]
             left = None
             if timeout_s is not None:
-                left = max(0.0, min(w.started for w in busy) + timeout_s - time.monotonic())
+                left = max(0.0, min(w.started + limit_s(w) for w in busy) - time.monotonic())
             ready = wait([w.conn for w in busy] + [w.process.sentinel for w in busy], timeout=left)
             if timeout_s is not None:
                 now = time.monotonic()
-                for w in [w for w in busy if now - w.started >= timeout_s and w.conn not in ready]:
+                for w in [w for w in busy if now - w.started >= limit_s(w) and w.conn not in ready]:
                     index, w.index = w.index, None  # hung: kill it with its item, a fresh worker goes on
                     running -= 1
+                    waited = limit_s(w)
                     replace(w)
-                    on_done(index, None, f"timed out after {timeout_s:g} s (worker killed)")
+                    on_done(index, None, f"timed out after {waited:g} s (worker killed)")
             for w in list(pool):
                 if w.index is None:
                     continue
@@ -236,7 +249,7 @@ def run_isolated(items, work, on_done, workers: int = 1, timeout_s: float | None
                         on_done(index, None, reason)
                         continue
                 if got is not None and got[1] is _Started:
-                    w.started = time.monotonic()  # its start-up had a limit of its own, the same
+                    w.started, w.taken = time.monotonic(), True  # the item's own limit runs from now
                     continue
                 if got is not None:
                     index, result = got

@@ -26,7 +26,7 @@ class OtherRoadUsers:
     """The collision judge for every road user other than the designated obstacle (background vehicles,
     cyclists, pedestrians): their footprints against the ego's each step, with a distance prefilter."""
 
-    def __init__(self, ego_size):
+    def __init__(self, ego_size) -> None:
         self.ego_size = tuple(ego_size)
         self._reach_m = 0.5 * float(np.hypot(*self.ego_size))
         self.first_contact_step: int | None = None

@@ -64,7 +64,7 @@ class LazyTracked:
 class OtherTracks:
     """One EKF for every road user other than the designated obstacle within sensor range."""
 
-    def __init__(self, spec, graph):
+    def __init__(self, spec, graph) -> None:
         self.spec, self.graph = spec, graph
         self.trackers: dict[str, CTRVTracker] = {}
         self.info: dict[str, tuple] = {}
