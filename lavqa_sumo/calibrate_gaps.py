@@ -1,6 +1,6 @@
 """``python -m lavqa_sumo.calibrate_gaps``: choose a scenario's obstacle arrival gap on a calibration seed.
 
-The criterion, fixed before any run (README, "Calibration"): among candidate ranges
+The criterion, fixed before any run (docs/calibration.md): among candidate ranges
 ``[centre - half_width, centre + half_width]`` of ``[obstacle] arrival_gap_s``, the widest half width
 first (0.5 s, then 0.25 s) and within it in order of ``|centre|`` (the conflict closest to simultaneous
 arrival first), the first for which the ``proceed``
