@@ -182,6 +182,9 @@ def pytest_collection_modifyitems(config, items):
             units[item.nodeid] = [item]
     cost = _durations()
     ordered = sorted(units.values(), key=lambda unit: -sum(cost.get(i.nodeid, 0.0) for i in unit))
+    # the browser tests last: their console must not be the process that compiles the kernels of a fresh
+    # clone (real time starts after its warm-up; the page waits 40 s for the first question)
+    ordered.sort(key=lambda unit: unit[0].path.name == "test_console_browser.py")
     items[:] = [item for unit in ordered for item in unit]
 
 
