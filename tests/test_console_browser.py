@@ -65,15 +65,28 @@ def open_page(browser, url):
     return page, errors
 
 
-def wait_question(page, after_id: int = 0, timeout_ms: int = 40_000) -> int:
-    page.wait_for_function(
+def _open_after(after_id: int) -> str:
+    return (
         f"(() => {{ const q = document.getElementById('question'); return q.dataset.state === 'open' "
-        f"&& Number(q.dataset.questionId) > {after_id}; }})()",
-        timeout=timeout_ms,
+        f"&& Number(q.dataset.questionId) > {after_id}; }})()"
     )
+
+
+def wait_question(page, after_id: int = 0, timeout_ms: int = 40_000) -> int:
+    page.wait_for_function(_open_after(after_id), timeout=timeout_ms)
     # the page takes its "shown" timestamp two animation frames after the question is in the DOM
     page.wait_for_timeout(50)
     return int(page.get_attribute("#question", "data-question-id"))
+
+
+def next_question_or_end(page, after_id: int, timeout_ms: int = 40_000) -> int | None:
+    """The next question's id once it is open, or None once the trial has finished (whichever comes
+    first), so a test answering every question does not wait out a timeout after the last one."""
+    finished = "document.querySelector('#trial-state[data-state=finished]') !== null"
+    page.wait_for_function(f"{finished} || {_open_after(after_id)}", timeout=timeout_ms)
+    if page.evaluate(_open_after(after_id)):
+        return wait_question(page, after_id)
+    return None
 
 
 @pytest.mark.sumo
@@ -96,12 +109,8 @@ def test_a_person_answers_in_the_browser_and_the_answer_takes_effect_on_time(bro
         q2 = wait_question(page, q1)
         page.keyboard.press("1")  # turn, by its number: the yield is released
         # every later question answered "turn" until the trial ends
-        last = q2
-        while True:
-            try:
-                last = wait_question(page, last, timeout_ms=15_000)
-            except Exception:
-                break
+        last: int | None = q2
+        while (last := next_question_or_end(page, last)) is not None:
             page.keyboard.press("1")
         page.wait_for_selector("#trial-state[data-state=finished]", timeout=60_000)
         state = page.evaluate("window.consoleState")

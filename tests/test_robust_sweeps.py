@@ -347,7 +347,7 @@ def test_the_trial_time_limit_is_checked(tmp_path, capsys):
 def test_a_refused_cluster_leaves_the_output_folder_as_it_was(tmp_path, capsys, monkeypatch):
     from lavqa_sumo.study import executor
 
-    monkeypatch.setattr(executor, "CONNECT_TIMEOUT", "3s")
+    monkeypatch.setattr(executor, "CONNECT_TIMEOUT", "1s")
     out = tmp_path / "kept"
     assert main([*SMALL, "--trials", "1", "--workers", "1", "--out", str(out), "--no-figures"]) == 0
     before = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}

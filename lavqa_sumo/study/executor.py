@@ -63,8 +63,12 @@ however short the items' own limit: a start-up is not a trial, and on a loaded m
 seconds (a hung trial is still killed at the items' limit once its worker has taken it)."""
 
 
-def _worker_main(conn, work) -> None:
+def _worker_main(conn, work, env: dict[str, str]) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C and stops the workers
+    # the parent's environment as it is now (a fork server's children would otherwise have the one it
+    # had when the server started): as a spawned worker's
+    os.environ.clear()
+    os.environ.update(env)
     while True:
         try:
             msg = conn.recv()
@@ -108,11 +112,24 @@ class _one_thread_env:
                 os.environ[k] = v
 
 
+def _context():
+    """Where the platform has one, a fork server that has imported :mod:`lavqa_sumo.study.preload`
+    (started, with :data:`ONE_THREAD_ENV`, by the first worker this process starts, and kept until it
+    ends): each worker is a fork of it, its imports done. Else (Windows) spawned workers, each doing
+    its own imports. Either way a worker is a process of its own, with the parent's environment, that
+    has never run a simulation."""
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return multiprocessing.get_context("spawn")
+    ctx = multiprocessing.get_context("forkserver")
+    ctx.set_forkserver_preload(["lavqa_sumo.study.preload"])
+    return ctx
+
+
 class _Worker:
     def __init__(self, ctx, work):
         self.conn, child = ctx.Pipe()
-        self.process = ctx.Process(target=_worker_main, args=(child, work), daemon=True)
         with _one_thread_env():
+            self.process = ctx.Process(target=_worker_main, args=(child, work, dict(os.environ)), daemon=True)
             self.process.start()
         child.close()
         self.index = None  # the item it is running
@@ -185,7 +202,7 @@ def run_isolated(items, work, on_done, workers: int = 1, timeout_s: float | None
     items = list(items)
     if not items:
         return
-    ctx = multiprocessing.get_context("spawn")
+    ctx = _context()
     pool = [_Worker(ctx, work) for _ in range(max(1, min(workers, len(items))))]
     queue = _Queue(len(items), groups)
     running = 0
