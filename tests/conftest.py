@@ -182,9 +182,9 @@ def pytest_collection_modifyitems(config, items):
             units[item.nodeid] = [item]
     cost = _durations()
     ordered = sorted(units.values(), key=lambda unit: -sum(cost.get(i.nodeid, 0.0) for i in unit))
-    # the browser tests last: their console must not be the process that compiles the kernels of a fresh
-    # clone (real time starts after its warm-up; the page waits 40 s for the first question)
-    ordered.sort(key=lambda unit: unit[0].path.name == "test_console_browser.py")
+    # the browser tests (the slowest: real time, mostly waiting) come first, so that their waits overlap
+    # the other processes' work instead of ending the run alone (their fixture compiles the console's
+    # kernels first, :func:`warm_console`)
     items[:] = [item for unit in ordered for item in unit]
 
 
@@ -198,3 +198,13 @@ def warm_kernels(simulator):
 
     scenario = load_scenario("right_turn")
     run_trial(simulator, scenario, TrialConfig("baseline", 300.0, 0, trial_seed(21, scenario.name, 0)))
+
+
+@pytest.fixture(scope="session")
+def warm_console(warm_kernels):
+    """The console's own warm-up (a LAVQA trial with a LICOM) in this process, after :func:`warm_kernels`:
+    in a fresh clone the console's simulation process would otherwise compile the LICOM's and LAVQA's
+    kernels before its first question, beside the other tests' compiling, beyond the page's 40 s wait."""
+    from lavqa_sumo.console.runner import _warm_up
+
+    _warm_up(load_scenario("right_turn"))

@@ -42,9 +42,10 @@ def rows(out: Path) -> list[dict]:
 
 
 @pytest.fixture(scope="module")
-def browser(warm_kernels):
-    """Chromium, once the compiled kernels are on disk (``conftest.warm_kernels``): in a fresh clone the
-    console's process would otherwise compile them before its first question, beyond the page's waits."""
+def browser(warm_console):
+    """Chromium, once the console's compiled kernels are on disk (``conftest.warm_console``): in a fresh
+    clone the console's process would otherwise compile them before its first question, beyond the
+    page's waits."""
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as p:
