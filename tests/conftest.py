@@ -182,9 +182,10 @@ def pytest_collection_modifyitems(config, items):
             units[item.nodeid] = [item]
     cost = _durations()
     ordered = sorted(units.values(), key=lambda unit: -sum(cost.get(i.nodeid, 0.0) for i in unit))
-    # the browser tests (the slowest: real time, mostly waiting) come first, so that their waits overlap
-    # the other processes' work instead of ending the run alone (their fixture compiles the console's
-    # kernels first, :func:`warm_console`)
+    # the browser tests last, when the other processes are done or nearly: their console runs in real
+    # time, and beside the other tests' work its answers reached the simulation 1.2-2.0 s after their
+    # effect time (two fresh-clone runs, docs/performance.md), recorded as late and failing the test
+    ordered.sort(key=lambda unit: unit[0].path.name == "test_console_browser.py")
     items[:] = [item for unit in ordered for item in unit]
 
 
