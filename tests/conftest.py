@@ -182,10 +182,16 @@ def pytest_collection_modifyitems(config, items):
             units[item.nodeid] = [item]
     cost = _durations()
     ordered = sorted(units.values(), key=lambda unit: -sum(cost.get(i.nodeid, 0.0) for i in unit))
-    # the browser tests last, when the other processes are done or nearly: their console runs in real
-    # time, and beside the other tests' work its answers reached the simulation 1.2-2.0 s after their
-    # effect time (two fresh-clone runs, docs/performance.md), recorded as late and failing the test
-    ordered.sort(key=lambda unit: unit[0].path.name == "test_console_browser.py")
+    # the browser tests after every other SUMO test, with only the SUMO-free unit tests (one process of
+    # numpy at most) left beside them: their console runs in real time, and beside the SUMO tests'
+    # sweeps its answers reached the simulation 1.2-2.0 s after their effect time (two fresh-clone
+    # runs, docs/performance.md), recorded as late and failing the test
+    def phase(unit) -> int:
+        if unit[0].path.name == "test_console_browser.py":
+            return 1
+        return 0 if any(item.get_closest_marker("sumo") for item in unit) else 2
+
+    ordered.sort(key=phase)
     items[:] = [item for unit in ordered for item in unit]
 
 
