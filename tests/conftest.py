@@ -182,6 +182,7 @@ def pytest_collection_modifyitems(config, items):
             units[item.nodeid] = [item]
     cost = _durations()
     ordered = sorted(units.values(), key=lambda unit: -sum(cost.get(i.nodeid, 0.0) for i in unit))
+
     # the browser tests after every other SUMO test, with only the SUMO-free unit tests (one process of
     # numpy at most) left beside them: their console runs in real time, and beside the SUMO tests'
     # sweeps its answers reached the simulation 1.2-2.0 s after their effect time (two fresh-clone
