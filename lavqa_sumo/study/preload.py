@@ -4,7 +4,8 @@
 has one, as Linux and macOS do): a process started afresh, like a spawned worker, that imports this module
 and then forks a worker whenever one is asked for. Each worker so starts with the imports done (numpy,
 scipy, numba, the trial's modules, libsumo's library) and numba's compiler set up, instead of doing all of
-it itself (about 2.5 s of CPU per worker on 2 cores, measured in docs/performance.md). Nothing here starts a
+it itself (1.35-1.78 s of imports, then numba's set-up on its first trial:
+``benchmarks/worker_startup.py``, docs/performance.md). Nothing here starts a
 simulation: libsumo runs one per process, and each worker starts its own.
 """
 
