@@ -73,21 +73,33 @@ def _open_after(after_id: int) -> str:
     )
 
 
+OPEN_ID = (
+    "(() => { const q = document.getElementById('question'); "
+    "return q.dataset.state === 'open' ? Number(q.dataset.questionId) : null; })()"
+)
+FINISHED = "document.querySelector('#trial-state[data-state=finished]') !== null"
+
+
+def next_question_or_end(page, after_id: int = 0, timeout_ms: int = 40_000, end: bool = True) -> int | None:
+    """The id of the next question after ``after_id`` once it is open (and shown: the page takes its
+    "shown" timestamp two animation frames after the question is in the DOM), or None once the trial has
+    finished, whichever comes first (``end=False``: only a question). A question withdrawn in those frames
+    (the trial moved on) is not the one: it waits for the next."""
+    until = f"{FINISHED} || {_open_after(after_id)}" if end else _open_after(after_id)
+    while True:
+        page.wait_for_function(until, timeout=timeout_ms)
+        if not page.evaluate(_open_after(after_id)):
+            return None  # finished
+        page.wait_for_timeout(50)
+        question_id = page.evaluate(OPEN_ID)
+        if question_id is not None and question_id > after_id:
+            return int(question_id)
+
+
 def wait_question(page, after_id: int = 0, timeout_ms: int = 40_000) -> int:
-    page.wait_for_function(_open_after(after_id), timeout=timeout_ms)
-    # the page takes its "shown" timestamp two animation frames after the question is in the DOM
-    page.wait_for_timeout(50)
-    return int(page.get_attribute("#question", "data-question-id"))
-
-
-def next_question_or_end(page, after_id: int, timeout_ms: int = 40_000) -> int | None:
-    """The next question's id once it is open, or None once the trial has finished (whichever comes
-    first), so a test answering every question does not wait out a timeout after the last one."""
-    finished = "document.querySelector('#trial-state[data-state=finished]') !== null"
-    page.wait_for_function(f"{finished} || {_open_after(after_id)}", timeout=timeout_ms)
-    if page.evaluate(_open_after(after_id)):
-        return wait_question(page, after_id)
-    return None
+    question_id = next_question_or_end(page, after_id, timeout_ms, end=False)
+    assert question_id is not None
+    return question_id
 
 
 @pytest.mark.sumo
