@@ -183,14 +183,15 @@ def pytest_collection_modifyitems(config, items):
     cost = _durations()
     ordered = sorted(units.values(), key=lambda unit: -sum(cost.get(i.nodeid, 0.0) for i in unit))
 
-    # the browser tests after every other SUMO test, with only the SUMO-free unit tests (one process of
-    # numpy at most) left beside them: their console runs in real time, and beside the SUMO tests'
-    # sweeps its answers reached the simulation 1.2-2.0 s after their effect time (two fresh-clone
-    # runs, docs/performance.md), recorded as late and failing the test
+    # the browser tests first: their console runs in real time and mostly waits, so its process (one more
+    # than the CPUs, .ci/run) overlaps them with the SUMO tests' sweeps; then the SUMO tests, then the
+    # SUMO-free unit tests. Beside the sweeps the console used to fall behind real time and catch up in a
+    # burst, which brought the simulation to an answer's effect time before the answer (two fresh-clone
+    # runs, docs/performance.md); its pacer now never catches up in a burst (console.runner.Pacer)
     def phase(unit) -> int:
         if unit[0].path.name == "test_console_browser.py":
-            return 1
-        return 0 if any(item.get_closest_marker("sumo") for item in unit) else 2
+            return 0
+        return 1 if any(item.get_closest_marker("sumo") for item in unit) else 2
 
     ordered.sort(key=phase)
     items[:] = [item for unit in ordered for item in unit]

@@ -208,6 +208,16 @@ def test_the_pacer_holds_each_step_to_wall_time_and_records_lag():
     now[0] += 0.1  # a slow step
     p.wait(2)
     assert p.max_lag_s == pytest.approx(0.08) and p.behind_steps == 1 and p.max_lag_step == 2
+    assert len(slept) == 1  # run at once, late
+    # no burst to catch up: the next step is paced from the late one, a full step (at half speed) on
+    p.wait(3)
+    assert slept[1:] == [pytest.approx(0.02)] and p.slip_s == pytest.approx(0.08)
+    # a lag within one step is caught up: the schedule stays where it was
+    now[0] += 0.025
+    p.wait(4)
+    assert len(slept) == 2 and p.behind_steps == 1 and p.slip_s == pytest.approx(0.08)
+    p.wait(5)
+    assert slept[2] == pytest.approx(0.015)
 
 
 @pytest.mark.parametrize("n", [2, 4, 10, 40])

@@ -80,7 +80,14 @@ class TrialAborted(Exception):
 
 class Pacer:
     """Holds step ``k`` until ``k * step_s * slowdown`` wall seconds after step 0; records how far
-    behind the simulation fell (a step slower than real time)."""
+    behind the simulation fell (a step slower than real time).
+
+    A step run more than one step late moves the schedule on (the later steps are paced from it): the
+    simulation never runs faster than real time to catch up. A burst of steps after a stall (a starved
+    process, a page of the LICOM) would show the person the scene fast-forwarded and bring the
+    simulation to an answer's effect time before the answer, sent at the person's real pace, can reach
+    it (the same reason a slow-down below 1 is refused). A lag within one step is caught up, so the
+    simulation's clock does not drift behind the wall's by the sleeps' own overshoot."""
 
     def __init__(self, step_s: float, slowdown: float, clock=time.perf_counter, sleep=time.sleep):
         self.step_s, self.slowdown = float(step_s), float(slowdown)
@@ -90,6 +97,8 @@ class Pacer:
         self.max_lag_step = 0
         self.behind_steps = 0
         """Steps run more than one step late."""
+        self.slip_s = 0.0
+        """How far the schedule moved on: the simulation's clock behind the wall's at the end [s]."""
 
     def wait(self, k: int) -> None:
         now = self.clock()
@@ -102,6 +111,8 @@ class Pacer:
             lag = now - target
             if lag > self.step_s:
                 self.behind_steps += 1
+                self.t0 += lag  # this step is the schedule's new start: no burst to catch up
+                self.slip_s += lag
             if lag > self.max_lag_s:
                 self.max_lag_s, self.max_lag_step = lag, k
 
@@ -376,6 +387,7 @@ def run_request(scenario, request: RunRequest, commands, emit, simulator=None, o
         max_pacing_lag_ms=round(pacer.max_lag_s * 1000.0, 3),
         max_pacing_lag_at_s=round(pacer.max_lag_step * step_s, 3),
         steps_behind=pacer.behind_steps,
+        pacing_slip_ms=round(pacer.slip_s * 1000.0, 3),
     )
     return row
 
