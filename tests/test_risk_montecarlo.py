@@ -17,6 +17,7 @@ error is at most 0.5 / sqrt(N) = 0.0005, so MC noise uses well under half the to
 from __future__ import annotations
 
 import functools
+import json
 import math
 import os
 from dataclasses import dataclass
@@ -24,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 import shapely
+from conftest import shared_once
 
 TOL = 0.005
 N_MC = 1_000_000
@@ -497,6 +499,18 @@ def all_mc_references() -> list[float]:
         return list(pool.map(mc_reference, [c.name for c in CASES]))
 
 
+@pytest.fixture(scope="session")
+def mc_refs(tmp_path_factory) -> dict[str, float]:
+    """Every case's reference by name, computed once per test run (:func:`all_mc_references`) and shared by
+    pytest-xdist's workers (``conftest.shared_once``), not once per worker for the cases it runs."""
+
+    def make(folder):
+        refs = dict(zip([c.name for c in CASES], all_mc_references()))
+        (folder / "references.json").write_text(json.dumps(refs))  # a float's repr reads back exactly
+
+    return json.loads((shared_once(tmp_path_factory, "mc_references", make) / "references.json").read_text())
+
+
 # --------------------------------------------------------------------------------------------
 # Sanity of the reference itself
 # --------------------------------------------------------------------------------------------
@@ -544,7 +558,7 @@ def test_mc_reference_matches_closed_form_axis_aligned():
     assert abs(got - exact) < 4 * se, (got, exact)
 
 
-def test_case_list_spans_the_requirement():
+def test_case_list_spans_the_requirement(mc_refs):
     names = " ".join(c.name for c in CASES)
     for kind in ("overlap", "touch", "near", "tail", "far"):
         assert f"_{kind}_" in names
@@ -552,7 +566,7 @@ def test_case_list_spans_the_requirement():
     assert sds[:, :2].max() >= 2.9 and sds[:, :2].min() <= 0.06 and sds[:, 2].max() >= 0.3
     corr = [np.array(c.cov)[0, 1] / (sds[i, 0] * sds[i, 1]) for i, c in enumerate(CASES)]
     assert max(np.abs(corr)) >= 0.89
-    refs = all_mc_references()
+    refs = [mc_refs[c.name] for c in CASES]
     assert sum(0.05 < p < 0.95 for p in refs) >= 25, "most cases should be informative"
 
 
@@ -562,10 +576,10 @@ def test_case_list_spans_the_requirement():
 
 
 @pytest.mark.parametrize("case", [pytest.param(c, id=c.name) for c in CASES])
-def test_collision_probability_matches_monte_carlo(case):
+def test_collision_probability_matches_monte_carlo(case, mc_refs):
     collision_probability, _ = _risk()
     p = collision_probability(*case.args())
-    p_mc = mc_reference(case.name)
+    p_mc = mc_refs[case.name]
     assert isinstance(p, float)
     assert math.isfinite(p) and 0.0 <= p <= 1.0
     assert abs(p - p_mc) <= TOL, f"p={p:.6f} mc={p_mc:.6f} err={p - p_mc:+.6f}"
