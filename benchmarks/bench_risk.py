@@ -17,8 +17,9 @@ import numpy as np
 
 from lavqa_sumo.core.jit import JIT
 from lavqa_sumo.risk.collision import _batch, collision_probability, collision_probability_batch
+from lavqa_sumo.risk.ekf import CTRVTracker
 from lavqa_sumo.risk.prediction import predict_mixture
-from lavqa_sumo.risk.tracking import CTRVTracker, PerceptionSpec, TrackingSpec, observe
+from lavqa_sumo.risk.tracking import PerceptionSpec, TrackingSpec, observe
 from lavqa_sumo.sim.network import Path
 
 EGO_SIZE = (4.6, 1.9)

@@ -64,6 +64,18 @@ def test_lavqa_help_imports_neither_sumo_nor_the_heavy_libraries(tmp_path):
     assert not imported & {"libsumo", "traci", "sumolib", "numba", "matplotlib", "numpy", "pandas", "scipy"}
 
 
+def test_no_command_module_imports_the_filter_the_tables_the_plots_or_sumo_before_it_runs(tmp_path):
+    """Every command parses and checks its input (``--help``, a bad value: one line and exit 2) without
+    filterpy (and scipy.stats with it, about 1 s of a process's start), pandas, matplotlib or SUMO: those
+    are imported where a trial, a table or a figure is made."""
+    heavy = ["filterpy", "scipy.stats", "pandas", "matplotlib", "libsumo", "traci", "sumolib"]
+    code = "import importlib, sys\n"
+    code += "".join(f"importlib.import_module({m!r})\n" for m in COMMANDS)
+    code += f"print(sorted(set(sys.modules) & {set(heavy)!r}))"
+    done = _run("-c", code, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "[]"
+
 def _help_of(run, monkeypatch, capsys) -> str:
     """What ``run()`` prints on stdout before it exits 0 (argparse's ``--help``)."""
     with pytest.raises(SystemExit) as exc:

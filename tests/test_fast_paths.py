@@ -21,8 +21,9 @@ import pytest
 from lavqa_sumo.core import jit
 from lavqa_sumo.ego.reference import ReferenceTrajectory
 from lavqa_sumo.risk import prediction
+from lavqa_sumo.risk.ekf import CTRVTracker
 from lavqa_sumo.risk.geometry import centre_to_front, compass_to_heading, front_to_centre, heading_to_compass
-from lavqa_sumo.risk.tracking import CTRVTracker, PerceptionSpec, TrackingSpec, ctrv_ekf_step, observe
+from lavqa_sumo.risk.tracking import PerceptionSpec, TrackingSpec, ctrv_ekf_step, observe
 from lavqa_sumo.sim.network import load_road_graph
 from lavqa_sumo.sim.sumo import _centre_pose, _front_pose
 from lavqa_sumo.study.obstacle import ou_speed_profile

@@ -12,9 +12,10 @@ from fakes import fake_scenario
 from lavqa_sumo.decision.methods import MethodInfo, Proceed, Scene
 from lavqa_sumo.ego.control import EgoPlan, EgoState, Limits, longitudinal_step
 from lavqa_sumo.ego.reference import ReferenceTrajectory
+from lavqa_sumo.risk.ekf import CTRVTracker
 from lavqa_sumo.risk.licp import LICPSpec, latency_induced_collision_probability
 from lavqa_sumo.risk.prediction import PredictionSpec
-from lavqa_sumo.risk.tracking import CTRVTracker, PerceptionSpec, TrackingSpec, observe
+from lavqa_sumo.risk.tracking import PerceptionSpec, TrackingSpec, observe
 from lavqa_sumo.sim.boundary import EGO_ID, PlaceEgo, SimulationError, SumoCollision, VehicleState, World
 from lavqa_sumo.study.stages import OBSTACLE_ID, Act, Assess, Decide, Judge, Record, Sense, Track
 from lavqa_sumo.study.stages.assess import NO_SCENE

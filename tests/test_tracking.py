@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from scipy.stats import chi2
 
+from lavqa_sumo.risk.ekf import CTRVTracker
 from lavqa_sumo.risk.tracking import (
-    CTRVTracker,
     PerceptionSpec,
     TrackingSpec,
     ctrv_jacobian,

@@ -21,7 +21,6 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.special import ndtri
 
 __all__ = ["LatencyModel", "LATENCY_KINDS", "LATENCY_STREAM"]
 
@@ -91,6 +90,8 @@ class LatencyModel:
         if self.kind == "fixed":
             return self.median_s
         if self.kind == "lognormal":
+            from scipy.special import ndtri  # here, not at the top: parsing a command's input never needs scipy
+
             return float(self.median_s * math.exp(self.sigma * float(ndtri(q))))
         return float(np.quantile(self._values, q, method="inverted_cdf"))  # type: ignore[call-overload]
 

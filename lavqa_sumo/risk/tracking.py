@@ -1,8 +1,8 @@
-"""Perception noise and obstacle tracking with an extended Kalman filter (pure numpy + filterpy).
+"""Perception noise and the CTRV model of the obstacle tracker (pure numpy; the filter: :mod:`~lavqa_sumo.risk.ekf`).
 
 The paper (Section "Experimental Setup"): "motion prediction for dynamic obstacles is performed using
 an Extended Kalman Filter (EKF)". Here the obstacle is observed every step from SUMO's true state with
-seeded Gaussian noise (:func:`observe`), and tracked by :class:`CTRVTracker`, filterpy's
+seeded Gaussian noise (:func:`observe`), and tracked by :class:`~lavqa_sumo.risk.ekf.CTRVTracker`, filterpy's
 ``ExtendedKalmanFilter`` with the constant turn rate and velocity (CTRV) model:
 
 * state ``x = (x_m, y_m, heading_rad, speed_mps, yaw_rate_radps)`` of the obstacle's centre;
@@ -14,10 +14,15 @@ seeded Gaussian noise (:func:`observe`), and tracked by :class:`CTRVTracker`, fi
 
 The filter's state covariance is what the prediction and risk layers use.
 
-:meth:`CTRVTracker.step` (predict then update, every step of a trial) runs as one compiled kernel,
+:meth:`~lavqa_sumo.risk.ekf.CTRVTracker.step` (predict then update, every step of a trial) runs as one compiled kernel,
 :func:`ctrv_ekf_step`, when numba is available (:data:`lavqa_sumo.core.jit.JIT`): the same arithmetic as
-:meth:`CTRVTracker.predict_dt` followed by :meth:`CTRVTracker.correct`, in explicit loops, equal to it up
-to floating-point rounding (a test bounds the difference); otherwise those two numpy methods run.
+:meth:`~lavqa_sumo.risk.ekf.CTRVTracker.predict_dt` followed by
+:meth:`~lavqa_sumo.risk.ekf.CTRVTracker.correct`, in explicit loops, equal to it up to floating-point
+rounding (a test bounds the difference); otherwise those two numpy methods run.
+
+The filter lives in its own module so that what only needs the specs (the scenario schema, every
+command parsing its input) does not import filterpy, and with it scipy.stats (about 1 s of a process's
+start).
 """
 
 from __future__ import annotations
@@ -26,10 +31,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from filterpy.kalman import ExtendedKalmanFilter
 
 from lavqa_sumo.core.config import check
-from lavqa_sumo.core.jit import JIT, njit
+from lavqa_sumo.core.jit import njit
 
 __all__ = [
     "PerceptionSpec",
@@ -38,7 +42,6 @@ __all__ = [
     "ctrv_transition",
     "ctrv_jacobian",
     "ctrv_process_noise",
-    "CTRVTracker",
     "wrap_angle",
     "ctrv_ekf_step",
 ]
@@ -159,8 +162,9 @@ def _residual(z, hx):
 @njit
 def ctrv_ekf_step(x, P, z, dt_s, r_diag, accel_var, yaw_accel_var):  # pragma: no cover - compiled
     """One EKF step (CTRV predict over ``dt_s``, then the Joseph-form update with ``z = H x``,
-    ``H = [I4 0]``), in loops for numba: the arithmetic of :meth:`CTRVTracker.predict_dt` and
-    :meth:`CTRVTracker.correct`. ``x`` (5,), ``P`` (5, 5), ``z`` (4,), ``r_diag`` (4,) the measurement
+    ``H = [I4 0]``), in loops for numba: the arithmetic of
+    :meth:`~lavqa_sumo.risk.ekf.CTRVTracker.predict_dt` and :meth:`~lavqa_sumo.risk.ekf.CTRVTracker.correct`.
+    ``x`` (5,), ``P`` (5, 5), ``z`` (4,), ``r_diag`` (4,) the measurement
     variances; returns the new ``(x, P)`` (fresh arrays)."""
     px, py, th, v, w = x[0], x[1], x[2], x[3], x[4]
     F = np.eye(5)
@@ -252,86 +256,3 @@ def ctrv_ekf_step(x, P, z, dt_s, r_diag, accel_var, yaw_accel_var):  # pragma: n
                 kr += K[i, k] * r_diag[k] * K[j, k]
             Pn[i, j] = acc + kr
     return xn, Pn
-
-
-class CTRVTracker(ExtendedKalmanFilter):
-    """filterpy's EKF with the CTRV model; initialised from the first observation.
-
-    Use :meth:`step` once per simulation step with that step's observation.
-    """
-
-    def __init__(self, z0, perception: PerceptionSpec, tracking: TrackingSpec):
-        super().__init__(dim_x=5, dim_z=4)
-        self.tracking = tracking
-        self.R = np.diag(
-            [
-                perception.position_sd_m**2,
-                perception.position_sd_m**2,
-                perception.heading_sd_rad**2,
-                perception.speed_sd_mps**2,
-            ]
-        )
-        self.x = np.array([z0[0], z0[1], z0[2], z0[3], 0.0])
-        self.P = np.diag([*np.diag(self.R), tracking.initial_yaw_rate_sd_radps**2])
-        self._dt: float | None = None
-        self._r_diag = np.ascontiguousarray(np.diag(self.R))
-        self._noise = (float(tracking.accel_sd_mps2**2), float(tracking.yaw_accel_sd_radps2**2))
-        self.compiled = JIT
-        """Whether :meth:`step` runs the compiled :func:`ctrv_ekf_step` (else the numpy methods)."""
-
-    def predict_x(self, u=0):
-        self.x = ctrv_transition(self.x, self._dt)
-
-    def predict_dt(self, dt_s: float) -> None:
-        """Propagate the state and covariance by ``dt_s`` (F is the Jacobian at the prior state)."""
-        self._dt = dt_s
-        self.F = ctrv_jacobian(self.x, dt_s)
-        self.Q = ctrv_process_noise(self.x, dt_s, self.tracking.accel_sd_mps2, self.tracking.yaw_accel_sd_radps2)
-        self.predict()
-        self.x[2] = float(wrap_angle(self.x[2]))
-
-    def correct(self, z) -> None:
-        """filterpy's ``update`` (Joseph form) for the linear observation ``z = H x``, ``H = [I4 0]``.
-
-        The same arithmetic as ``ExtendedKalmanFilter.update`` with ``HJacobian = H`` (a test checks
-        it), written out for the constant ``H``: 4 x 4 inverse by numpy instead of scipy's checked one,
-        about 4x faster, and this runs every step.
-        """
-        P = self.P
-        PHT = P[:, :4]
-        S = P[:4, :4] + self.R
-        K = PHT @ np.linalg.inv(S)
-        y = _residual(np.asarray(z, dtype=float), self.x[:4])
-        self.x = self.x + K @ y
-        I_KH = self._I.copy()
-        I_KH[:, :4] -= K
-        self.P = I_KH @ P @ I_KH.T + K @ self.R @ K.T
-        self.S, self.K, self.y, self.z = S, K, y, np.asarray(z, dtype=float).copy()
-        self.x[2] = float(wrap_angle(self.x[2]))
-
-    def correct_filterpy(self, z) -> None:
-        """The same update through filterpy's generic ``update`` (the reference for :meth:`correct`)."""
-        self.update(np.asarray(z, dtype=float), lambda x: _H, lambda x: _H @ x, residual=_residual)
-        self.x[2] = float(wrap_angle(self.x[2]))
-
-    def step(self, z, dt_s: float) -> None:
-        """Predict over one step, then update with its observation ``z`` (one compiled kernel where
-        :attr:`compiled`; only ``x`` and ``P`` are kept then, not filterpy's intermediate ``S``, ``K``).
-
-        ``x`` and ``P`` are new arrays after each step, never written into afterwards, so a caller may
-        keep the previous ones without copying them."""
-        if self.compiled:
-            self.x, self.P = ctrv_ekf_step(self.x, self.P, z, float(dt_s), self._r_diag, *self._noise)
-            return
-        self.predict_dt(dt_s)
-        self.correct(z)
-
-    @property
-    def pose_mean(self) -> np.ndarray:
-        """``(x, y, heading)`` of the estimate."""
-        return self.x[:3].copy()
-
-    @property
-    def pose_cov(self) -> np.ndarray:
-        """3 x 3 covariance of ``(x, y, heading)``."""
-        return self.P[:3, :3].copy()

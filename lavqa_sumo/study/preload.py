@@ -12,6 +12,7 @@ simulation: libsumo runs one per process, and each worker starts its own.
 from __future__ import annotations
 
 from lavqa_sumo.core.jit import JIT
+from lavqa_sumo.risk import ekf  # noqa: F401 - the tracker (filterpy, scipy.stats), which the stages import late
 from lavqa_sumo.sim.sumo import _libsumo
 from lavqa_sumo.study import tasks  # noqa: F401 - the sweep's unit of work and everything it imports
 

@@ -1,6 +1,6 @@
 """Track: the EKFs of the road users the ego senses.
 
-:class:`Track` keeps one :class:`~lavqa_sumo.risk.tracking.CTRVTracker` for the designated obstacle
+:class:`Track` keeps one :class:`~lavqa_sumo.risk.ekf.CTRVTracker` for the designated obstacle
 (born when it enters the network, retired when it leaves) and, with ``others``, one for every other
 road user within sensor range (association by SUMO id; born when it comes into range, retired when it
 leaves). Each step it hands on a :class:`Tracks`: the estimates, and ``users(within_s)``, the tracks
@@ -12,13 +12,15 @@ only when a risk asks, :class:`LazyTracked`).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable, NamedTuple
+from typing import TYPE_CHECKING, Callable, NamedTuple
 
 import numpy as np
 
 from lavqa_sumo.risk.licp import TrackedObstacle
-from lavqa_sumo.risk.tracking import CTRVTracker
 from lavqa_sumo.study.stages.sense import OBSTACLE_ID, Sensed
+
+if TYPE_CHECKING:
+    from lavqa_sumo.risk.ekf import CTRVTracker
 
 __all__ = ["LazyTracked", "OtherTracks", "SeenUser", "Track", "Tracks"]
 
@@ -61,6 +63,15 @@ class LazyTracked:
         return self._tracked
 
 
+def new_tracker(z, spec) -> CTRVTracker:
+    """An EKF started from the observation ``z``, with ``spec``'s perception and tracking. filterpy is
+    imported here, when a trial first tracks, so that importing the stages (every command does, to parse
+    its input) does not import it and scipy.stats with it (about 1 s)."""
+    from lavqa_sumo.risk.ekf import CTRVTracker
+
+    return CTRVTracker(z, spec.perception, spec.tracking)
+
+
 class OtherTracks:
     """One EKF for every road user other than the designated obstacle within sensor range."""
 
@@ -77,7 +88,7 @@ class OtherTracks:
             uid = u.vehicle_id
             tr = self.trackers.get(uid)
             if tr is None:
-                self.trackers[uid] = CTRVTracker(z, self.spec.perception, self.spec.tracking)
+                self.trackers[uid] = new_tracker(z, self.spec)
             else:
                 tr.step(z, step_s)
             self.info[uid] = (u.size, u.vclass)
@@ -177,7 +188,7 @@ class Track:
         if obs is None:
             self.tracker = None
         elif self.tracker is None:
-            self.tracker = CTRVTracker(sensed.z_obstacle, self.spec.perception, self.spec.tracking)
+            self.tracker = new_tracker(sensed.z_obstacle, self.spec)
         else:
             self.tracker.step(sensed.z_obstacle, self.step_s)
         if self.others is not None:

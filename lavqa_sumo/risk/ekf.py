@@ -1,0 +1,109 @@
+"""The obstacle tracker: filterpy's ``ExtendedKalmanFilter`` with the CTRV model of
+:mod:`lavqa_sumo.risk.tracking` (the paper's EKF, Section "Experimental Setup").
+
+Kept apart from the model and the specs so that importing those does not import filterpy (and with it
+scipy.stats, about 1 s of a process's start).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from filterpy.kalman import ExtendedKalmanFilter
+
+from lavqa_sumo.core.jit import JIT
+from lavqa_sumo.risk.tracking import (
+    _H,
+    PerceptionSpec,
+    TrackingSpec,
+    _residual,
+    ctrv_ekf_step,
+    ctrv_jacobian,
+    ctrv_process_noise,
+    ctrv_transition,
+    wrap_angle,
+)
+
+__all__ = ["CTRVTracker"]
+
+
+class CTRVTracker(ExtendedKalmanFilter):
+    """filterpy's EKF with the CTRV model; initialised from the first observation.
+
+    Use :meth:`step` once per simulation step with that step's observation.
+    """
+
+    def __init__(self, z0, perception: PerceptionSpec, tracking: TrackingSpec):
+        super().__init__(dim_x=5, dim_z=4)
+        self.tracking = tracking
+        self.R = np.diag(
+            [
+                perception.position_sd_m**2,
+                perception.position_sd_m**2,
+                perception.heading_sd_rad**2,
+                perception.speed_sd_mps**2,
+            ]
+        )
+        self.x = np.array([z0[0], z0[1], z0[2], z0[3], 0.0])
+        self.P = np.diag([*np.diag(self.R), tracking.initial_yaw_rate_sd_radps**2])
+        self._dt: float | None = None
+        self._r_diag = np.ascontiguousarray(np.diag(self.R))
+        self._noise = (float(tracking.accel_sd_mps2**2), float(tracking.yaw_accel_sd_radps2**2))
+        self.compiled = JIT
+        """Whether :meth:`step` runs the compiled :func:`ctrv_ekf_step` (else the numpy methods)."""
+
+    def predict_x(self, u=0):
+        self.x = ctrv_transition(self.x, self._dt)
+
+    def predict_dt(self, dt_s: float) -> None:
+        """Propagate the state and covariance by ``dt_s`` (F is the Jacobian at the prior state)."""
+        self._dt = dt_s
+        self.F = ctrv_jacobian(self.x, dt_s)
+        self.Q = ctrv_process_noise(self.x, dt_s, self.tracking.accel_sd_mps2, self.tracking.yaw_accel_sd_radps2)
+        self.predict()
+        self.x[2] = float(wrap_angle(self.x[2]))
+
+    def correct(self, z) -> None:
+        """filterpy's ``update`` (Joseph form) for the linear observation ``z = H x``, ``H = [I4 0]``.
+
+        The same arithmetic as ``ExtendedKalmanFilter.update`` with ``HJacobian = H`` (a test checks
+        it), written out for the constant ``H``: 4 x 4 inverse by numpy instead of scipy's checked one,
+        about 4x faster, and this runs every step.
+        """
+        P = self.P
+        PHT = P[:, :4]
+        S = P[:4, :4] + self.R
+        K = PHT @ np.linalg.inv(S)
+        y = _residual(np.asarray(z, dtype=float), self.x[:4])
+        self.x = self.x + K @ y
+        I_KH = self._I.copy()
+        I_KH[:, :4] -= K
+        self.P = I_KH @ P @ I_KH.T + K @ self.R @ K.T
+        self.S, self.K, self.y, self.z = S, K, y, np.asarray(z, dtype=float).copy()
+        self.x[2] = float(wrap_angle(self.x[2]))
+
+    def correct_filterpy(self, z) -> None:
+        """The same update through filterpy's generic ``update`` (the reference for :meth:`correct`)."""
+        self.update(np.asarray(z, dtype=float), lambda x: _H, lambda x: _H @ x, residual=_residual)
+        self.x[2] = float(wrap_angle(self.x[2]))
+
+    def step(self, z, dt_s: float) -> None:
+        """Predict over one step, then update with its observation ``z`` (one compiled kernel where
+        :attr:`compiled`; only ``x`` and ``P`` are kept then, not filterpy's intermediate ``S``, ``K``).
+
+        ``x`` and ``P`` are new arrays after each step, never written into afterwards, so a caller may
+        keep the previous ones without copying them."""
+        if self.compiled:
+            self.x, self.P = ctrv_ekf_step(self.x, self.P, z, float(dt_s), self._r_diag, *self._noise)
+            return
+        self.predict_dt(dt_s)
+        self.correct(z)
+
+    @property
+    def pose_mean(self) -> np.ndarray:
+        """``(x, y, heading)`` of the estimate."""
+        return self.x[:3].copy()
+
+    @property
+    def pose_cov(self) -> np.ndarray:
+        """3 x 3 covariance of ``(x, y, heading)``."""
+        return self.P[:3, :3].copy()
