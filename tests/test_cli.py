@@ -76,6 +76,7 @@ def test_no_command_module_imports_the_filter_the_tables_the_plots_or_sumo_befor
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == "[]"
 
+
 def _help_of(run, monkeypatch, capsys) -> str:
     """What ``run()`` prints on stdout before it exits 0 (argparse's ``--help``)."""
     with pytest.raises(SystemExit) as exc:
