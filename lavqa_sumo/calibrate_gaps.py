@@ -10,35 +10,51 @@ conflict zone). A trial whose first contact is another road user (a scenario wit
 counts as not colliding with the obstacle: the gap times the obstacle, not the traffic around it. Only ``proceed`` runs:
 no operator result is seen, and the evaluation seed is never used. The chosen range is then written into
 the scenario's TOML by hand, with the seed in a comment, and frozen.
+
+Writes, per scenario, ``<out>/arrival_gaps_<scenario>.csv`` (every candidate tried, the chosen one
+marked) and ``.md`` (the criterion, the command and the table); ``--seed 2026`` (the evaluation seed) is
+refused.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 from lavqa_sumo.core.config import InputError
-from lavqa_sumo.study.gap_calibration import candidate_order, gap_trials, meets_criterion
+from lavqa_sumo.core.seeds import CALIBRATION_SEED, evaluation_seed_refused
 
 __all__ = ["main"]
 
 PROG = "python -m lavqa_sumo.calibrate_gaps"
+CENTRES_S = [0.0, -0.25, 0.25, -0.5, 0.5, -1.0, 1.0]
+HALF_WIDTHS_S = [0.5, 0.25]
+TRIALS = 40
 
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
     p.add_argument("scenario", nargs="+", help="built-in names or scenario files")
-    p.add_argument("--seed", type=int, default=777, help="the calibration seed (never the evaluation seed)")
-    p.add_argument("--trials", type=int, default=40)
-    p.add_argument("--centres-s", nargs="+", type=float, default=[0.0, -0.25, 0.25, -0.5, 0.5, -1.0, 1.0])
-    p.add_argument("--half-widths-s", nargs="+", type=float, default=[0.5, 0.25])
+    p.add_argument(
+        "--seed", type=int, default=CALIBRATION_SEED, help="the calibration seed (never the evaluation seed)"
+    )
+    p.add_argument("--trials", type=int, default=TRIALS)
+    p.add_argument("--centres-s", nargs="+", type=float, default=CENTRES_S)
+    p.add_argument("--half-widths-s", nargs="+", type=float, default=HALF_WIDTHS_S)
+    p.add_argument("--out", default="results/calibration", help="folder of arrival_gaps_<scenario>.csv and .md")
     args = p.parse_args(argv)
-    from lavqa_sumo.scenario.load import load_scenario
-    from lavqa_sumo.sim.sumo import process_simulator
-
     if args.trials < 1 or not all(0 < w <= 5 for w in args.half_widths_s):
         print(f"{PROG}: error: --trials must be >= 1 and each --half-widths-s in (0, 5]", file=sys.stderr)
         return 2
+    refused = evaluation_seed_refused(args.seed)
+    if refused:
+        print(f"{PROG}: error: {refused}", file=sys.stderr)
+        return 2
+    from lavqa_sumo.scenario.load import load_scenario
+    from lavqa_sumo.sim.sumo import process_simulator
+    from lavqa_sumo.study.gap_calibration import calibrate_gap, write_gap_calibration
+
     try:
         scenarios = [load_scenario(s) for s in args.scenario]
     except InputError as exc:
@@ -48,20 +64,25 @@ def main(argv: list[str] | None = None) -> int:
     print(f"calibration seed {args.seed}, {args.trials} proceed trials per candidate")
     print("| scenario | arrival_gap_s | collision rate | median contact after conflict zone [s] | meets |")
     print("|---|---|---:|---:|---|")
+
+    def show(r) -> None:
+        if r.error:
+            print(f"{PROG}: {r.scenario} {r.arrival_gap_low_s:g}..{r.arrival_gap_high_s:g}: {r.error}", file=sys.stderr)
+            return
+        verdict = "yes" if r.meets else "no"
+        print(
+            f"| {r.scenario} | [{r.arrival_gap_low_s:g}, {r.arrival_gap_high_s:g}] | {100 * r.collision_rate:.0f}% "
+            f"| {r.median_contact_after_zone_s:.2f} | {verdict} |",
+            flush=True,
+        )
+
     for sc in scenarios:
-        chosen = None
-        for cand in candidate_order(args.centres_s, args.half_widths_s):
-            try:
-                rate, med = gap_trials(sim, sc, cand, args.trials, args.seed)
-            except InputError as exc:
-                print(f"{PROG}: {sc.name} {cand.low:g}..{cand.high:g}: {exc}", file=sys.stderr)
-                continue
-            ok = meets_criterion(rate, med)
-            verdict = "yes" if ok else "no"
-            print(f"| {sc.name} | [{cand.low:g}, {cand.high:g}] | {100 * rate:.0f}% | {med:.2f} | {verdict} |")
-            if ok:
-                chosen = cand
-                break
+        rows, chosen = calibrate_gap(sim, sc, args.centres_s, args.half_widths_s, args.trials, args.seed, show)
+        command = f"{PROG} {sc.name} --seed {args.seed} --trials {args.trials}"
+        if args.centres_s != CENTRES_S or args.half_widths_s != HALF_WIDTHS_S:
+            command += " --centres-s " + " ".join(f"{c:g}" for c in args.centres_s)
+            command += " --half-widths-s " + " ".join(f"{w:g}" for w in args.half_widths_s)
+        write_gap_calibration(Path(args.out), rows, chosen, command)
         print(f"{sc.name}: chosen arrival_gap_s = " + (f"[{chosen.low:g}, {chosen.high:g}]" if chosen else "none"))
     return 0
 

@@ -17,6 +17,7 @@ import sys
 from pathlib import Path
 
 from lavqa_sumo.core.config import InputError
+from lavqa_sumo.core.seeds import CALIBRATION_SEED, evaluation_seed_refused
 
 __all__ = ["main"]
 
@@ -26,7 +27,9 @@ PROG = "python -m lavqa_sumo.calibrate_ttc"
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
     p.add_argument("--scenario", nargs="+", default=None, help="built-in names (default: the paper's three)")
-    p.add_argument("--seed", type=int, default=777, help="the calibration seed (never the evaluation seed)")
+    p.add_argument(
+        "--seed", type=int, default=CALIBRATION_SEED, help="the calibration seed (never the evaluation seed)"
+    )
     p.add_argument("--trials", type=int, default=100, help="proceed trials per scenario (default: 100)")
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--out", default="results/calibration", help="folder of ttc.csv and ttc.md")
@@ -37,8 +40,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.trials < 1 or args.workers < 1:
         print(f"{PROG}: error: --trials and --workers must be >= 1", file=sys.stderr)
         return 2
-    if args.seed == 2026:
-        print(f"{PROG}: error: --seed 2026 is the evaluation seed; calibrate on another (777)", file=sys.stderr)
+    refused = evaluation_seed_refused(args.seed)
+    if refused:
+        print(f"{PROG}: error: {refused}", file=sys.stderr)
         return 2
     names = tuple(args.scenario or PAPER_SCENARIOS)
     try:

@@ -1,13 +1,33 @@
-"""The calibration criterion of the arrival gaps, the calibration tables and the yields' table (no SUMO)."""
+"""The calibration criterion of the arrival gaps, the committed calibrations and the built-in scenarios'
+frozen values tied to them, the calibration tables and the yields' table (no SUMO)."""
 
+import csv
 import math
+from pathlib import Path
 
 import pandas as pd
+import pytest
 
+from lavqa_sumo import calibrate_gaps, calibrate_ttc
 from lavqa_sumo.calibrate_gaps import main
+from lavqa_sumo.core.config import Range
+from lavqa_sumo.core.resources import BUILTIN_SCENARIOS
+from lavqa_sumo.core.seeds import CALIBRATION_SEED, EVALUATION_SEED
+from lavqa_sumo.scenario.load import load_scenario
 from lavqa_sumo.study.calibration import calibration_markdown
-from lavqa_sumo.study.gap_calibration import candidates, meets_criterion
+from lavqa_sumo.study.gap_calibration import (
+    GapCandidate,
+    candidate_order,
+    candidates,
+    chosen_gap,
+    gap_calibration_file,
+    meets_criterion,
+    write_gap_calibration,
+)
 from lavqa_sumo.study.lookahead import brake_table
+from lavqa_sumo.study.sweep import SweepConfig
+
+CALIBRATIONS = Path(__file__).resolve().parents[1] / "results" / "calibration"
 
 
 def test_candidates_are_taken_closest_to_simultaneous_arrival_first():
@@ -25,6 +45,52 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys):
     assert main(["merge", "--trials", "0"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 2 and all(line.startswith("python -m lavqa_sumo.calibrate_gaps: error:") for line in err)
+
+
+@pytest.mark.parametrize("command", [calibrate_gaps, calibrate_ttc])
+def test_a_calibration_refuses_the_evaluation_seed(command, capsys, tmp_path):
+    argv = ["merge"] if command is calibrate_gaps else ["--scenario", "merge"]
+    assert command.main([*argv, "--seed", str(EVALUATION_SEED), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"--seed {EVALUATION_SEED} is the evaluation seed" in err[0]
+    assert not (tmp_path / "out").exists()
+
+
+def test_the_evaluation_seed_is_the_sweeps_default_and_not_the_calibration_seed():
+    assert SweepConfig().seed == EVALUATION_SEED != CALIBRATION_SEED
+
+
+def test_a_written_calibration_reads_back_its_choice(tmp_path):
+    rows = [
+        GapCandidate("x", -0.5, 0.5, 777, 40, 0.7, 0.3, False),
+        GapCandidate("x", -0.75, 0.25, 777, 40, math.nan, math.nan, False, "cannot be timed"),
+        GapCandidate("x", -0.25, 0.75, 777, 40, 0.85, 0.4, True),
+    ]
+    write_gap_calibration(tmp_path, rows, Range(-0.25, 0.75), "cmd")
+    assert chosen_gap(gap_calibration_file(tmp_path, "x")) == Range(-0.25, 0.75)
+    md = gap_calibration_file(tmp_path, "x", ".md").read_text()
+    assert "`cmd`" in md and "| [-0.25, 0.75] | 85% | 0.40 | yes |" in md and "no (cannot be timed)" in md
+    write_gap_calibration(tmp_path, rows[:1], None, "cmd")
+    assert chosen_gap(gap_calibration_file(tmp_path, "x")) is None
+
+
+@pytest.mark.parametrize("name", BUILTIN_SCENARIOS)
+def test_each_built_in_scenarios_arrival_gap_is_its_committed_calibrations_choice(name):
+    """The frozen ``arrival_gap_s`` of each built-in TOML is what its committed calibration chose: on the
+    calibration seed, with the command's defaults, the candidates in the criterion's order up to the first
+    that meets it, each judged as the criterion says."""
+    path = gap_calibration_file(CALIBRATIONS, name)
+    with path.open(newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert rows and chosen_gap(path) == load_scenario(name).spec.obstacle.arrival_gap_s
+    order = candidate_order(calibrate_gaps.CENTRES_S, calibrate_gaps.HALF_WIDTHS_S)
+    assert [Range(float(r["arrival_gap_low_s"]), float(r["arrival_gap_high_s"])) for r in rows] == order[: len(rows)]
+    for r in rows:
+        assert int(r["seed"]) == CALIBRATION_SEED and int(r["trials"]) == calibrate_gaps.TRIALS
+        rate, med = float(r["collision_rate"]), float(r["median_contact_after_zone_s"])
+        assert (r["meets"] == "True") == (not r["error"] and meets_criterion(rate, med))
+    assert [r["meets"] for r in rows] == ["False"] * (len(rows) - 1) + ["True"]
+    assert [r["chosen"] for r in rows] == ["False"] * (len(rows) - 1) + ["True"]
 
 
 def test_the_calibration_tables():

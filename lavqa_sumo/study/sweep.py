@@ -33,6 +33,7 @@ from lavqa_sumo.core.config import FieldError, InputError, check, from_mapping, 
 from lavqa_sumo.core.files import atomic_path, atomic_write_text
 from lavqa_sumo.core.machine import machine
 from lavqa_sumo.core.resources import BUILTIN_SCENARIOS, PAPER_SCENARIOS
+from lavqa_sumo.core.seeds import EVALUATION_SEED
 from lavqa_sumo.decision.methods import REGISTRY, OperatorSpec, method_names
 from lavqa_sumo.scenario.load import Scenario, display_path, load_scenario, scenario_summary
 from lavqa_sumo.sim.boundary import STEP_S
@@ -78,7 +79,7 @@ class SweepConfig:
     methods: tuple[str, ...] = ("proceed", "baseline", "lavqa", "zero_latency", "ttc", "ttc_lavqa")
     trials: int = 100
     """Trials per scenario, latency and method."""
-    seed: int = 2026
+    seed: int = EVALUATION_SEED
     workers: int = 0
     """Worker processes (one libsumo each); 0 = one per CPU."""
     out: str = "results"
