@@ -53,7 +53,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     from lavqa_sumo.scenario.load import load_scenario
     from lavqa_sumo.sim.sumo import process_simulator
-    from lavqa_sumo.study.gap_calibration import calibrate_gap, write_gap_calibration
+    from lavqa_sumo.study.gap_calibration import calibrate_gap, candidate_row, write_gap_calibration
 
     try:
         scenarios = [load_scenario(s) for s in args.scenario]
@@ -69,12 +69,7 @@ def main(argv: list[str] | None = None) -> int:
         if r.error:
             print(f"{PROG}: {r.scenario} {r.arrival_gap_low_s:g}..{r.arrival_gap_high_s:g}: {r.error}", file=sys.stderr)
             return
-        verdict = "yes" if r.meets else "no"
-        print(
-            f"| {r.scenario} | [{r.arrival_gap_low_s:g}, {r.arrival_gap_high_s:g}] | {100 * r.collision_rate:.0f}% "
-            f"| {r.median_contact_after_zone_s:.2f} | {verdict} |",
-            flush=True,
-        )
+        print(f"| {r.scenario} {candidate_row(r)}", flush=True)
 
     for sc in scenarios:
         rows, chosen = calibrate_gap(sim, sc, args.centres_s, args.half_widths_s, args.trials, args.seed, show)

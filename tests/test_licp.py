@@ -5,6 +5,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import pytest
+from montecarlo import split_by_distance
 
 from lavqa_sumo.ego.control import EgoPlan, EgoState, Limits
 from lavqa_sumo.ego.reference import ReferenceTrajectory
@@ -106,22 +107,14 @@ def test_matches_a_brute_force_monte_carlo_of_the_same_definition():
     head0 = rng.standard_normal(n) * np.sqrt(cov5[2, 2])
     head_rate = rng.standard_normal(n) * spec.heading_sd_rate_radps
 
-    # only the draws the centres' distance leaves undecided go through the separating-axis test: farther
-    # apart than the half-diagonals' sum the rectangles cannot touch, closer than the half-widths' sum
-    # (inscribed discs) they overlap; a margin of 1e-9 m keeps rounding out of both, so the count is the
-    # one the test of every draw gives
-    far = 0.5 * (np.hypot(*EGO) + np.hypot(*OBS)) + 1e-9
-    near = 0.5 * (min(EGO) + min(OBS)) - 1e-9
-
+    # only the draws the centres' distance leaves undecided go through the separating-axis test
     def step(h):
         t = tau + h * DT
         x = x0[:, 0] + x0[:, 3] * t + 0.5 * a * t * t
         y = x0[:, 1] + lat_rate * t
         th = head0 + head_rate * t
         ego = r.ego_poses[h]
-        d2 = (x - ego[0]) ** 2 + (y - ego[1]) ** 2
-        sure = d2 < near * near
-        undecided = ~sure & (d2 <= far * far)
+        sure, undecided = split_by_distance((x - ego[0]) ** 2 + (y - ego[1]) ** 2, EGO, OBS)
         m = int(undecided.sum())
         poses = np.column_stack([x[undecided], y[undecided], th[undecided]])
         hits = int(sure.sum()) + int(rectangles_overlap(np.broadcast_to(ego, (m, 3)), EGO, poses, OBS).sum())

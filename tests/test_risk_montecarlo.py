@@ -26,6 +26,7 @@ import numpy as np
 import pytest
 import shapely
 from conftest import shared_once
+from montecarlo import split_by_distance
 
 TOL = 0.005
 N_MC = 1_000_000
@@ -112,23 +113,17 @@ def sample_gaussian(rng, mean, cov, n):
 def mc_collision_probability(ego_pose, ego_size, mean, cov, obstacle_size, seed, n=N_MC):
     """Fraction of obstacle poses drawn from N(mean, cov) whose rectangle overlaps the ego's.
 
-    Only the draws the centres' distance leaves undecided go through the separating-axis test: two
-    rectangles farther apart than the sum of their half-diagonals cannot touch, and closer than the sum of
-    their half-widths (their inscribed discs overlap) they overlap (a margin of 1e-9 m keeps rounding out
-    of both), so the count is the one the test of every draw gives."""
+    Only the draws the centres' distance leaves undecided (:func:`montecarlo.split_by_distance`) go
+    through the separating-axis test; the count is the one the test of every draw gives."""
     rng = np.random.default_rng(seed)
     ego_c = rect_corners(ego_pose, ego_size)
     ex, ey = float(ego_pose[0]), float(ego_pose[1])
-    far = 0.5 * (math.hypot(*ego_size) + math.hypot(*obstacle_size)) + 1e-9
-    near = 0.5 * (min(ego_size) + min(obstacle_size)) - 1e-9
     hits = 0
     done = 0
     while done < n:
         m = min(CHUNK, n - done)
         poses = sample_gaussian(rng, mean, cov, m)
-        d2 = (poses[:, 0] - ex) ** 2 + (poses[:, 1] - ey) ** 2
-        sure = d2 < near * near
-        undecided = ~sure & (d2 <= far * far)
+        sure, undecided = split_by_distance((poses[:, 0] - ex) ** 2 + (poses[:, 1] - ey) ** 2, ego_size, obstacle_size)
         hits += int(sure.sum()) + int(sat_overlap(ego_c, rect_corners(poses[undecided], obstacle_size)).sum())
         done += m
     return hits / n

@@ -20,7 +20,7 @@ from typing import Callable
 
 import numpy as np
 
-from lavqa_sumo.core.config import Range
+from lavqa_sumo.core.config import InputError, Range
 
 __all__ = [
     "COLLISION_RATE",
@@ -28,6 +28,7 @@ __all__ = [
     "CRITERION",
     "GapCandidate",
     "calibrate_gap",
+    "candidate_row",
     "candidates",
     "candidate_order",
     "chosen_gap",
@@ -121,8 +122,6 @@ def calibrate_gap(
     """Every candidate tried in the criterion's order (:func:`candidate_order`) up to the first that meets
     it, and that one (None: none did). A candidate whose trials fail with an ``InputError`` (the obstacle
     cannot be timed so) is recorded with its error and does not meet the criterion."""
-    from lavqa_sumo.core.config import InputError
-
     rows: list[GapCandidate] = []
     for cand in candidate_order(centres, half_widths_s):
         try:
@@ -136,6 +135,16 @@ def calibrate_gap(
         if row.meets:
             return rows, cand
     return rows, None
+
+
+def candidate_row(r: GapCandidate) -> str:
+    """``r`` as a row of the calibration's Markdown table (arrival gap, collision rate, median contact
+    after the conflict zone, whether it meets the criterion)."""
+    verdict = "yes" if r.meets else ("no" if not r.error else f"no ({r.error})")
+    return (
+        f"| [{r.arrival_gap_low_s:g}, {r.arrival_gap_high_s:g}] | {100 * r.collision_rate:.0f}% "
+        f"| {r.median_contact_after_zone_s:.2f} | {verdict} |"
+    )
 
 
 def gap_calibration_file(out: Path, scenario: str, suffix: str = ".csv") -> Path:
@@ -168,12 +177,7 @@ def write_gap_calibration(out: Path, rows: list[GapCandidate], chosen: Range | N
         "| arrival_gap_s | collision rate | median contact after conflict zone [s] | meets |",
         "|---|---:|---:|---|",
     ]
-    for r in rows:
-        verdict = "yes" if r.meets else ("no" if not r.error else f"no ({r.error})")
-        lines.append(
-            f"| [{r.arrival_gap_low_s:g}, {r.arrival_gap_high_s:g}] | {100 * r.collision_rate:.0f}% "
-            f"| {r.median_contact_after_zone_s:.2f} | {verdict} |"
-        )
+    lines += [candidate_row(r) for r in rows]
     lines += ["", "Chosen: arrival_gap_s = " + (f"[{chosen.low:g}, {chosen.high:g}]" if chosen else "none"), ""]
     gap_calibration_file(out, name, ".md").write_text("\n".join(lines))
 
