@@ -6,7 +6,13 @@ import pandas as pd
 import pytest
 from conftest import FAULT_SWEEP
 
-from lavqa_sumo.study.executor import LOCAL_CLUSTER_CONFIG, ONE_THREAD_ENV, STARTED_TOPIC, run_dask
+from lavqa_sumo.study.executor import (
+    LOST_WORKER_KEY,
+    RESTART_TIMEOUT_S,
+    STARTED_TOPIC,
+    run_dask,
+    start_local_cluster,
+)
 from lavqa_sumo.study.sweep import SweepConfig, load_scenarios
 from lavqa_sumo.study.tasks import FAULT_ENV, build_tasks, run_task, task_key_of
 from lavqa_sumo.sweep import main
@@ -50,27 +56,23 @@ def test_a_trial_that_keeps_killing_its_dask_worker_fails_alone_and_the_sweep_go
 
 def test_a_hung_trial_on_dask_is_stopped_at_its_time_limit_and_its_worker_restarted(warm_kernels, monkeypatch):
     import dask
-    from distributed import Client, LocalCluster
+    from dask.utils import parse_timedelta
+    from distributed import Client
 
     monkeypatch.setenv(FAULT_ENV, "hang:right_turn:baseline:1")
-    for k, v in ONE_THREAD_ENV.items():
-        monkeypatch.setenv(k, v)
     config = SweepConfig(
         scenarios=("right_turn",), latency_ms=(300.0,), methods=("proceed", "baseline"), trials=3, seed=21
     )
     tasks = build_tasks(config, load_scenarios(config))
     hung = next(i for i, t in enumerate(tasks) if (t.method, str(t.trial)) == FAULTY)
     got: dict[int, tuple] = {}
-    with dask.config.set(LOCAL_CLUSTER_CONFIG):
-        cluster = LocalCluster(
-            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=40
-        )
+    cluster = start_local_cluster(2, timeout_s=8.0)  # the sweep's own: its workers preload the trial's modules
     with cluster, Client(cluster) as client:
         before = set(client.scheduler_info()["workers"])
         run_dask(
             tasks,
             run_task,
-            lambda i, rows, error: got.__setitem__(i, (rows, error)),
+            lambda i, rows, error: got.__setitem__(i, (rows, error, dask.config.get(LOST_WORKER_KEY))),
             scheduler=cluster.scheduler_address,
             keys=[f"lavqa-trial-{task_key_of(t)}" for t in tasks],
             timeout_s=8.0,
@@ -79,6 +81,10 @@ def test_a_hung_trial_on_dask_is_stopped_at_its_time_limit_and_its_worker_restar
         after = set(client.scheduler_info()["workers"])
         starts = [msg["key"] for _, msg in client.get_events(STARTED_TOPIC)]
     assert sorted(got) == list(range(len(tasks)))  # each item reported exactly once
+    # while it ran, a worker that left had RESTART_TIMEOUT_S to come back before its nanny was closed
+    assert {parse_timedelta(lost) for *_, lost in got.values()} == {RESTART_TIMEOUT_S}
+    assert parse_timedelta(dask.config.get(LOST_WORKER_KEY)) < RESTART_TIMEOUT_S  # Dask's default again
+    got = {i: (rows, error) for i, (rows, error, _) in got.items()}
     assert got[hung] == (None, "timed out after 8 s (worker killed)")
     for i, (rows, error) in got.items():
         if i != hung:

@@ -112,6 +112,11 @@ class _one_thread_env:
                 os.environ[k] = v
 
 
+PRELOAD_MODULE = "lavqa_sumo.study.preload"
+"""What a worker imports before its first item: the process pool's fork server imports it before it forks
+any worker (:func:`run_isolated`), a Dask worker before it announces its first item (:func:`run_dask`)."""
+
+
 def _context():
     """Where the platform has one, a fork server that has imported :mod:`lavqa_sumo.study.preload`
     (started, with :data:`ONE_THREAD_ENV`, by the first worker this process starts, and kept until it
@@ -121,7 +126,7 @@ def _context():
     if "forkserver" not in multiprocessing.get_all_start_methods():
         return multiprocessing.get_context("spawn")
     ctx = multiprocessing.get_context("forkserver")
-    ctx.set_forkserver_preload(["lavqa_sumo.study.preload"])
+    ctx.set_forkserver_preload([PRELOAD_MODULE])
     return ctx
 
 
@@ -300,7 +305,14 @@ WATCH_EVERY_S = 0.25
 """How often :func:`run_dask` looks for items over their time limit [s]."""
 
 RESTART_TIMEOUT_S = 60.0
-"""How long a restart of a timed-out item's worker may take (its nanny kills it after 4 s) [s]."""
+"""How long a restart of a timed-out item's worker may take (its nanny kills it after 4 s) [s]. While
+:func:`run_dask` runs, Dask's ``distributed.deploy.lost-worker-timeout`` is at least this long too: a
+``LocalCluster`` closes the nanny of a worker that has not come back within it (15 s by default), and a
+restart on a loaded machine can take longer (with six spinning processes on two cores a worker that
+imports the trial's modules as it starts took 11.9-14.7 s to restart, and one restart in three lost its
+worker for good: ``benchmarks/dask_restart.py``)."""
+
+LOST_WORKER_KEY = "distributed.deploy.lost-worker-timeout"
 
 LOCAL_CLUSTER_CONFIG = {"distributed.scheduler.worker-saturation": 1.0}
 """Dask settings of the ``LocalCluster`` that :func:`run_dask` starts: a one-thread worker holds only
@@ -337,10 +349,16 @@ def check_dask_scheduler(scheduler: str, timeout: str | None = None) -> None:
 
 
 def _announced(work, item):
-    """``work(item)`` on a Dask worker, after telling the client that it starts (topic
-    :data:`STARTED_TOPIC`): the item's time limit counts from here, not from when it was queued."""
+    """``work(item)`` on a Dask worker, after importing :data:`PRELOAD_MODULE` (once per worker) and then
+    telling the client that it starts (topic :data:`STARTED_TOPIC`): the item's time limit counts from
+    here, not from when it was queued, nor the worker's imports and numba's set-up (the slowest trial run
+    of a small sweep on fresh workers 2.97 s with them inside the clock, 0.74 s without:
+    ``benchmarks/dask_first_trial.py``)."""
+    import importlib
+
     from distributed import get_worker
 
+    importlib.import_module(PRELOAD_MODULE)
     worker = get_worker()
     worker.log_event(STARTED_TOPIC, {"key": str(worker.get_current_task()), "worker": worker.address})
     return work(item)
@@ -425,6 +443,28 @@ def _dask_reason(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {exc}".replace("\n", " ")
 
 
+def start_local_cluster(workers: int, timeout_s: float | None = None):
+    """The ``LocalCluster`` of ``workers`` one-thread worker processes that :func:`run_dask` runs on
+    without a scheduler's address: with :data:`LOCAL_CLUSTER_CONFIG`, :data:`ONE_THREAD_ENV` (which the
+    nanny gives a restarted worker too), and, with a time limit ``timeout_s``, a ``worker-ttl``
+    of at least twice it (a worker whose hung item holds the GIL sends no heartbeats, and Dask would
+    otherwise drop it and run the item again elsewhere before the limit is reached)."""
+    import dask
+    from distributed import LocalCluster
+
+    settings: dict = dict(LOCAL_CLUSTER_CONFIG)
+    if timeout_s is not None:
+        settings["distributed.scheduler.worker-ttl"] = f"{max(300.0, 2 * timeout_s):g}s"
+    with _one_thread_env(), dask.config.set(settings):
+        return LocalCluster(
+            n_workers=max(1, workers),
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            silence_logs=40,
+        )
+
+
 def run_dask(
     items,
     work,
@@ -439,66 +479,58 @@ def run_dask(
 
     ``scheduler``: the address of a running scheduler (``tcp://host:8786``); without it a
     ``LocalCluster`` of ``workers`` one-thread worker processes is started for the run and closed after
-    (with :data:`LOCAL_CLUSTER_CONFIG`, and a ``worker-ttl`` of at least twice ``timeout_s``: a worker
-    whose hung item holds the GIL sends no heartbeats, and Dask would otherwise drop it and run the item
-    again elsewhere before the limit is reached). ``keys``: a unique, deterministic name per item (Dask's task
+    (:func:`start_local_cluster`). ``keys``: a unique, deterministic name per item (Dask's task
     keys). ``timeout_s``: the wall-clock limit of one item, from when a worker starts it: an item still
     running then is reported as ``"timed out after S s (worker killed)"``, not run again, and its worker
     is restarted (:class:`_DaskWatchdog`); None: no limit. ``work`` must be importable on the workers.
     """
     import dask
-    from distributed import Client, LocalCluster, as_completed
+    from dask.utils import parse_timedelta
+    from distributed import Client, as_completed
 
     items = list(items)
     if not items:
         return
-    cluster = None
-    if scheduler is None:
-        settings: dict = dict(LOCAL_CLUSTER_CONFIG)
-        if timeout_s is not None:  # a hang that holds the GIL stops the heartbeats: the limit comes first
-            settings["distributed.scheduler.worker-ttl"] = f"{max(300.0, 2 * timeout_s):g}s"
-        # the nanny restarts a dead worker with this environment too
-        with _one_thread_env(), dask.config.set(settings):
-            cluster = LocalCluster(
-                n_workers=max(1, workers), threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=40
-            )
-    client = Client(cluster if cluster is not None else scheduler, timeout=CONNECT_TIMEOUT)
-    try:
-        _refuse_threaded_workers(client, scheduler)
-        watchdog = _DaskWatchdog(client, timeout_s) if timeout_s is not None else None
-        task = partial(_announced, work) if watchdog is not None else work
-        futures = client.map(task, items, key=list(keys) if keys is not None else None, pure=False)
-        index = {f.key: i for i, f in enumerate(futures)}
-        reported: set = set()  # keys given up on by the watchdog (their cancelled futures still come back)
-        pending = as_completed(futures)
-        next_watch = time.monotonic() + WATCH_EVERY_S
-        while not pending.is_empty():
-            batch = pending.next_batch(block=watchdog is None)
-            for fut in batch:
-                if fut.key in reported:
+    lost_s = max(parse_timedelta(dask.config.get(LOST_WORKER_KEY)), RESTART_TIMEOUT_S)
+    with dask.config.set({LOST_WORKER_KEY: f"{lost_s:g}s"}):  # read when a worker leaves (RESTART_TIMEOUT_S)
+        cluster = start_local_cluster(workers, timeout_s) if scheduler is None else None
+        client = Client(cluster if cluster is not None else scheduler, timeout=CONNECT_TIMEOUT)
+        try:
+            _refuse_threaded_workers(client, scheduler)
+            watchdog = _DaskWatchdog(client, timeout_s) if timeout_s is not None else None
+            task = partial(_announced, work) if watchdog is not None else work
+            futures = client.map(task, items, key=list(keys) if keys is not None else None, pure=False)
+            index = {f.key: i for i, f in enumerate(futures)}
+            reported: set = set()  # keys given up on by the watchdog (their cancelled futures still come back)
+            pending = as_completed(futures)
+            next_watch = time.monotonic() + WATCH_EVERY_S
+            while not pending.is_empty():
+                batch = pending.next_batch(block=watchdog is None)
+                for fut in batch:
+                    if fut.key in reported:
+                        continue
+                    if watchdog is not None:
+                        watchdog.forget(fut.key)
+                    i = index[fut.key]
+                    try:
+                        result = fut.result()
+                    except BaseException as exc:  # KilledWorker, or an exception Dask could not carry
+                        if isinstance(exc, KeyboardInterrupt):
+                            raise
+                        on_done(i, None, _dask_reason(exc))
+                        continue
+                    on_done(i, result, None)
+                    fut.release()
+                if watchdog is None:
                     continue
-                if watchdog is not None:
-                    watchdog.forget(fut.key)
-                i = index[fut.key]
-                try:
-                    result = fut.result()
-                except BaseException as exc:  # KilledWorker, or an exception Dask could not carry
-                    if isinstance(exc, KeyboardInterrupt):
-                        raise
-                    on_done(i, None, _dask_reason(exc))
-                    continue
-                on_done(i, result, None)
-                fut.release()
-            if watchdog is None:
-                continue
-            if time.monotonic() >= next_watch:
-                for key, worker in watchdog.overdue():
-                    reported.add(key)
-                    on_done(index[key], None, watchdog.stop(futures[index[key]], worker))
-                next_watch = time.monotonic() + WATCH_EVERY_S
-            if not batch:
-                time.sleep(min(0.05, WATCH_EVERY_S))
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+                if time.monotonic() >= next_watch:
+                    for key, worker in watchdog.overdue():
+                        reported.add(key)
+                        on_done(index[key], None, watchdog.stop(futures[index[key]], worker))
+                    next_watch = time.monotonic() + WATCH_EVERY_S
+                if not batch:
+                    time.sleep(min(0.05, WATCH_EVERY_S))
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
