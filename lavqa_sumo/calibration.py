@@ -1,10 +1,13 @@
 """``python -m lavqa_sumo.calibration``: the predictor's coverage and the perceived risk's lead time.
 
 Runs ``--trials`` ``proceed`` trials per scenario (the sweep's seeds) with the EKF and LICP recorded and
-writes ``OUT/coverage.csv``, ``OUT/lead_times.csv`` and ``OUT/calibration.md``
+writes ``OUT/coverage.csv``, ``OUT/lead_times.csv``, ``OUT/perception_check.csv`` and ``OUT/calibration.md``
 (:mod:`lavqa_sumo.study.calibration`): the share of the obstacle's true future positions inside the
-predicted 95% region at each horizon (target 90-98%), and the lead time of the perceived risk's
-crossing of lambda before the collision, beside the paper's. Exit code 2 on bad input.
+predicted 95% region at each horizon (target 90-98%), the lead time of the perceived risk's crossing of
+lambda before the collision, and the perception check (:mod:`lavqa_sumo.study.perception_check`): when
+the ground truth's risk crosses lambda relative to the maneuver's start and how late the
+latency-agnostic view sees it, at 0.4 s and 2 s horizons, beside the paper's l.543-556. On the
+calibration seed by default. Exit code 2 on bad input.
 """
 
 from __future__ import annotations
@@ -14,6 +17,7 @@ import sys
 from pathlib import Path
 
 from lavqa_sumo.core.config import InputError
+from lavqa_sumo.core.seeds import CALIBRATION_SEED
 
 __all__ = ["main"]
 
@@ -24,7 +28,12 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
     p.add_argument("--scenario", nargs="+", default=None, help="built-in names or scenario files (default: all three)")
     p.add_argument("--trials", type=int, default=30)
-    p.add_argument("--seed", type=int, default=2026, help="the sweep's seed (trials are the study's own)")
+    p.add_argument(
+        "--seed",
+        type=int,
+        default=CALIBRATION_SEED,
+        help=f"the trials' seed (default: the calibration seed {CALIBRATION_SEED})",
+    )
     p.add_argument("--horizons-s", nargs="+", type=float, default=[0.4, 1.0, 2.0])
     p.add_argument("--out", default="results/calibration")
     args = p.parse_args(argv)
@@ -47,10 +56,12 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     operator = OperatorSpec()
     sim = process_simulator()
-    coverage, leads = calibration_tables(sim, scenarios, args.trials, args.seed, args.horizons_s, operator)
-    md = calibration_markdown(coverage, leads, operator.risk_threshold, operator.horizon_s)
+    coverage, leads, seen = calibration_tables(sim, scenarios, args.trials, args.seed, args.horizons_s, operator)
+    md = calibration_markdown(
+        coverage, leads, operator.risk_threshold, operator.horizon_s, seen, operator.rise_threshold
+    )
     settings = {"argv": sys.argv[1:] if argv is None else argv, **vars(args)}
-    write_calibration(Path(args.out), coverage, leads, md, settings)
+    write_calibration(Path(args.out), coverage, leads, md, settings, seen)
     print(md)
     return 0
 

@@ -10,7 +10,12 @@ inside at every ``h``.
 
 Lead time: on the ``proceed`` trials that collide, the time from the perceived risk's first crossing of
 lambda to the collision: the baseline's ``LICP(t, 0)`` and LAVQA's ``LICP(t, tau)``, each at the
-operator's horizon (the paper's curves cross lambda about 0.75-1.1 s before the impact).
+operator's horizon.
+
+The perception check (:mod:`lavqa_sumo.study.perception_check`): on the same trials, when the ground
+truth's risk crosses lambda relative to the maneuver's start, and the latency-agnostic view's detection
+delays (fresh and stale views) per latency, at the paper's text's horizon and the co-author's harness's,
+beside the paper's statements (l.543-556).
 """
 
 from __future__ import annotations
@@ -27,6 +32,7 @@ from lavqa_sumo.scenario.load import Scenario
 from lavqa_sumo.sim.boundary import Simulator
 from lavqa_sumo.sim.network import load_road_graph
 from lavqa_sumo.study.analysis import study_trial
+from lavqa_sumo.study.perception_check import perception_markdown, perception_rows
 from lavqa_sumo.study.trial import TrialResult, trial_seed
 
 __all__ = [
@@ -38,9 +44,6 @@ __all__ = [
     "calibration_markdown",
     "write_calibration",
 ]
-
-PAPER_LEAD_S = "0.75-1.1"
-"""The paper's curves' lead time of the perceived risk before the impact [s]."""
 
 
 def _mixture_xy_density(points, weights, means, covs):
@@ -136,25 +139,28 @@ def lead_time_rows(scenario: Scenario, result: TrialResult, trial: int, operator
 
 
 def calibration_tables(simulator: Simulator, scenarios, trials: int, seed: int, horizons_s, operator: OperatorSpec):
-    """``trials`` calibration trials per scenario: ``(coverage, leads)``, the rows of
-    :func:`coverage_rows` (every 0.5 s) and :func:`lead_time_rows` as pandas DataFrames."""
+    """``trials`` calibration trials per scenario: ``(coverage, leads, perception)``, the rows of
+    :func:`coverage_rows` (every 0.5 s), :func:`lead_time_rows` and
+    :func:`lavqa_sumo.study.perception_check.perception_rows` as pandas DataFrames."""
     import pandas as pd
 
-    cov_rows, lead_rows = [], []
+    cov_rows, lead_rows, seen_rows = [], [], []
     for sc in scenarios:
         rng = np.random.default_rng(np.random.SeedSequence([seed, 7]))
         for i in range(trials):
-            r = calibration_trial(simulator, sc, i, seed, operator)
-            cov_rows += coverage_rows(sc, r, i, horizons_s, 0.5, rng)
-            lead_rows += lead_time_rows(sc, r, i, operator)
-    coverage, leads = pd.DataFrame(cov_rows), pd.DataFrame(lead_rows)
+            st = study_trial(simulator, sc, i, trial_seed(seed, sc.name, i), operator)
+            cov_rows += coverage_rows(sc, st.result, i, horizons_s, 0.5, rng)
+            lead_rows += lead_time_rows(sc, st.result, i, operator)
+            seen_rows += perception_rows(st, operator.rise_threshold, operator.risk_threshold)
+    coverage, leads, perception = pd.DataFrame(cov_rows), pd.DataFrame(lead_rows), pd.DataFrame(seen_rows)
     if leads.empty:
         leads = pd.DataFrame(columns=["scenario", "trial", "perceived_tau_s", "collision_time_s", "lead_time_s"])
-    return coverage, leads
+    return coverage, leads, perception
 
 
-def calibration_markdown(coverage, leads, lam: float, horizon_s: float) -> str:
-    """The two tables: coverage per scenario and horizon, lead times per scenario and perceived tau."""
+def calibration_markdown(coverage, leads, lam: float, horizon_s: float, perception=None, rise: float = 0.01) -> str:
+    """The tables: coverage per scenario and horizon, lead times per scenario and perceived tau, and (with
+    ``perception``) the perception check's two."""
     lines = [
         "# Calibration of the prediction, and the perceived risk's lead time",
         "",
@@ -173,8 +179,8 @@ def calibration_markdown(coverage, leads, lam: float, horizon_s: float) -> str:
     lines += [
         "",
         f"Lead time of the perceived risk (LICP at the operator's horizon {horizon_s:g} s) crossing "
-        f"lambda = {lam:g} before the collision, over the `proceed` trials that collide (the paper's "
-        f"curves: about {PAPER_LEAD_S} s before the impact). tau 0 is what the baseline perceives.",
+        f"lambda = {lam:g} before the collision, over the `proceed` trials that collide. tau 0 is what "
+        "the baseline perceives.",
         "",
         "| scenario | perceived tau [s] | collisions | crossed | lead time median [s] | min-max [s] |",
         "|---|---:|---:|---:|---:|---:|",
@@ -184,14 +190,19 @@ def calibration_markdown(coverage, leads, lam: float, horizon_s: float) -> str:
         rng = f"{x.min():.2f}-{x.max():.2f}" if len(x) else "-"
         med = f"{x.median():.2f}" if len(x) else "-"
         lines.append(f"| {sc} | {tau:g} | {len(g)} | {len(x)} | {med} | {rng} |")
+    if perception is not None:
+        lines += ["", perception_markdown(perception, rise, lam)]
     return "\n".join(lines)
 
 
-def write_calibration(out: Path, coverage, leads, markdown: str, settings: dict) -> None:
-    """Write ``coverage.csv``, ``lead_times.csv``, ``calibration.md`` and ``config.json`` (``settings``)."""
+def write_calibration(out: Path, coverage, leads, markdown: str, settings: dict, perception=None) -> None:
+    """Write ``coverage.csv``, ``lead_times.csv``, ``perception_check.csv`` (with ``perception``),
+    ``calibration.md`` and ``config.json`` (``settings``)."""
     from lavqa_sumo.core.files import atomic_write_text
 
     out.mkdir(parents=True, exist_ok=True)
+    if perception is not None:
+        atomic_write_text(out / "perception_check.csv", perception.to_csv(index=False))
     atomic_write_text(out / "coverage.csv", coverage.to_csv(index=False))
     atomic_write_text(out / "lead_times.csv", leads.to_csv(index=False))
     atomic_write_text(out / "calibration.md", markdown + "\n")
