@@ -1,9 +1,10 @@
 """``python -m lavqa_sumo.lookahead``: how far ahead an operator must see to stop the ego in time.
 
 For every trial of ``--trials`` (a ``trials.csv``) in which the ego, always proceeding, collided: the
-latest moment ``t_last`` at which a stop before the conflict area is still feasible (the last step of
+latest moment ``t_last`` at which a stop before the conflict zone is still feasible (the last step of
 the ego's reference at which :func:`lavqa_sumo.ego.control.required_deceleration` to the conflict is within
-its vehicle type's emergency deceleration, the planner's own check), and the look-ahead the yield
+the yield's deceleration, ``--yield-decel``: the ego type's ``decel`` as the default yield brakes, or its
+``emergencyDecel``), and the look-ahead the yield
 needed, ``t_collision - t_last``. An answer takes effect at ``t + tau`` and LICP at ``t`` sees collisions
 up to ``t + tau + horizon``; so a yield that takes effect by ``t_last`` can only have been prompted by
 the risk if ``horizon >= t_collision - t_last``. The table shows, per scenario, how many collisions each
@@ -20,7 +21,8 @@ import sys
 from pathlib import Path
 
 from lavqa_sumo.core.config import InputError
-from lavqa_sumo.study.lookahead import brake_table, lookahead_table, needed_lookahead, prompted_table
+from lavqa_sumo.decision.methods import YIELD_DECELS, OperatorSpec
+from lavqa_sumo.study.lookahead import brake_table, lookahead_table, needed_lookahead, prompted_table, yield_decel_of
 
 __all__ = ["main"]
 
@@ -36,6 +38,13 @@ def main(argv: list[str] | None = None) -> int:
         default=[200.0, 300.0, 400.0],
         help="for the second table: the latencies of the baseline's extra tau",
     )
+    p.add_argument(
+        "--yield-decel",
+        choices=YIELD_DECELS,
+        default=OperatorSpec().yield_decel,
+        help="the yield's deceleration: the ego type's decel or emergencyDecel (default: the operator's, %(default)s)",
+    )
+    p.add_argument("--out", default=None, help="also write the tables to this Markdown file")
     args = p.parse_args(argv)
     prog = "python -m lavqa_sumo.lookahead"
     import pandas as pd
@@ -62,13 +71,21 @@ def main(argv: list[str] | None = None) -> int:
 
     from lavqa_sumo.sim.sumo import process_simulator
 
-    df = needed_lookahead(hit, scenarios, process_simulator())
-    print(lookahead_table(df, path, args.horizons_s))
-    print()
-    print(prompted_table(df, args.horizons_s, args.latency_ms))
+    df = needed_lookahead(hit, scenarios, process_simulator(), args.yield_decel)
+    decel = "the ego type's " + ("emergencyDecel" if args.yield_decel == "emergency" else "decel")
+    decel += (
+        " (" + ", ".join(f"{n} {yield_decel_of(sc, args.yield_decel):g} m/s^2" for n, sc in scenarios.items()) + ")"
+    )
+    tables = [lookahead_table(df, path, args.horizons_s, decel), prompted_table(df, args.horizons_s, args.latency_ms)]
     if {"braked", "brake_time_s", "maneuver_start_s"} <= set(trials.columns):
-        print()
-        print(brake_table(trials))
+        tables.append(brake_table(trials))
+    text = "\n\n".join(tables)
+    print(text)
+    if args.out:
+        from lavqa_sumo.core.files import atomic_write_text
+
+        argv_text = " ".join(sys.argv[1:] if argv is None else argv)
+        atomic_write_text(Path(args.out), f"`{prog} {argv_text}`\n\n{text}\n")
     return 0
 
 

@@ -125,6 +125,12 @@ def test_the_yields_table_counts_brakes_before_the_maneuver_and_their_lead():
     )
     row = brake_table(t).splitlines()[-1]
     assert row == "| a | lavqa | 3 | 67% | 50% | 1 | 0.50 s (0.50-0.50) |"
+    two = pd.concat([t.assign(latency_ms=200.0), t.assign(latency_ms=300.0, brake_time_s=[4.0, 6.2, math.nan])])
+    rows = brake_table(two).splitlines()[-2:]  # per latency: a pooled lead would hide how it moves with tau
+    assert rows == [
+        "| a | lavqa | 200 | 3 | 67% | 50% | 1 | 0.50 s (0.50-0.50) |",
+        "| a | lavqa | 300 | 3 | 67% | 50% | 1 | 0.30 s (0.30-0.30) |",
+    ]
 
 
 def test_the_scaling_benchmark_parks_its_road_users_off_the_two_routes(tmp_path):

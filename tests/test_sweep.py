@@ -338,7 +338,15 @@ def test_lookahead_reads_a_sweep_and_prints_its_table(tmp_path, capsys):
     assert lookahead(["--trials", str(out / "trials.csv"), "--horizons-s", "0.4", "100"]) == 0
     row = [line for line in capsys.readouterr().out.splitlines() if line.startswith("| left_turn")][0]
     cells = [c.strip() for c in row.strip("|").split("|")]
-    assert cells[1] == str(hits) and cells[4] == "0 (0%)" and cells[5] == f"{hits} (100%)"
+    assert cells[1] == str(hits) and cells[5] == "0 (0%)" and cells[6] == f"{hits} (100%)"
+    start, entry = (float(c.removesuffix(" s")) for c in cells[2:4])
+    assert start > entry > 0  # the ego enters the conflict zone after the maneuver starts, and collides after
+    md = tmp_path / "lookahead.md"
+    args = ["--trials", str(out / "trials.csv"), "--horizons-s", "0.4", "100", "--yield-decel", "emergency"]
+    assert lookahead([*args, "--out", str(md)]) == 0
+    text = md.read_text()
+    assert text.startswith("`python -m lavqa_sumo.lookahead --trials") and "emergencyDecel (left_turn 9 m/s^2)" in text
+    assert text.strip().endswith(capsys.readouterr().out.strip().splitlines()[-1])
     assert lookahead(["--trials", str(tmp_path / "none.csv")]) == 2
 
 
