@@ -9,36 +9,29 @@ from lavqa_sumo.decision.methods import OperatorSpec, method_names
 from lavqa_sumo.study.trial import TrialConfig, run_trial, trial_seed
 
 # With a 2 s horizon the operators can act in time (with the paper's 0.4 s they see the danger only
-# when braking can no longer avoid it, see docs/study.md): the property relied on is that among a
-# scenario's first trials there is one where the ego collides on its own and with none of the
-# operators; that trial is then checked in detail. The default mechanics: questions at a cadence,
+# when braking can no longer avoid it, see docs/study.md). The trial checked in detail is fixed, not
+# searched for: the first of seed 2026's trials at 300 ms where the ego collides on its own and with
+# none of the operators (listed once, 2026-12-17: right turn, trial 0; merge, trials 0 and 1 collide
+# with every method, trial 2 is the first). The test asserts that it still is such a trial, so a change
+# of the mechanics that loses the effect fails here. The default mechanics: questions at a cadence,
 # stop answers that brake at once.
 SPEC = OperatorSpec(horizon_s=2.0, risk_threshold=0.3)
-SEARCH_TRIALS = 12
+TRIAL = {"right_turn": 0, "merge": 2}
 
 
 @pytest.mark.parametrize("name, latency_ms", [("right_turn", 300.0), ("merge", 300.0)])
 def test_the_operators_prevent_a_collision_of_the_ego_on_its_own(simulator, scenarios, name, latency_ms):
     sc = scenarios[name]
-    rows = None
-    for trial in range(SEARCH_TRIALS):
-        seed = trial_seed(2026, sc.name, trial)
-
-        def row(m):
-            return run_trial(
-                simulator, sc, TrialConfig(method=m, latency_ms=latency_ms, trial=trial, seed=seed, operator=SPEC)
-            ).row
-
-        cand = {"proceed": row("proceed")}
-        if not cand["proceed"]["collided"]:
-            continue
-        for m in ("baseline", "lavqa", "zero_latency"):
-            cand[m] = row(m)
-        if any(cand[m]["collided"] for m in ("baseline", "lavqa", "zero_latency")):
-            continue
-        rows = cand
-        break
-    assert rows is not None, f"no trial of the first {SEARCH_TRIALS} where proceed collides and no operator does"
+    trial = TRIAL[name]
+    seed = trial_seed(2026, sc.name, trial)
+    rows = {
+        m: run_trial(
+            simulator, sc, TrialConfig(method=m, latency_ms=latency_ms, trial=trial, seed=seed, operator=SPEC)
+        ).row
+        for m in ("proceed", "baseline", "lavqa", "zero_latency")
+    }
+    assert rows["proceed"]["collided"]
+    assert not any(rows[m]["collided"] for m in ("baseline", "lavqa", "zero_latency"))
     # the same traffic: the start conditions are the trial's, whatever the method
     assert (
         len({(r["obstacle_depart_pos_m"], r["obstacle_speed_mps"], r["ego_depart_speed_mps"]) for r in rows.values()})

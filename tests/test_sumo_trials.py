@@ -1,32 +1,40 @@
 """Closed-loop trials on real SUMO (libsumo): references, replay, genuine conflicts, determinism (the
 paper's three scenarios; the signalized crossing has its own, tests/test_sumo_signalized.py)."""
 
+from pathlib import Path
+
 import numpy as np
+import pandas as pd
 import pytest
 from conftest import MERGE_SCENARIO
 
+from lavqa_sumo.calibrate_gaps import TRIALS as CALIBRATION_TRIALS
 from lavqa_sumo.core.resources import PAPER_SCENARIOS
+from lavqa_sumo.core.seeds import CALIBRATION_SEED
 from lavqa_sumo.scenario.load import draw_start_conditions
 from lavqa_sumo.study import reference as reference_mod
+from lavqa_sumo.study.gap_calibration import (
+    chosen_gap,
+    gap_calibration_file,
+    gap_trial_results,
+    judge_gap_trials,
+    meets_criterion,
+)
 from lavqa_sumo.study.trial import TrialConfig, obstacle_speed_profile, run_trial, trial_seed
 
-N_TRIALS = 30
 SEED = 7
+CALIBRATIONS = Path(__file__).resolve().parents[1] / "results" / "calibration"
 
 
 @pytest.fixture(scope="module")
 def proceed_runs(simulator, scenarios):
-    return {
-        name: [
-            run_trial(
-                simulator,
-                scenarios[name],
-                TrialConfig(method="proceed", latency_ms=200, trial=i, seed=trial_seed(SEED, name, i)),
-            )
-            for i in range(N_TRIALS)
-        ]
-        for name in PAPER_SCENARIOS
-    }
+    """Per paper scenario, the proceed trials its arrival-gap calibration judged for the chosen gap: the
+    calibration seed, the command's trials (``results/calibration/arrival_gaps_<scenario>.csv``)."""
+    out = {}
+    for name in PAPER_SCENARIOS:
+        gap = chosen_gap(gap_calibration_file(CALIBRATIONS, name))
+        out[name] = gap_trial_results(simulator, scenarios[name], gap, CALIBRATION_TRIALS, CALIBRATION_SEED)
+    return out
 
 
 # final heading of the ego and where it ends up, per scenario (networks: ../networks/*.nod.xml)
@@ -94,9 +102,16 @@ def test_without_the_obstacle_nothing_collides(simulator, scenarios, name):
 
 @pytest.mark.parametrize("name", PAPER_SCENARIOS)
 def test_an_ego_that_always_proceeds_collides_in_most_trials(proceed_runs, name):
+    """The arrival-gap criterion on the calibration seed, as stated: the chosen gap's proceed trials
+    collide with the obstacle in 80-100% and make contact at most 1 s (median) after the conflict zone,
+    the very figures the committed calibration recorded."""
+    rate, after_s = judge_gap_trials(proceed_runs[name])
+    assert meets_criterion(rate, after_s), (name, rate, after_s)
+    committed = pd.read_csv(gap_calibration_file(CALIBRATIONS, name)).query("chosen").iloc[0]
+    assert (committed["seed"], committed["trials"]) == (CALIBRATION_SEED, CALIBRATION_TRIALS)
+    assert rate == pytest.approx(committed["collision_rate"], abs=1e-12)
+    assert after_s == pytest.approx(committed["median_contact_after_zone_s"], abs=1e-9)
     rows = [r.row for r in proceed_runs[name]]
-    rate = np.mean([r["collided"] for r in rows])
-    assert rate >= 0.5, f"{name}: proceed collision rate {rate:.0%}"
     # collided trials do not complete; the others do
     assert all(r["completed"] != r["collided"] for r in rows)
     assert all((r["min_distance_m"] == 0.0) == r["collided"] for r in rows)

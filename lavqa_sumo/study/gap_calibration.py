@@ -34,6 +34,8 @@ __all__ = [
     "chosen_gap",
     "gap_calibration_file",
     "gap_trials",
+    "gap_trial_results",
+    "judge_gap_trials",
     "meets_criterion",
     "write_gap_calibration",
 ]
@@ -70,27 +72,41 @@ def meets_criterion(collision_rate: float, median_contact_after_zone_s: float) -
     return lo <= collision_rate <= hi and median_contact_after_zone_s <= CONTACT_AFTER_ZONE_S
 
 
-def gap_trials(sim, scenario, gap: Range, trials: int, seed: int) -> tuple[float, float]:
-    """``trials`` proceed trials of ``scenario`` with the obstacle's arrival gap ``gap`` (seed ``seed``):
-    the share that collide with the designated obstacle, and the median time from the conflict zone to
-    that contact (inf: none). A trial that fails raises its ``InputError``."""
+def gap_trial_results(sim, scenario, gap: Range, trials: int, seed: int) -> list:
+    """The ``trials`` proceed trials of ``scenario`` that the criterion judges for the arrival gap ``gap``
+    (seed ``seed``; the obstacle timed by the gap alone: no extra depart position or time), as
+    :class:`~lavqa_sumo.study.trial.TrialResult` objects. A trial that fails raises its ``InputError``."""
     from lavqa_sumo.study.trial import TrialConfig, run_trial, trial_seed
 
     ob = dataclasses.replace(
         scenario.spec.obstacle, arrival_gap_s=gap, depart_pos_m=Range(0.0, 0.0), depart_time_s=Range(0.0, 0.0)
     )
     trial_sc = dataclasses.replace(scenario, spec=dataclasses.replace(scenario.spec, obstacle=ob))
-    hits, after = 0, []
-    for i in range(trials):
-        r = run_trial(
+    return [
+        run_trial(
             sim,
             trial_sc,
             TrialConfig(method="proceed", latency_ms=0.0, trial=i, seed=trial_seed(seed, scenario.name, i)),
         )
-        if r.row["collided"] and r.row["collision_with"] == "obstacle":
-            hits += 1
-            after.append(r.row["collision_time_s"] - r.reference.conflict_time_s)
-    return hits / trials, float(np.median(after)) if after else float("inf")
+        for i in range(trials)
+    ]
+
+
+def judge_gap_trials(results) -> tuple[float, float]:
+    """What the criterion reads from :func:`gap_trial_results`: the share of trials that collide with the
+    designated obstacle, and the median time from the conflict zone to that contact (inf: none)."""
+    after = [
+        r.row["collision_time_s"] - r.reference.conflict_time_s
+        for r in results
+        if r.row["collided"] and r.row["collision_with"] == "obstacle"
+    ]
+    return len(after) / len(results), float(np.median(after)) if after else float("inf")
+
+
+def gap_trials(sim, scenario, gap: Range, trials: int, seed: int) -> tuple[float, float]:
+    """:func:`judge_gap_trials` of :func:`gap_trial_results`: the share of ``trials`` proceed trials that
+    collide with the designated obstacle, and the median time from the conflict zone to that contact."""
+    return judge_gap_trials(gap_trial_results(sim, scenario, gap, trials, seed))
 
 
 @dataclass(frozen=True)
