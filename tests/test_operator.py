@@ -377,3 +377,38 @@ def test_the_operator_judges_the_risk_of_proceeding_after_tau_of_what_the_ego_is
     asked = {round(e["asked_s"] / DT) for e in op.log}
     plans_at_questions = {plan for step, tau, plan in script.asked if step in asked and tau == 0.3}
     assert EgoPlan.CONTINUE in plans_at_questions and any(p.is_stop for p in plans_at_questions)
+
+
+class StaleScript(RiskScript):
+    """A scene whose past is the same risk function ``steps`` steps earlier (``stale_risk``)."""
+
+    def scene(self, step):
+        base = super().scene(step)
+
+        def stale_risk(steps, plan):
+            self.asked.append((step, ("stale", steps), plan))
+            return self.fn(step - steps, 0.0)
+
+        return dataclasses.replace(base, stale_risk=stale_risk)
+
+
+def test_the_stale_baseline_judges_the_scene_of_tau_ago_as_if_current():
+    fn = lambda k, tau: 0.9 if k >= 250 else 0.0  # noqa: E731 - the risk the current scene shows from step 250
+    firsts = {}
+    for name in ("baseline", "baseline_stale"):
+        op, ref = operator(name, 0.3, spec=OperatorSpec())  # the default cadence: asked every 0.1 s
+        script = StaleScript(fn)
+        drive(op, ref, script, 400)
+        firsts[name] = next(int(round(e["asked_s"] / DT)) for e in op.log if e["answer"] == "Yield")
+        asked_steps = {int(round(e["asked_s"] / DT)) for e in op.log}
+        stale = {(step, tau) for step, tau, _ in script.asked if isinstance(tau, tuple)}
+        if name == "baseline":
+            assert not stale  # the fresh view never looks back
+        else:  # only at questions, and the whole of tau back
+            assert stale and {tau for _, tau in stale} == {("stale", 30)} and {s for s, _ in stale} <= asked_steps
+    assert firsts["baseline"] == 250 and firsts["baseline_stale"] >= 280  # it sees the risk 30 steps late
+    with pytest.raises(ValueError, match="stale view"):
+        RemoteOperator(
+            "x", latency_s=0.3, perceived_tau_s=0.0, spec=VARIANT, reference=straight_reference(), situation="merge",
+            vehicle="car", emergency_decel_mps2=9.0, step_s=DT, signal="ttc", stale_view=True,
+        )  # fmt: skip

@@ -3,6 +3,7 @@ in detail."""
 
 import json
 
+import numpy as np
 import pytest
 
 from lavqa_sumo.decision.methods import OperatorSpec, method_names
@@ -63,3 +64,30 @@ def test_every_registered_method_runs_a_sumo_trial_with_the_same_columns(simulat
     reference = run_trial(simulator, sc, TrialConfig(method="proceed", latency_ms=300.0, trial=0, seed=config.seed)).row
     assert list(row) == list(reference) and row["method"] == method and row["error"] == ""
     assert row["ego_depart_pos_m"] == reference["ego_depart_pos_m"]  # paired: the same start conditions
+
+
+def test_the_stale_view_in_a_sumo_trial_is_the_tracks_of_tau_ago(simulator, scenarios):
+    """``baseline_stale`` at 300 ms: at every step the scene's stale risk 0 steps back is the fresh risk
+    LICP(t, 0), and 30 steps back it sees nobody until the obstacle has been tracked for 30 steps, then
+    the risk of the ego from now against the tracks of 30 steps ago, which is not the fresh risk."""
+    sc = scenarios["right_turn"]
+    seen = []
+
+    def on_step(view):
+        plan = view.plan
+        tracked = bool(view.tracks)
+        seen.append((view.k, tracked, view.scene.risk(0.0, plan), view.scene.stale_risk(0, plan),
+                     view.scene.stale_risk(30, plan)))  # fmt: skip
+
+    config = TrialConfig(
+        method="baseline_stale", latency_ms=300.0, trial=0, seed=trial_seed(2026, sc.name, 0), on_step=on_step,
+        operator=SPEC,
+    )  # fmt: skip
+    row = run_trial(simulator, sc, config).row
+    assert row["error"] == "" and row["questions"] > 0
+    ks, tracked, fresh, stale0, stale30 = (np.array(c) for c in zip(*seen))
+    assert np.array_equal(stale0, fresh)  # the newest remembered tracks are this step's
+    first = int(np.flatnonzero(tracked)[0])
+    assert (stale30[: first + 30] == 0.0).all()  # nobody was tracked 30 steps before
+    assert fresh.max() > SPEC.risk_threshold and stale30.max() > SPEC.risk_threshold
+    assert not np.array_equal(stale30[first + 30 :], fresh[first + 30 :])

@@ -145,6 +145,11 @@ class Scene:
     position_sd_m: tuple[float, ...] = ()
     risk: Callable[[float, EgoPlan], float] = lambda tau_s, plan: 0.0
     ttc: Callable[[float, EgoPlan], float] = lambda tau_s, plan: math.inf
+    stale_risk: Callable[[int, EgoPlan], float] = lambda steps, plan: 0.0
+    """``stale_risk(steps, plan)``: LICP of carrying on now with ``plan`` against the road users as they
+    were tracked ``steps`` steps ago, judged as if current (the view of an operator whose video is
+    ``steps`` old, ``baseline_stale``); the loop keeps that many steps of tracks only for a method whose
+    ``stale_view_steps`` asks for them (0 otherwise: nobody seen)."""
 
 
 class DecisionMethod(Protocol):
@@ -152,7 +157,9 @@ class DecisionMethod(Protocol):
 
     name: str
     needs_scene: bool
-    """Whether the loop must track the obstacle and hand over a :class:`Scene` with LICP."""
+    """Whether the loop must track the obstacle and hand over a :class:`Scene` with LICP. A method may
+    also set ``stale_view_steps`` (int, default 0): how many steps of past tracks its
+    ``Scene.stale_risk`` needs."""
 
     def plan(self, step: int, ego_state: EgoState, scene: Scene) -> EgoPlan:
         """The plan the ego executes at integer step ``step``."""

@@ -345,6 +345,7 @@ class RemoteOperator:
         latency: LatencyModel | None = None,
         latency_rng: np.random.Generator | None = None,
         signal: str = "risk",
+        stale_view: bool = False,
     ):
         if signal not in SIGNALS:
             raise ValueError(f"signal must be one of {', '.join(SIGNALS)}, got {signal!r}")
@@ -355,6 +356,11 @@ class RemoteOperator:
         self.vehicle = vehicle
         self.step_s = float(step_s)
         self.delay_steps = int(round(latency_s / step_s))
+        self.stale_view_steps = self.delay_steps if stale_view else 0
+        """With ``stale_view``: the operator judges the scene as tracked this many steps ago (all of tau,
+        as the co-author's harness delays the observations), as if current (``Scene.stale_risk``)."""
+        if stale_view and signal != "risk":
+            raise ValueError("a stale view is of the collision probability (signal 'risk')")
         self.latency = latency if latency is not None and latency.drawn else None
         if self.latency is not None and latency_rng is None:
             raise ValueError("a drawn latency needs the trial's latency stream (latency_rng)")
@@ -403,8 +409,11 @@ class RemoteOperator:
         if not self.trigger.cadence:  # one question in flight: a new one supersedes the pending one
             self.executor.current_question_id = q.question_id
         self.trigger.asked(step)
-        perceive = scene.ttc if self.signal == "ttc" else scene.risk
-        p = float(perceive(self.perceived_tau_s, self.executor.current))
+        if self.stale_view_steps:
+            p = float(scene.stale_risk(self.stale_view_steps, self.executor.current))
+        else:
+            perceive = scene.ttc if self.signal == "ttc" else scene.risk
+            p = float(perceive(self.perceived_tau_s, self.executor.current))
         try:
             text = self.respond(q, p)
         except Exception as exc:  # a broken operator is recorded, not raised
@@ -432,8 +441,9 @@ class RemoteOperator:
 
 def _operator(name: str, perceived: str, signal: str = "risk"):
     """The factory of an operator method; ``perceived``: the tau its operator accounts for, ``"none"``
-    (0, baseline), ``"tau"`` (LAVQA: the latency, or the ``lavqa_quantile`` quantile of a drawn one) or
-    ``"zero"`` (no latency at all: the oracle); ``signal``: LICP or the time to collision."""
+    (0, baseline), ``"tau"`` (LAVQA: the latency, or the ``lavqa_quantile`` quantile of a drawn one),
+    ``"zero"`` (no latency at all: the oracle) or ``"stale"`` (0, and the scene it judges is tau old:
+    ``baseline_stale``); ``signal``: LICP or the time to collision."""
 
     def factory(ctx: MethodContext) -> RemoteOperator:
         latency = ctx.latency if perceived != "zero" else None
@@ -448,6 +458,7 @@ def _operator(name: str, perceived: str, signal: str = "risk"):
             latency=latency,
             respond=ctx.respond,
             signal=signal,
+            stale_view=perceived == "stale",
             **operator_context(ctx),
         )
 
@@ -470,6 +481,11 @@ def operator_context(ctx: MethodContext) -> dict:
 
 register("baseline", "operator judges the current scene, LICP(t, 0)", asks_operator=True)(_operator("baseline", "none"))
 register("lavqa", "operator sees the latency-induced risk, LICP(t, tau)", asks_operator=True)(_operator("lavqa", "tau"))
+register(
+    "baseline_stale",
+    "operator judges the scene as it was tau ago (its video tau old), as if current: the harness's view",
+    asks_operator=True,
+)(_operator("baseline_stale", "stale"))
 register(
     "zero_latency", "operator with no delay (tau = 0): an oracle for the latency", latency_free=True, asks_operator=True
 )(_operator("zero_latency", "zero"))

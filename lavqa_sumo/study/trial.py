@@ -230,7 +230,17 @@ def run_trial(simulator: Simulator, scenario: Scenario, config: TrialConfig) -> 
     tracker = Track(spec, graph, others=sense.observe_others, step_s=step_s) if track else None
     op_licp = LICPSpec(horizon_steps=max(1, int(round(config.operator.horizon_s / step_s))), step_s=step_s)
     licp_spec = config.licp_spec or LICPSpec(step_s=step_s)
-    assess = Assess(ref, limits, spec.prediction, taus_s, config.risk_every_steps, licp_spec, op_licp, step_s)
+    assess = Assess(
+        ref,
+        limits,
+        spec.prediction,
+        taus_s,
+        config.risk_every_steps,
+        licp_spec,
+        op_licp,
+        step_s,
+        decide.stale_view_steps,
+    )
     judge = Judge((et.length_m, et.width_m), scenario.obstacle_type.vclass)
     record = Record(track, taus_s, config.record_others)
     max_steps = ref.n_steps - 1 + int(round(spec.trial.extra_time_s / step_s))

@@ -12,6 +12,8 @@ Two jobs, both against the tracked road users (:class:`~lavqa_sumo.study.stages.
 
 from __future__ import annotations
 
+from collections import deque
+
 import numpy as np
 
 from lavqa_sumo.decision.methods import Scene
@@ -69,10 +71,23 @@ class Assess:
 
     ``taus_s``/``every_steps``/``licp_spec``: the recorded series (none when ``taus_s`` is empty);
     ``operator_licp``: the LICP a method's scene evaluates (the operator's horizon); ``prediction``: the
-    scenario's :class:`~lavqa_sumo.risk.prediction.PredictionSpec`.
+    scenario's :class:`~lavqa_sumo.risk.prediction.PredictionSpec`; ``stale_steps``: how many steps of
+    past tracks the scene's ``stale_risk`` may look back (0: it sees nobody). Each :meth:`scene` call is
+    one step of that history.
     """
 
-    def __init__(self, ref, limits, prediction, taus_s, every_steps: int, licp_spec: LICPSpec, operator_licp, step_s):
+    def __init__(
+        self,
+        ref,
+        limits,
+        prediction,
+        taus_s,
+        every_steps: int,
+        licp_spec: LICPSpec,
+        operator_licp,
+        step_s,
+        stale_steps: int = 0,
+    ):
         self.ref, self.limits, self.prediction = ref, limits, prediction
         self.taus_s = tuple(float(t) for t in taus_s)
         self.every_steps = int(every_steps)
@@ -80,6 +95,8 @@ class Assess:
         self.operator_licp = operator_licp
         self.ttc_spec = TTCSpec(step_s=step_s)
         self._not_evaluated = np.full(len(self.taus_s), np.nan)
+        self.stale_steps = int(stale_steps)
+        self._past: deque[list] = deque(maxlen=self.stale_steps + 1)  # the tracked users of each step, newest last
 
     def series(self, sensed: Sensed, tracks: Tracks | None, state, plan: EgoPlan) -> np.ndarray:
         """LICP(t, tau) for each of ``taus_s`` at step ``sensed.k`` (0 with nobody tracked; NaN where the
@@ -106,6 +123,8 @@ class Assess:
         """The method's :class:`Scene`: the road user the question is about (the designated obstacle, else
         the closest other tracked one), the larger standard deviation of its position estimate, and
         ``risk``/``ttc`` on demand; the empty scene with nobody tracked."""
+        if self.stale_steps:
+            self._remember(tracks, sensed, state)
         if tracks is None:
             return NO_SCENE
         ego = sensed.ego
@@ -121,4 +140,34 @@ class Assess:
         users = tracks.users(ego, state.v_mps)
         risk = risk_function(self.ref, state, self.limits, ego.size, users, self.operator_licp, self.prediction)
         ttc = ttc_function(self.ref, state, self.limits, ego.size, users, self.ttc_spec, self.prediction)
-        return Scene((about,), (sd,), risk, ttc)
+        return Scene((about,), (sd,), risk, ttc, self._stale_risk(state, ego.size))
+
+    def _remember(self, tracks: Tracks | None, sensed: Sensed, state) -> None:
+        """This step's tracked users (their :class:`~lavqa_sumo.risk.licp.TrackedObstacle` copies), for a
+        later ``stale_risk``: those that could reach the ego within the operator's horizon."""
+        if tracks is None or not tracks.any:
+            self._past.append([])
+            return
+        h_s = self.operator_licp.horizon_steps * self.operator_licp.step_s
+        self._past.append([u.get() for u in tracks.users(sensed.ego, state.v_mps)(h_s)])
+
+    def _stale_risk(self, state, ego_size):
+        """``stale_risk(steps, plan)`` of this step: LICP(t, 0) of the ego from now against the users as
+        tracked ``steps`` steps ago (nobody before the first step, or beyond ``stale_steps``), memoised."""
+        memo: dict = {}
+        past = self._past
+
+        def stale_risk(steps: int, plan: EgoPlan) -> float:
+            key = (int(steps), plan)
+            if key not in memo:
+                seen = past[-1 - int(steps)] if 0 <= steps < len(past) else []
+                memo[key] = (
+                    latency_induced_collision_probability(
+                        0.0, self.ref, state, plan, self.limits, ego_size, seen, self.operator_licp, self.prediction
+                    ).value
+                    if seen
+                    else 0.0
+                )
+            return memo[key]
+
+        return stale_risk

@@ -24,6 +24,8 @@ class Decide:
         self.policy = policy
         self.needs_scene = bool(policy.needs_scene)
         """Whether the method is handed a :class:`Scene` (tracking and risk), or the empty one."""
+        self.stale_view_steps = int(getattr(policy, "stale_view_steps", 0))
+        """How many steps of past tracks the method's ``Scene.stale_risk`` needs (0: none)."""
 
     @classmethod
     def build(cls, config, scenario, reference, rng: np.random.Generator) -> "Decide":
