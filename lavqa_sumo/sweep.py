@@ -107,7 +107,7 @@ def parser() -> argparse.ArgumentParser:
     g.add_argument(
         "--trigger",
         choices=TRIGGERS,
-        help=f"when the ego asks (default: {d.operator.trigger}; rising_risk is the variant)",
+        help=f"when the ego asks (default: {d.operator.trigger}; rising_risk and instance are variants)",
     )
     g.add_argument(
         "--yield-mode",

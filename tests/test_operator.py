@@ -412,3 +412,22 @@ def test_the_stale_baseline_judges_the_scene_of_tau_ago_as_if_current():
             "x", latency_s=0.3, perceived_tau_s=0.0, spec=VARIANT, reference=straight_reference(), situation="merge",
             vehicle="car", emergency_decel_mps2=9.0, step_s=DT, signal="ttc", stale_view=True,
         )  # fmt: skip
+
+
+def test_an_instance_is_over_once_a_go_answer_takes_effect_and_a_stop_keeps_it_open():
+    rising = lambda k, tau: min(1.0, 0.02 * (k - 240)) if k >= 240 else 0.0  # noqa: E731 - crosses 0.3 at 255
+    logs = {}
+    for trigger in ("rising_risk", "instance"):
+        op, ref = operator("baseline", 0.3, spec=OperatorSpec(trigger=trigger))
+        drive(op, ref, RiskScript(rising), 600)
+        logs[trigger] = op.log
+    first = logs["instance"][0]
+    assert first["answer"] == "Turn" and first == logs["rising_risk"][0]  # the same first question
+    assert len(logs["instance"]) == 1  # the go answer took effect 0.3 s later: the maneuver is committed
+    assert any(e["answer"] == "Yield" for e in logs["rising_risk"])  # the variant kept asking as risk rose
+    # a stop answer leaves the instance open: the yielding ego asks again until a go answer commits it
+    op, ref = operator("baseline", 0.3, spec=OperatorSpec(trigger="instance"))
+    drive(op, ref, RiskScript(lambda k, tau: 0.9 if 240 <= k < 400 else 0.0), 900)
+    answers = [e["answer"] for e in op.log]
+    assert answers[0] == "Yield" and answers[-1] == "Turn" and "Turn" not in answers[:-1]
+    assert [e["trigger"] for e in op.log][1:] == ["yielding"] * (len(answers) - 1)

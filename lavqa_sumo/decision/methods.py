@@ -48,7 +48,7 @@ __all__ = [
 ]
 
 
-TRIGGERS = ("cadence", "rising_risk")
+TRIGGERS = ("cadence", "rising_risk", "instance")
 YIELD_MODES = ("brake", "stop_line")
 YIELD_DECELS = ("decel", "emergency")
 TTC_THRESHOLD_S = 0.85  # python -m lavqa_sumo.calibrate_ttc --seed 777 --trials 100 (results/calibration/ttc.md)
@@ -81,8 +81,11 @@ class OperatorSpec:
     """When the ego asks: ``"cadence"`` (the default: every ``question_interval_s`` from the moment it
     enters its approach window until its maneuver ends, several questions in flight, the latest answer
     to take effect wins, so every method is asked the same questions and they differ only in what the
-    operator perceives) or ``"rising_risk"`` (the variant: when its own LICP(t, 0) starts to rise, one
-    question in flight)."""
+    operator perceives), ``"rising_risk"`` (a variant: when its own LICP(t, 0) starts to rise, one
+    question in flight) or ``"instance"`` (a variant, the paper's VQA instance: "initiated by a
+    triggering condition", l.276, over the decision space {turn} / {stop}, l.271: triggered as
+    ``rising_risk``; a stop answer yields and the ego asks again while it yields; the first go answer
+    that takes effect commits the maneuver, and the ego asks nothing more)."""
     yield_mode: str = "brake"
     """What a stop answer makes the ego do: ``"brake"`` (the default, the paper's "executes a braking
     control immediately": brake at once along the path to a standstill and hold, wherever the ego is)

@@ -74,11 +74,17 @@ class QuestionTrigger:
     ``rise_threshold`` and higher than at the previous check; (b) the tracker's position sd above
     ``uncertainty_m``; (c) the ego yielding. A pending question about another obstacle than the closest
     is superseded at once.
+
+    ``trigger = "instance"`` (the paper's VQA instance, l.271-277): as ``rising_risk`` until a go answer
+    takes effect (:meth:`committed`); from then on the maneuver is committed and nothing is asked. A
+    stop answer yields, and the ego yielding asks again (c) until a go answer commits it.
     """
 
     def __init__(self, spec: OperatorSpec, reference: ReferenceTrajectory, step_s: float):
         self.spec = spec
         self.cadence = spec.trigger == "cadence"
+        self.instance = spec.trigger == "instance"
+        self.done = False  # "instance": a go answer took effect, the maneuver is committed
         start = max(0, reference.maneuver_start_step - int(round(spec.approach_s / step_s)))
         self.window_start_s_m = float(reference.s_m[start])
         # cadence: the question is moot once the maneuver is done; rising risk: open until the trial ends
@@ -94,7 +100,7 @@ class QuestionTrigger:
     ) -> str:
         """Why to ask now about ``scene.obstacle_ids[0]`` ("" for not now). ``pending_obstacle``: the
         obstacle of the question in flight (None if none); ``current``: the plan being executed."""
-        if not scene.obstacle_ids or not (self.window_start_s_m <= ego_state.s_m < self.window_end_s_m):
+        if self.done or not scene.obstacle_ids or not (self.window_start_s_m <= ego_state.s_m < self.window_end_s_m):
             return ""
         if self.cadence:
             due = self.last_asked_step is None or step - self.last_asked_step >= self.interval_steps
@@ -122,6 +128,11 @@ class QuestionTrigger:
 
     def asked(self, step: int) -> None:
         self.last_asked_step = step
+
+    def committed(self) -> None:
+        """A go answer took effect: with ``trigger = "instance"`` the ego asks nothing more."""
+        if self.instance:
+            self.done = True
 
 
 class BestEffortOperator:
@@ -402,6 +413,8 @@ class RemoteOperator:
             if self.trigger.cadence and status == "executed":
                 # the latest answer to take effect wins: one to an older question is outdated from now on
                 self.executor.current_question_id = item.question.question_id
+            if status == "executed" and not self.executor.current.is_stop:
+                self.trigger.committed()  # a go answer: the VQA instance is over ("instance")
 
     def _ask(self, step: int, scene: Scene, obstacle_id: str, trigger: str) -> None:
         q = make_question(self.situation, self.vehicle, self.next_id, step, obstacle_id)
