@@ -140,7 +140,8 @@ class Assess:
         users = tracks.users(ego, state.v_mps)
         risk = risk_function(self.ref, state, self.limits, ego.size, users, self.operator_licp, self.prediction)
         ttc = ttc_function(self.ref, state, self.limits, ego.size, users, self.ttc_spec, self.prediction)
-        return Scene((about,), (sd,), risk, ttc, self._stale_risk(state, ego.size))
+        stale = self._stale_risk(state, ego.size) if self.stale_steps else NO_SCENE.stale_risk
+        return Scene((about,), (sd,), risk, ttc, stale)
 
     def _remember(self, tracks: Tracks | None, sensed: Sensed, state) -> None:
         """This step's tracked users (their :class:`~lavqa_sumo.risk.licp.TrackedObstacle` copies), for a
