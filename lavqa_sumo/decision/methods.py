@@ -51,6 +51,15 @@ __all__ = [
 TRIGGERS = ("cadence", "rising_risk", "instance")
 YIELD_MODES = ("brake", "stop_line")
 YIELD_DECELS = ("decel", "emergency")
+
+
+def yield_deceleration(yield_decel: str, decel_mps2: float | None, emergency_decel_mps2: float) -> float:
+    """The deceleration [m/s^2] of a stop answer braking as ``yield_decel`` (``OperatorSpec.yield_decel``)
+    says: ``"decel"``, the ego type's ``decel`` (``emergency_decel_mps2`` where none is given);
+    ``"emergency"``, its ``emergencyDecel``."""
+    return emergency_decel_mps2 if yield_decel == "emergency" or decel_mps2 is None else decel_mps2
+
+
 TTC_THRESHOLD_S = 0.85  # python -m lavqa_sumo.calibrate_ttc --seed 777 --trials 100 (results/calibration/ttc.md)
 """The TTC operators' default threshold theta [s], frozen from ``python -m lavqa_sumo.calibrate_ttc`` on the
 calibration seed 777, 100 proceed trials of each paper scenario; criterion: the same false-alarm rate as

@@ -26,7 +26,14 @@ from typing import Callable
 import numpy as np
 
 from lavqa_sumo.decision.latency import LatencyModel
-from lavqa_sumo.decision.methods import MethodContext, OperatorSpec, Scene, empty_record, register
+from lavqa_sumo.decision.methods import (
+    MethodContext,
+    OperatorSpec,
+    Scene,
+    empty_record,
+    register,
+    yield_deceleration,
+)
 from lavqa_sumo.decision.vqa import Answer, ParseError, Question, check_answer, make_question, parse_answer
 from lavqa_sumo.ego.control import EgoPlan, EgoState
 from lavqa_sumo.ego.reference import ReferenceTrajectory
@@ -383,7 +390,7 @@ class RemoteOperator:
         )
         self.respond = respond or default
         self.trigger = QuestionTrigger(spec, reference, step_s)
-        yield_decel = emergency_decel_mps2 if spec.yield_decel == "emergency" or decel_mps2 is None else decel_mps2
+        yield_decel = yield_deceleration(spec.yield_decel, decel_mps2, emergency_decel_mps2)
         self.executor = AnswerExecutor(reference, emergency_decel_mps2, spec.yield_mode, yield_decel)
         self.questions = QuestionLog(step_s, signal)
         self.pending: deque[_Pending] = deque()

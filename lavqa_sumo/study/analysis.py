@@ -213,20 +213,21 @@ def moment_step(st: StudyTrial) -> int:
     return int(min(max(k, first), len(st.result.ego_pose) - 1))
 
 
+def ground_truth_of(st: StudyTrial, horizon_steps: int) -> np.ndarray:
+    """``GT(t)`` of a study trial over ``horizon_steps`` (:func:`lavqa_sumo.risk.perceived.ground_truth_risk`
+    of its true poses, with the scenario's perception noise)."""
+    r, sc = st.result, st.scenario
+    p, ot = sc.spec.perception, sc.obstacle_type
+    return ground_truth_risk(
+        r.ego_pose, ego_size(sc), r.obstacle_pose, (ot.length_m, ot.width_m), p.position_sd_m, p.heading_sd_rad,
+        horizon_steps,
+    )  # fmt: skip
+
+
 def perceived_curves(st: StudyTrial):
     """(t_s, GT, {tau_ms: baseline curve}, {tau_ms: lavqa curve}) of a study trial."""
-    r, sc = st.result, st.scenario
-    p = sc.spec.perception
-    ot = sc.obstacle_type
-    gt = ground_truth_risk(
-        r.ego_pose,
-        ego_size(sc),
-        r.obstacle_pose,
-        (ot.length_m, ot.width_m),
-        p.position_sd_m,
-        p.heading_sd_rad,
-        st.horizon_steps,
-    )
+    r = st.result
+    gt = ground_truth_of(st, st.horizon_steps)
     licp = r.series("licp")
     now = licp[:, 0]
     base, lav = {}, {}

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from lavqa_sumo.decision.methods import yield_deceleration
 from lavqa_sumo.ego.control import required_deceleration
 from lavqa_sumo.ego.reference import ReferenceTrajectory
 from lavqa_sumo.sim.boundary import Simulator
@@ -33,7 +34,7 @@ def yield_decel_of(scenario, yield_decel: str) -> float:
     """The deceleration [m/s^2] of a yield braking as ``yield_decel`` says (the operator's setting):
     ``"decel"``, the ego type's ``decel``; ``"emergency"``, its ``emergencyDecel``."""
     t = scenario.ego_type
-    return t.emergency_decel_mps2 if yield_decel == "emergency" else t.decel_mps2
+    return yield_deceleration(yield_decel, t.decel_mps2, t.emergency_decel_mps2)
 
 
 def needed_lookahead(collisions, scenarios: dict, simulator: Simulator, yield_decel: str = "decel"):

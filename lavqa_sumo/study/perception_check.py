@@ -33,8 +33,8 @@ import math
 import numpy as np
 
 from lavqa_sumo.risk.licp import LICPSpec, licp_from_poses
-from lavqa_sumo.risk.perceived import detection_times, ground_truth_risk
-from lavqa_sumo.study.analysis import StudyTrial, ego_size, tracked_at
+from lavqa_sumo.risk.perceived import detection_times, shift_steps
+from lavqa_sumo.study.analysis import StudyTrial, ego_size, ground_truth_of, tracked_at
 
 __all__ = [
     "HORIZONS_S",
@@ -106,11 +106,15 @@ def view_curves(st: StudyTrial, horizon_steps: int, taus_steps, k_from: int, k_t
         poses = r.ego_pose[k_ego : min(k, k_ego + horizon_steps)]
         return licp_from_poses(poses, size, obs, 0.0, spec, sc.spec.prediction).value
 
+    steps = range(max(0, k_from), min(k, k_to + 1))
+    timely = np.full(k, np.nan)  # LICP(t, 0) from the earliest step any view looks back to
+    for t in range(max(0, k_from - max(taus_steps, default=0)), steps.stop):
+        timely[t] = licp(t, t)
     fresh, stale = {}, {}
     for tau in taus_steps:
         f, s = np.full(k, np.nan), np.full(k, np.nan)
-        for t in range(max(0, k_from), min(k, k_to + 1)):
-            f[t] = licp(t - tau, t - tau)
+        f[steps.start : steps.stop] = shift_steps(timely, tau)[steps.start : steps.stop]  # LICP(t - tau, 0)
+        for t in steps:
             s[t] = licp(t - tau, t)
         fresh[tau], stale[tau] = f, s
     return fresh, stale
@@ -123,15 +127,12 @@ def perception_rows(st: StudyTrial, rise: float, lam: float, horizons_s=HORIZONS
     if k_hit is None:
         return []
     r, sc = st.result, st.scenario
-    p, ot = sc.spec.perception, sc.obstacle_type
     step = st.step_s
     start = r.reference.maneuver_start_step
     rows = []
     for h_s in horizons_s:
         h = max(1, int(round(h_s / step)))
-        gt = ground_truth_risk(
-            r.ego_pose, ego_size(sc), r.obstacle_pose, (ot.length_m, ot.width_m), p.position_sd_m, p.heading_sd_rad, h
-        )
+        gt = ground_truth_of(st, h)
         gt_rise, gt_cross = detection_times(gt, step, (rise, lam), k_hit)
         base = {
             "scenario": sc.name,
