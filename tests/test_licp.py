@@ -5,12 +5,11 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import pytest
-from montecarlo import split_by_distance
+from montecarlo import boxes_overlap, split_by_distance
 
 from lavqa_sumo.ego.control import EgoPlan, EgoState, Limits
 from lavqa_sumo.ego.reference import ReferenceTrajectory
 from lavqa_sumo.risk.collision import collision_probability
-from lavqa_sumo.risk.geometry import rectangles_overlap
 from lavqa_sumo.risk.licp import LICPSpec, TrackedObstacle, latency_induced_collision_probability
 from lavqa_sumo.risk.prediction import PredictionSpec, predict_mixture
 from lavqa_sumo.sim.network import Path
@@ -107,7 +106,8 @@ def test_matches_a_brute_force_monte_carlo_of_the_same_definition():
     head0 = rng.standard_normal(n) * np.sqrt(cov5[2, 2])
     head_rate = rng.standard_normal(n) * spec.heading_sd_rate_radps
 
-    # only the draws the centres' distance leaves undecided go through the separating-axis test
+    # only the draws the centres' distance leaves undecided go through the separating-axis test (the tests'
+    # own, montecarlo.boxes_overlap, not the package's geometry)
     def step(h):
         t = tau + h * DT
         x = x0[:, 0] + x0[:, 3] * t + 0.5 * a * t * t
@@ -115,9 +115,8 @@ def test_matches_a_brute_force_monte_carlo_of_the_same_definition():
         th = head0 + head_rate * t
         ego = r.ego_poses[h]
         sure, undecided = split_by_distance((x - ego[0]) ** 2 + (y - ego[1]) ** 2, EGO, OBS)
-        m = int(undecided.sum())
         poses = np.column_stack([x[undecided], y[undecided], th[undecided]])
-        hits = int(sure.sum()) + int(rectangles_overlap(np.broadcast_to(ego, (m, 3)), EGO, poses, OBS).sum())
+        hits = int(sure.sum()) + int(boxes_overlap(ego, EGO, poses, OBS).sum())
         return hits / n
 
     with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:  # the steps are independent

@@ -3,8 +3,9 @@
 Nothing here comes from ``lavqa_sumo`` except the two functions under test (imported lazily,
 so the reference's own sanity tests run even if the module is missing). The reference draws
 N obstacle poses (x, y, heading) from the full 3-D Gaussian with ``numpy.random.default_rng``
-and a fixed seed per case, builds the corners of both rectangles, and tests overlap with the
-separating-axis theorem on the 4 edge normals. The SAT test is checked against shapely and the
+and a fixed seed per case and tests overlap with the separating-axis theorem on the 4 edge normals
+(``montecarlo.boxes_overlap``, on the centres' offset and relative heading; the cases are placed with
+a second form of it on the rectangles' corners). Both SAT tests are checked against shapely and the
 whole estimator against a closed form (axis-aligned, position-only uncertainty).
 
 Requirement checked: |p - p_mc| <= 0.005 absolute, for position sd up to 3 m, |rho| up to 0.9
@@ -26,7 +27,7 @@ import numpy as np
 import pytest
 import shapely
 from conftest import shared_once
-from montecarlo import split_by_distance
+from montecarlo import boxes_overlap, split_by_distance
 
 TOL = 0.005
 N_MC = 1_000_000
@@ -114,9 +115,9 @@ def mc_collision_probability(ego_pose, ego_size, mean, cov, obstacle_size, seed,
     """Fraction of obstacle poses drawn from N(mean, cov) whose rectangle overlaps the ego's.
 
     Only the draws the centres' distance leaves undecided (:func:`montecarlo.split_by_distance`) go
-    through the separating-axis test; the count is the one the test of every draw gives."""
+    through the separating-axis test (:func:`montecarlo.boxes_overlap`); the count is the one the test of
+    every draw gives."""
     rng = np.random.default_rng(seed)
-    ego_c = rect_corners(ego_pose, ego_size)
     ex, ey = float(ego_pose[0]), float(ego_pose[1])
     hits = 0
     done = 0
@@ -124,7 +125,7 @@ def mc_collision_probability(ego_pose, ego_size, mean, cov, obstacle_size, seed,
         m = min(CHUNK, n - done)
         poses = sample_gaussian(rng, mean, cov, m)
         sure, undecided = split_by_distance((poses[:, 0] - ex) ** 2 + (poses[:, 1] - ey) ** 2, ego_size, obstacle_size)
-        hits += int(sure.sum()) + int(sat_overlap(ego_c, rect_corners(poses[undecided], obstacle_size)).sum())
+        hits += int(sure.sum()) + int(boxes_overlap(ego_pose, ego_size, poses[undecided], obstacle_size).sum())
         done += m
     return hits / n
 
@@ -511,7 +512,7 @@ def mc_refs(tmp_path_factory) -> dict[str, float]:
 # --------------------------------------------------------------------------------------------
 
 
-def test_sat_overlap_matches_shapely_on_random_pairs():
+def test_the_separating_axis_tests_match_shapely_on_random_pairs():
     rng = np.random.default_rng(7)
     n = 2000
     sa = np.column_stack([rng.uniform(3.5, 12.0, n), rng.uniform(1.6, 2.55, n)])
@@ -525,10 +526,12 @@ def test_sat_overlap_matches_shapely_on_random_pairs():
     th = rng.uniform(-PI, PI, n)
     pb = np.column_stack([pa[:, 0] + r * np.cos(th), pa[:, 1] + r * np.sin(th), pa[:, 2] + rel])
     ours = sat_overlap(rect_corners(pa, sa), rect_corners(pb, sb))
+    boxes = np.array([boxes_overlap(pa[i], sa[i], pb[i], sb[i]) for i in range(n)])
     ca, cb = corners_array(rect_corners(pa, sa)), corners_array(rect_corners(pb, sb))
     theirs = np.array([shapely.Polygon(ca[i]).intersects(shapely.Polygon(cb[i])) for i in range(n)])
     assert 500 < ours.sum() < n - 500, "the random pairs should mix overlapping and separate ones"
     assert np.array_equal(ours, theirs), np.flatnonzero(ours != theirs)[:10]
+    assert np.array_equal(boxes, theirs), np.flatnonzero(boxes != theirs)[:10]
     # corners: lengths along the heading, widths across it
     assert np.allclose(np.linalg.norm(ca[:, 0] - ca[:, 1], axis=-1), sa[:, 0])
     assert np.allclose(np.linalg.norm(ca[:, 1] - ca[:, 2], axis=-1), sa[:, 1])
