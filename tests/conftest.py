@@ -6,6 +6,7 @@ import json
 import os
 import re
 import shutil
+import time
 from pathlib import Path
 
 import pytest
@@ -158,6 +159,29 @@ def _module_fixture(item) -> bool:
     info = getattr(item, "_fixtureinfo", None)
     defs = info.name2fixturedefs.values() if info is not None else ()
     return any(d.scope in ("module", "class") for ds in defs for d in ds)
+
+
+KERNELS_READY_ENV = "LAVQA_TESTS_KERNELS_READY"
+"""Set by ``.ci/run``: a file that appears once ``tests/compile_kernels.py``, run beside the test
+processes' start-up (their imports and collection), has finished."""
+KERNELS_WAIT_S = 900.0
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _kernels_compiled():
+    """Before a process's first test: wait for the numba kernels ``.ci/run`` compiles beside the test
+    processes' start (:data:`KERNELS_READY_ENV`), so that no test compiles them again. The kernels are
+    compiled lazily, at their first call, so importing and collecting the tests never does; every test
+    (and every process it starts) runs after this wait. Without the variable there is nothing to wait
+    for."""
+    ready = os.environ.get(KERNELS_READY_ENV)
+    if not ready:
+        return
+    deadline = time.monotonic() + KERNELS_WAIT_S
+    while not os.path.exists(ready):
+        if time.monotonic() > deadline:
+            pytest.fail(f"{KERNELS_READY_ENV}: {ready} did not appear in {KERNELS_WAIT_S:.0f} s", pytrace=False)
+        time.sleep(0.1)
 
 
 def pytest_collection_modifyitems(config, items):
