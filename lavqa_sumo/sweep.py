@@ -23,6 +23,7 @@ from lavqa_sumo.decision.methods import TRIGGERS, YIELD_DECELS, YIELD_MODES, met
 from lavqa_sumo.study.latency import MAX_SIGMA
 from lavqa_sumo.study.report import summary_text
 from lavqa_sumo.study.sweep import (
+    OBSTACLE_SPEEDS,
     FigureOptions,
     SweepConfig,
     override_config,
@@ -121,8 +122,9 @@ def parser() -> argparse.ArgumentParser:
     )
     g.add_argument(
         "--obstacle-speed",
-        choices=("variable", "constant"),
-        help=f"the obstacle's driver model, or its start speed throughout (default: {d.obstacle_speed})",
+        choices=OBSTACLE_SPEEDS,
+        help="the obstacle's driver model, its start speed throughout, or SUMO's own car-following and junction "
+        f"model (it brakes for a vehicle in its path) (default: {d.obstacle_speed})",
     )
     g.add_argument(
         "--no-obstacle", action="store_true", help="control run: every trial without its obstacle (nothing may collide)"

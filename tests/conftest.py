@@ -129,6 +129,7 @@ SUMO_FILES = {
     "test_sweep.py",
     "test_robust_sweeps.py",
     "test_networks.py",
+    "test_sumo_obstacle.py",
 }
 """Test files that run SUMO throughout (sweeps, netconvert, libsumo trials)."""
 

@@ -84,6 +84,12 @@ class ObstacleSpec(_VehicleSpec):
     (0: constant speed). The prediction's covariance is derived from the same model."""
     accel_time_constant_s: float = 2.0
     """Its correlation time [s]."""
+    sumo_driven: bool = False
+    """True (a variant): SUMO's own car-following and junction model drives the obstacle, at most at its
+    start speed, with SUMO's safety checks on: it brakes for a vehicle in its path (ahead on its lane, or
+    inside the junction before it), and has no driver model (``accel_sd_mps2 = 0``). False: it holds its
+    driver model's speeds with SUMO's checks off and never yields (as the scripted obstacle of the paper's
+    co-author's CARLA harness, KeplerC/fogsim, does; the paper's text does not say)."""
     arrival_gap_s: Range | None = None
     """Instead of ``depart_pos_m`` and ``depart_time_s``: the obstacle's front reaches the conflict zone
     this many seconds after the ego's front would on its reference (negative: before). Each trial draws
@@ -95,6 +101,11 @@ class ObstacleSpec(_VehicleSpec):
         check(self.speed_mps.low > 0, "speed_mps", "must be > 0")
         check(0 <= self.accel_sd_mps2 <= 5, "accel_sd_mps2", "must be in [0, 5] m/s^2")
         check(0 < self.accel_time_constant_s <= 60, "accel_time_constant_s", "must be in (0, 60] s")
+        check(
+            not self.sumo_driven or self.accel_sd_mps2 == 0,
+            "sumo_driven",
+            "SUMO drives the obstacle, it has no driver model: set accel_sd_mps2 = 0",
+        )
         if self.arrival_gap_s is not None:
             check(
                 self.depart_pos_m == Range(0.0, 0.0) and self.depart_time_s == Range(0.0, 0.0),

@@ -59,6 +59,10 @@ class VehicleSpawn:
     its end); empty: it keeps its depart speed."""
     depart_lane: str = "best"
     """SUMO's ``departLane`` (``best``, ``first`` or a lane index)."""
+    sumo_driven: bool = False
+    """Obstacles: SUMO's own car-following and junction model drives it, at most at its depart speed (its
+    maximum speed set to it), with SUMO's safety checks on, so it brakes for a vehicle in its path; no
+    speed profile. False: it holds the speeds it is given with SUMO's checks off."""
 
 
 @dataclass(frozen=True)

@@ -3,14 +3,15 @@
 A straight road along +x: edge ``A`` up to x = 100 m (front bumper), a "junction" ``:J`` from 100 to
 110 m, then edge ``B``. The autopilot ego drives at its start speed; obstacles drive at their start
 speed along their route: edge ``A`` means +x from ``depart_pos_m``, ``R`` means -x from
-``depart_pos_m`` (head-on), ``S`` means standing still at x = ``depart_pos_m``.
+``depart_pos_m`` (head-on), ``S`` means standing still at x = ``depart_pos_m``. It has no car-following
+model: an obstacle that SUMO is to drive (``VehicleSpawn.sumo_driven``) is refused.
 """
 
 from __future__ import annotations
 
 import math
 
-from lavqa_sumo.sim.boundary import EGO_ID, PlaceEgo, SSMResult, TrialSetup, VehicleState, World
+from lavqa_sumo.sim.boundary import EGO_ID, PlaceEgo, SimulationError, SSMResult, TrialSetup, VehicleState, World
 
 __all__ = ["KinematicSimulator", "KinematicSimulation", "LENGTH", "WIDTH"]
 
@@ -97,5 +98,7 @@ class KinematicSimulator:
         self.started = []
 
     def start(self, setup):
+        if any(o.sumo_driven for o in setup.obstacles):
+            raise SimulationError("the kinematic stand-in has no car-following model: a SUMO-driven obstacle needs it")
         self.started.append(setup)
         return KinematicSimulation(setup)

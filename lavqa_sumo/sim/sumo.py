@@ -297,13 +297,17 @@ class SumoSimulation:
             self._classes[vid] = ls.vehicle.getVehicleClass(vid)
             if vid not in self._ours:
                 continue  # background demand drives by SUMO's own models
+            spawn = self._pending_obstacles.pop(vid, None)
+            if spawn is not None and spawn.sumo_driven:  # SUMO's own models, its checks on, at most this fast
+                ls.vehicle.setMaxSpeed(vid, spawn.depart_speed_mps)
+                ls.vehicle.setLaneChangeMode(vid, LANE_CHANGE_MODE_TRACI_ONLY)
+                continue
             ls.vehicle.setSpeedMode(
                 vid, SPEED_MODE_IGNORE_ALL if (vid != EGO_ID or not self._setup.ego_autopilot) else SPEED_MODE_AUTOPILOT
             )
             strategic = vid == EGO_ID and self._setup.ego_autopilot and self._setup.ego_strategic_lane_changes
             ls.vehicle.setLaneChangeMode(vid, LANE_CHANGE_MODE_STRATEGIC if strategic else LANE_CHANGE_MODE_TRACI_ONLY)
-            if vid in self._pending_obstacles:
-                spawn = self._pending_obstacles.pop(vid)
+            if spawn is not None:
                 ls.vehicle.setSpeed(vid, spawn.depart_speed_mps)
                 if spawn.speed_profile_mps:
                     self._profiles[vid] = (spawn.speed_profile_mps, self._step)

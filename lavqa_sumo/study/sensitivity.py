@@ -9,6 +9,8 @@ Each variant changes one thing of the default (one at a time, the rest the paper
 * ``decel_emergency``: brake-now yields at the type's ``emergencyDecel``;
 * ``trigger_rising_risk``: ask when the own-time risk rises, one question in flight;
 * ``obstacle_constant``: the obstacle keeps its start speed;
+* ``obstacle_sumo``: SUMO's car-following and junction model drives the obstacle (it brakes for a vehicle
+  in its path), at most at its start speed;
 * ``horizon_1s``, ``horizon_2s``: LICP's horizon after the answer takes effect.
 """
 
@@ -35,6 +37,7 @@ VARIANTS: dict[str, Callable[[SweepConfig], SweepConfig]] = {
     "decel_emergency": _operator(yield_decel="emergency"),
     "trigger_rising_risk": _operator(trigger="rising_risk"),
     "obstacle_constant": lambda c: dataclasses.replace(c, obstacle_speed="constant"),
+    "obstacle_sumo": lambda c: dataclasses.replace(c, obstacle_speed="sumo"),
     "horizon_1s": _operator(horizon_s=1.0),
     "horizon_2s": _operator(horizon_s=2.0),
 }

@@ -64,6 +64,8 @@ BATCH_TASKS = 4096
 seconds per batch against the hours of 10^5 trials); the sweep's process holds one batch of them."""
 
 DEFAULT_LATENCY_MS = (200.0, 300.0, 400.0)
+OBSTACLE_SPEEDS = ("variable", "constant", "sumo")
+"""The values of :attr:`SweepConfig.obstacle_speed`."""
 """The paper's latencies [ms], the default grid."""
 
 
@@ -90,7 +92,9 @@ class SweepConfig:
     """Table ``[sweep.operator]``: lambda, the LICP horizon, the question trigger and the yield."""
     obstacle_speed: str = "variable"
     """``"variable"``: each obstacle follows its scenario's driver model (``[obstacle] accel_sd_mps2``);
-    ``"constant"`` (a variant): every obstacle keeps its start speed, the prediction unchanged."""
+    ``"constant"`` (a variant): every obstacle keeps its start speed, the prediction unchanged; ``"sumo"`` (a
+    variant): SUMO's own car-following and junction model drives it, at most at its start speed, so it
+    brakes for a vehicle in its path (``[obstacle] sumo_driven``), the prediction unchanged."""
     trial_timeout_s: float = 600.0
     """Wall-clock limit of one trial run [s]: a trial still running then (a hung SUMO) is killed with its
     worker and recorded as failed, and the sweep goes on (worker processes and Dask)."""
@@ -129,9 +133,9 @@ class SweepConfig:
         )
         check(self.step_s == STEP_S, "step_s", "only 0.01 s (100 Hz, as in the paper) is supported")
         check(
-            self.obstacle_speed in ("variable", "constant"),
+            self.obstacle_speed in OBSTACLE_SPEEDS,
             "obstacle_speed",
-            f'must be "variable" or "constant", got {self.obstacle_speed!r}',
+            f'must be "variable", "constant" or "sumo", got {self.obstacle_speed!r}',
         )
         if self.latency.kind == "lognormal":
             for v in self.latency_ms:
@@ -352,10 +356,14 @@ def config_fingerprint(config: SweepConfig, scenarios) -> dict:
 def load_scenarios(config: SweepConfig) -> list[Scenario]:
     """Every scenario of the sweep, loaded and checked (before any simulation)."""
     scenarios = [load_scenario(s) for s in config.scenarios]
-    if config.obstacle_speed == "constant":  # the obstacle's speed fixed; the prediction is as loaded
+    if config.obstacle_speed != "variable":  # no driver model (the prediction is as loaded)
+        sumo = config.obstacle_speed == "sumo"
         scenarios = [
             dataclasses.replace(
-                s, spec=dataclasses.replace(s.spec, obstacle=dataclasses.replace(s.spec.obstacle, accel_sd_mps2=0.0))
+                s,
+                spec=dataclasses.replace(
+                    s.spec, obstacle=dataclasses.replace(s.spec.obstacle, accel_sd_mps2=0.0, sumo_driven=sumo)
+                ),
             )
             for s in scenarios
         ]

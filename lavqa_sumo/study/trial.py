@@ -115,6 +115,7 @@ def trial_setup(
                 start.obstacle_speed_mps,
                 obstacle_speed_profile(scenario, start, seed, n_steps, step_s),
                 depart_lane=scenario.spec.obstacle.depart_lane,
+                sumo_driven=scenario.spec.obstacle.sumo_driven,
             ),
         )
     setup = TrialSetup(
