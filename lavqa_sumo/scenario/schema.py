@@ -147,6 +147,11 @@ class ManeuverSpec:
     """Lane-change duration [s] (``lane_change`` only)."""
     post_maneuver_s: float = 2.0
     """How long the reference goes on after the maneuver ends [s]."""
+    turn_speed_mps: float | None = None
+    """``turn`` only: the speed limit of the ego's lanes through the turn's junction (SUMO's lane speed of
+    the internal lanes its route takes there), so that the ego slows before the junction to meet it, as
+    SUMO's drivers slow for any lane's limit: the speed it meets the conflict at [m/s]. None: the network's
+    own (netconvert's, from the turn's radius)."""
 
     @property
     def question_situation(self) -> str:
@@ -162,6 +167,12 @@ class ManeuverSpec:
             check(self.lane_offset != 0, "lane_offset", "must not be 0")
         else:
             check(self.edge is None and self.pos_m is None, "edge", 'only for kind = "lane_change"')
+        check(self.turn_speed_mps is None or self.kind == "turn", "turn_speed_mps", 'only for kind = "turn"')
+        check(
+            self.turn_speed_mps is None or 1.0 <= self.turn_speed_mps <= 30.0,
+            "turn_speed_mps",
+            "must be in [1, 30] m/s",
+        )
         if self.kind == "lane_change":
             check(self.junction is None, "junction", 'only for kind = "turn"')
         check(0 < self.duration_s <= 30, "duration_s", "must be in (0, 30]")

@@ -193,6 +193,9 @@ class TrialSetup:
     ego_strategic_lane_changes: bool = False
     """Autopilot only: the ego makes SUMO's strategic lane changes (to reach the lane its route needs,
     e.g. a dedicated turn lane); otherwise only commanded ones."""
+    lane_speeds_mps: tuple[tuple[str, float], ...] = ()
+    """``(lane id, speed)``: lanes whose speed limit is set to ``speed`` [m/s] before the first step
+    (SUMO's ``lane.setMaxSpeed``; the scenario's ``[maneuver] turn_speed_mps``)."""
     ssm: bool = False
     """Equip the ego with SUMO's SSM device (:class:`SSMSettings`); its conflicts are
     :meth:`Simulation.ssm` after :meth:`Simulation.close`."""

@@ -98,6 +98,8 @@ class KinematicSimulator:
         self.started = []
 
     def start(self, setup):
+        if setup.lane_speeds_mps:
+            raise SimulationError("the kinematic stand-in has no lanes whose speed limit could be set")
         if any(o.sumo_driven for o in setup.obstacles):
             raise SimulationError("the kinematic stand-in has no car-following model: a SUMO-driven obstacle needs it")
         self.started.append(setup)

@@ -28,6 +28,7 @@ __all__ = [
     "read_net",
     "network_topology",
     "route_gap_m",
+    "junction_lanes",
     "load_road_graph",
     "lane_shapes",
     "route_corridor",
@@ -239,6 +240,21 @@ def route_junctions(net_path, edges) -> tuple[tuple[str, str], ...]:
         ea, eb = net.getEdge(a), net.getEdge(b)
         dirs = [c.getDirection() for c in ea.getConnections(eb)] or ["s"]
         out.append((ea.getToNode().getID(), max(set(dirs), key=dirs.count)))
+    return tuple(out)
+
+
+def junction_lanes(net_path, edges, junction: str) -> tuple[str, ...]:
+    """The internal lanes a route takes through ``junction``: every via lane of the connections from its
+    edge into the junction to its next edge (each lane's, in order, with their internal-junction
+    continuations); empty where the route does not pass it."""
+    net = read_net(net_path)
+    out: list[str] = []
+    for a, b in zip(edges, edges[1:]):
+        ea, eb = net.getEdge(a), net.getEdge(b)
+        if ea.getToNode().getID() != junction:
+            continue
+        for conn in ea.getConnections(eb):
+            out += [ln.getID() for ln in _chain_to_normal(net, conn)[:-1] if ln.getID() not in out]
     return tuple(out)
 
 

@@ -186,6 +186,8 @@ class SumoSimulation:
             if setup.warmup_s > 0:  # the demand fills the network first; step 0 is the ego's insertion
                 self._guard(self._ls.simulationStep, float(setup.warmup_s))
                 t0 = float(self._ls.simulation.getTime())
+            for lane, speed in setup.lane_speeds_mps:
+                self._guard(self._ls.lane.setMaxSpeed, lane, float(speed))
             for spawn in (setup.ego, *setup.obstacles):
                 route_id = f"route_{spawn.vehicle_id}"
                 self._guard(self._ls.route.add, route_id, list(spawn.edges))

@@ -22,14 +22,31 @@ from lavqa_sumo.ego.reference import ReferenceTrajectory
 from lavqa_sumo.risk.geometry import first_corridor_overlap
 from lavqa_sumo.scenario.load import Scenario
 from lavqa_sumo.sim.boundary import EGO_ID, STEP_S, ChangeLane, SimulationError, Simulator, TrialSetup, VehicleSpawn
-from lavqa_sumo.sim.network import route_corridor
+from lavqa_sumo.sim.network import junction_lanes, route_corridor
 
-__all__ = ["record_reference", "reference_for", "MAX_REFERENCE_S", "FootprintConflict", "footprint_conflict"]
+__all__ = [
+    "record_reference",
+    "reference_for",
+    "turn_lane_speeds",
+    "MAX_REFERENCE_S",
+    "FootprintConflict",
+    "footprint_conflict",
+]
 
 MAX_REFERENCE_S = 300.0
 """Longest reference recorded before giving up on reaching the maneuver [s]."""
 _REFERENCE_CACHE: "OrderedDict[tuple, ReferenceTrajectory]" = OrderedDict()
 _REFERENCE_CACHE_SIZE = 64
+
+
+def turn_lane_speeds(scenario: Scenario) -> tuple[tuple[str, float], ...]:
+    """``[maneuver] turn_speed_mps`` as the lanes whose limit it sets: the ego's internal lanes through
+    the turn's junction (:func:`lavqa_sumo.sim.network.junction_lanes`); empty without it."""
+    v = scenario.spec.maneuver.turn_speed_mps
+    if v is None or scenario.turn_junction is None:
+        return ()
+    lanes = junction_lanes(scenario.network, scenario.ego_edges, scenario.turn_junction)
+    return tuple((lane, float(v)) for lane in lanes)
 
 
 def record_reference(
@@ -60,6 +77,7 @@ def record_reference(
         additional=tuple(scenario.traffic_additional),
         warmup_s=scenario.spec.traffic.warmup_s,
         ego_autopilot=True,
+        lane_speeds_mps=turn_lane_speeds(scenario),
         lane_change_duration_s=m.duration_s,
         ego_strategic_lane_changes=m.kind == "turn",  # a lane change maneuver is commanded
     )

@@ -33,7 +33,7 @@ from lavqa_sumo.scenario.load import Scenario, StartConditions, draw_start_condi
 from lavqa_sumo.sim.boundary import EGO_ID, STEP_S, PlaceEgo, Simulator, TrialSetup, VehicleSpawn
 from lavqa_sumo.study.arrival import arrival_start
 from lavqa_sumo.study.obstacle import obstacle_rng, ou_speed_profile
-from lavqa_sumo.study.reference import reference_for
+from lavqa_sumo.study.reference import reference_for, turn_lane_speeds
 from lavqa_sumo.study.stages.act import Act
 from lavqa_sumo.study.stages.assess import NO_SCENE, Assess
 from lavqa_sumo.study.stages.assess import risk_function as _risk_function
@@ -137,6 +137,7 @@ def trial_setup(
         ),
         obstacles=obstacles,
         ego_autopilot=False,
+        lane_speeds_mps=turn_lane_speeds(scenario),  # as the reference was recorded (the other users meet them)
         lane_change_duration_s=scenario.spec.maneuver.duration_s,
     )
     return setup
