@@ -139,8 +139,11 @@ def _from_rest_start(simulator, scenario, step_s: float) -> tuple[float, object]
     :data:`PAPER_STRAIGHT_S` in (bisection on the recorded references), and that reference."""
     from lavqa_sumo.study.reference import record_reference
 
-    first = scenario.ego_edges[0]
-    lo, hi = 0.0, max(0.0, scenario.edge_lengths_m[first] - scenario.ego_type.length_m - 0.1)
+    first, m = scenario.ego_edges[0], scenario.spec.maneuver
+    hi = scenario.edge_lengths_m[first] - scenario.ego_type.length_m - 0.1
+    if m.kind == "lane_change" and m.edge == first and m.pos_m is not None:
+        hi = min(hi, m.pos_m - 1.0)  # the lane change begins at pos_m: start before it
+    lo, hi = 0.0, max(0.0, hi)
     ref_lo = record_reference(simulator, scenario, lo, 0.0, step_s)
     if ref_lo.maneuver_start_s <= PAPER_STRAIGHT_S:  # even from the edge's start it is there in time
         return lo, ref_lo
