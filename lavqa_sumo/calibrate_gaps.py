@@ -28,6 +28,7 @@ from lavqa_sumo.core.seeds import CALIBRATION_SEED, evaluation_seed_refused
 __all__ = ["main"]
 
 PROG = "python -m lavqa_sumo.calibrate_gaps"
+OUT_DEFAULT = "results/calibration"
 CENTRES_S = [0.0, -0.25, 0.25, -0.5, 0.5, -1.0, 1.0]
 HALF_WIDTHS_S = [0.5, 0.25]
 TRIALS = 40
@@ -42,7 +43,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--trials", type=int, default=TRIALS)
     p.add_argument("--centres-s", nargs="+", type=float, default=CENTRES_S)
     p.add_argument("--half-widths-s", nargs="+", type=float, default=HALF_WIDTHS_S)
-    p.add_argument("--out", default="results/calibration", help="folder of arrival_gaps_<scenario>.csv and .md")
+    p.add_argument("--out", default=OUT_DEFAULT, help="folder of arrival_gaps_<scenario>.csv and .md")
     args = p.parse_args(argv)
     if args.trials < 1 or not all(0 < w <= 5 for w in args.half_widths_s):
         print(f"{PROG}: error: --trials must be >= 1 and each --half-widths-s in (0, 5]", file=sys.stderr)
@@ -71,9 +72,12 @@ def main(argv: list[str] | None = None) -> int:
             return
         print(f"| {r.scenario} {candidate_row(r)}", flush=True)
 
-    for sc in scenarios:
+    for given, sc in zip(args.scenario, scenarios):
         rows, chosen = calibrate_gap(sim, sc, args.centres_s, args.half_widths_s, args.trials, args.seed, show)
-        command = f"{PROG} {sc.name} --seed {args.seed} --trials {args.trials}"
+        # the scenario as given (a built-in name, or its file), so that the command reruns this very one
+        command = f"{PROG} {given} --seed {args.seed} --trials {args.trials}"
+        if args.out != OUT_DEFAULT:
+            command += f" --out {args.out}"
         if args.centres_s != CENTRES_S or args.half_widths_s != HALF_WIDTHS_S:
             command += " --centres-s " + " ".join(f"{c:g}" for c in args.centres_s)
             command += " --half-widths-s " + " ".join(f"{w:g}" for w in args.half_widths_s)

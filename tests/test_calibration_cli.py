@@ -2,6 +2,7 @@
 frozen values tied to them, the calibration tables and the yields' table (no SUMO)."""
 
 import csv
+import dataclasses
 import math
 from pathlib import Path
 
@@ -74,15 +75,30 @@ def test_a_written_calibration_reads_back_its_choice(tmp_path):
     assert chosen_gap(gap_calibration_file(tmp_path, "x")) is None
 
 
-@pytest.mark.parametrize("name", BUILTIN_SCENARIOS)
-def test_each_built_in_scenarios_arrival_gap_is_its_committed_calibrations_choice(name):
-    """The frozen ``arrival_gap_s`` of each built-in TOML is what its committed calibration chose: on the
-    calibration seed, with the command's defaults, the candidates in the criterion's order up to the first
-    that meets it, each judged as the criterion says."""
-    path = gap_calibration_file(CALIBRATIONS, name)
+EXPERIMENTS = Path(__file__).resolve().parents[1] / "experiments"
+TURN_SPEED_FILES = sorted((EXPERIMENTS / "turn_speed").glob("*_*mps.toml"))
+"""The paper's turns with a turn speed (``experiments/turn_speed/<name>_<v>mps.toml``), each with its arrival
+gap calibrated into ``results/calibration/turn_speed_<v>mps/``."""
+
+
+def _turn_speed_folder(path: Path) -> Path:
+    return CALIBRATIONS / f"turn_speed_{path.stem.rsplit('_', 1)[1]}"
+
+
+@pytest.mark.parametrize(
+    "scenario, folder",
+    [(name, CALIBRATIONS) for name in BUILTIN_SCENARIOS]
+    + [(str(path), _turn_speed_folder(path)) for path in TURN_SPEED_FILES],
+)
+def test_each_scenarios_arrival_gap_is_its_committed_calibrations_choice(scenario, folder):
+    """The frozen ``arrival_gap_s`` of each built-in TOML (and of each turn-speed variant's) is what its
+    committed calibration chose: on the calibration seed, with the command's defaults, the candidates in
+    the criterion's order up to the first that meets it, each judged as the criterion says."""
+    sc = load_scenario(scenario)
+    path = gap_calibration_file(folder, sc.name)
     with path.open(newline="") as f:
         rows = list(csv.DictReader(f))
-    assert rows and chosen_gap(path) == load_scenario(name).spec.obstacle.arrival_gap_s
+    assert rows and chosen_gap(path) == sc.spec.obstacle.arrival_gap_s
     order = candidate_order(calibrate_gaps.CENTRES_S, calibrate_gaps.HALF_WIDTHS_S)
     assert [Range(float(r["arrival_gap_low_s"]), float(r["arrival_gap_high_s"])) for r in rows] == order[: len(rows)]
     for r in rows:
@@ -149,3 +165,35 @@ def test_the_scaling_benchmark_parks_its_road_users_off_the_two_routes(tmp_path)
     stops = [(v.find("stop").get("lane"), float(v.find("stop").get("endPos"))) for v in vehicles]
     assert len(set(stops)) == 12  # one place each
     assert bench_main(["--scenario", "left_turn", "--road-users", "1000"]) == 2
+
+
+def test_the_turn_speed_files_are_the_built_in_turns_with_their_speed_and_gap():
+    """Each ``experiments/turn_speed`` file is its built-in scenario but for ``turn_speed_mps`` (its name's)
+    and the arrival gap (tied to its calibration above); the speed calibration's choice is among them."""
+    assert len(TURN_SPEED_FILES) >= 2
+    for path in TURN_SPEED_FILES:
+        variant = load_scenario(str(path))
+        builtin = load_scenario(variant.name)
+        assert path.stem == f"{variant.name}_{variant.spec.maneuver.turn_speed_mps:g}mps"
+        assert variant.spec.ego == builtin.spec.ego
+        assert variant.spec.maneuver == dataclasses.replace(
+            builtin.spec.maneuver, turn_speed_mps=variant.spec.maneuver.turn_speed_mps
+        )
+        assert variant.spec.obstacle == dataclasses.replace(
+            builtin.spec.obstacle, arrival_gap_s=variant.spec.obstacle.arrival_gap_s
+        )
+
+
+@pytest.mark.parametrize("name", ["right_turn", "left_turn"])
+def test_the_speed_calibrations_choice_follows_its_criterion_and_has_its_file(name):
+    """The chosen row of ``results/calibration/speed_profiles.csv`` is the criterion's choice among the
+    file's candidates, a cruising profile (the built-in's start ranges), and its turn speed has a file."""
+    from lavqa_sumo.study.speed_calibration import choose
+
+    table = pd.read_csv(CALIBRATIONS / "speed_profiles.csv")
+    rows = table[table["scenario"] == name].to_dict("records")
+    for r in rows:
+        r["turn_speed_mps"] = None if math.isnan(r["turn_speed_mps"]) else r["turn_speed_mps"]
+    chosen = [r for r in rows if r["chosen"]]
+    assert len(chosen) == 1 and rows.index(chosen[0]) == choose(rows) and chosen[0]["approach"] == "cruise"
+    assert (EXPERIMENTS / "turn_speed" / f"{name}_{chosen[0]['turn_speed_mps']:g}mps.toml").is_file()
