@@ -27,6 +27,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "trace": ("lavqa_sumo.trace", "one trial, step by step, with the tracker's estimate and LICP per latency"),
     "sumo-gui": ("lavqa_sumo.sumo_gui", "a trial's LICOM on the network in sumo-gui (polygons and a .sumocfg)"),
     "lookahead": ("lavqa_sumo.lookahead", "how far ahead an operator must see to stop the ego in time"),
+    "regime": ("lavqa_sumo.regime", "where latency-awareness pays: the ratio over horizon and conflict speed"),
     "calibration": ("lavqa_sumo.calibration", "the predictor's coverage and the perceived risk's lead time"),
     "calibrate-gaps": ("lavqa_sumo.calibrate_gaps", "choose a scenario's obstacle arrival gap on a calibration seed"),
     "calibrate-ttc": ("lavqa_sumo.calibrate_ttc", "choose the TTC operators' threshold theta on a calibration seed"),

@@ -345,3 +345,45 @@ def save_question_images(
                         question_image(st, k, tau, q["text"], q["options"], f"{q['answer']} ({q['status']})", tmp)
                     written.append(path)
     return written
+
+
+RATIO_CAP = 10.0
+"""The regime map's ratio axis ends here; an infinite ratio (LAVQA never collides) is drawn at it."""
+
+
+def plot_regime(table, path: Path) -> None:
+    """The regime map: one panel per scenario (rows) and tau (columns), the reduction ratio baseline /
+    LAVQA against the LICP horizon, one line per turn speed, with the paired bootstrap 95% intervals."""
+    plt = _plt()
+    scenarios = list(dict.fromkeys(table["scenario"]))
+    lats = sorted(set(table["latency_ms"]))
+    fig, axes = plt.subplots(len(scenarios), len(lats), figsize=(4.0 * len(lats), 3.0 * len(scenarios)), squeeze=False)
+    for i, sc in enumerate(scenarios):
+        for j, lat in enumerate(lats):
+            ax = axes[i][j]
+            g = table[(table["scenario"] == sc) & (table["latency_ms"] == lat)]
+            for (prof, v), gp in g.groupby(["profile", "conflict_speed_mps"], sort=False):
+                gp = gp.sort_values("horizon_s")
+                y = gp["reduction_ratio"].clip(upper=RATIO_CAP).fillna(1.0)
+                lo = gp["ratio_ci_low"].clip(upper=RATIO_CAP).fillna(1.0)
+                hi = gp["ratio_ci_high"].clip(upper=RATIO_CAP).fillna(RATIO_CAP)
+                ax.errorbar(
+                    gp["horizon_s"],
+                    y,
+                    yerr=[(y - lo).clip(lower=0), (hi - y).clip(lower=0)],
+                    marker="o",
+                    capsize=3,
+                    label=f"turn {prof} (conflict {v:.1f} m/s)",
+                )
+            ax.axhline(1.0, color="0.5", lw=0.8)
+            ax.axhspan(4.0, 9.0, color="tab:green", alpha=0.08)  # the paper's 4-9x
+            ax.set_ylim(0.5, RATIO_CAP + 0.5)
+            ax.set_title(f"{sc}, tau {lat:g} ms", fontsize=9)
+            ax.set_xlabel("LICP horizon [s]")
+            if j == 0:
+                ax.set_ylabel("baseline / LAVQA")
+            ax.legend(fontsize=6)
+    fig.suptitle("Where latency-awareness pays (shaded: the paper's 4-9x; ratios over 10 drawn at 10)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -9,6 +9,7 @@ __all__ = [
     "wilson_interval",
     "Z95",
     "mcnemar_exact_p",
+    "bootstrap_difference_ci",
     "bootstrap_ratio_ci",
     "BOOTSTRAP_RESAMPLES",
     "BOOTSTRAP_BLOCK",
@@ -100,3 +101,26 @@ def bootstrap_ratio_ci(
         return (math.nan, math.nan)
     tail = 0.5 * (1.0 - level)
     return (float(np.quantile(ratio, tail, method="lower")), float(np.quantile(ratio, 1.0 - tail, method="higher")))
+
+
+def bootstrap_difference_ci(
+    a_hits, b_hits, rng, resamples: int = BOOTSTRAP_RESAMPLES, level: float = 0.95
+) -> tuple[float, float]:
+    """Percentile bootstrap interval of ``mean(a) - mean(b)`` for 0/1 outcomes of the same trials (paired
+    by seed, same order), the pairs resampled together with ``rng``; ``(nan, nan)`` without trials."""
+    import numpy as np
+
+    a = np.asarray(a_hits, dtype=float)
+    b = np.asarray(b_hits, dtype=float)
+    if a.shape != b.shape or a.ndim != 1:
+        raise ValueError("the outcomes must be two 1-D arrays of the same paired trials")
+    if a.size == 0:
+        return (math.nan, math.nan)
+    d = a - b
+    rows = max(1, BOOTSTRAP_BLOCK // a.size)
+    out = np.empty(resamples)
+    for lo in range(0, resamples, rows):
+        idx = rng.integers(0, a.size, size=(min(rows, resamples - lo), a.size))
+        out[lo : lo + len(idx)] = d[idx].mean(axis=1)
+    tail = 0.5 * (1.0 - level)
+    return (float(np.quantile(out, tail, method="lower")), float(np.quantile(out, 1.0 - tail, method="higher")))
