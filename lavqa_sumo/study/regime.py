@@ -73,9 +73,18 @@ def profiles(root: Path | None = None) -> list[Profile]:
         variants = []
         for path in sorted(folder.glob(f"{name}_*mps.toml")) if folder.is_dir() else ():
             v = load_scenario(str(path)).spec.maneuver.turn_speed_mps
-            variants.append(Profile(name, str(path), v))
+            variants.append(Profile(name, _shown(path), v))
         out += sorted(variants, key=lambda p: -(p.turn_speed_mps or 0.0))
     return out
+
+
+def _shown(path: Path) -> str:
+    """``path`` relative to the working folder where it is inside it (as the cells' ``config.json`` records
+    it, rerunnable from a checkout), else absolute."""
+    try:
+        return str(path.resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path)
 
 
 def cell_config(profile: Profile, horizon_s: float, trials: int, seed: int, workers: int, out: Path):
