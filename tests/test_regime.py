@@ -80,11 +80,21 @@ def test_a_small_regime_map_in_sumo_writes_its_table_and_figure(tmp_path):
     from lavqa_sumo.regime import main
 
     out = tmp_path / "regime"
-    assert main(["--scenario", "right_turn", "--horizons-s", "0.4", "--trials", "2", "--out", str(out)]) == 0
+    assert main(["--scenario", "merge", "--horizons-s", "0.4", "--trials", "2", "--out", str(out)]) == 0
     table = pd.read_csv(out / "regime.csv")
-    variants = [p for p in profiles() if p.name == "right_turn"]
-    assert len(table) == len(variants) * len(LATENCIES_MS) and set(table["horizon_s"]) == {0.4}
+    assert len(table) == len(LATENCIES_MS) and set(table["horizon_s"]) == {0.4} and set(table["profile"]) == {"network"}
     assert np.all(table["trials"] == 2) and (out / "regime.png").stat().st_size > 0
-    speeds = table.drop_duplicates("profile")["conflict_speed_mps"].to_list()
-    assert speeds == sorted(speeds, reverse=True)  # the slower the turn limit, the slower it meets the conflict
-    assert "## right_turn" in (out / "regime.md").read_text()
+    assert "## merge" in (out / "regime.md").read_text()
+    assert (out / "merge_network_h0_4" / "summary.csv").is_file()  # each cell a sweep of its own
+
+
+@pytest.mark.sumo
+def test_the_slower_the_turn_limit_the_slower_the_ego_meets_the_conflict():
+    from lavqa_sumo.study.regime import conflict_speed
+
+    for name in ("right_turn", "left_turn"):
+        found = [p for p in profiles() if p.name == name]
+        speeds = [conflict_speed(p) for p in found]
+        assert speeds == sorted(speeds, reverse=True) and len(set(speeds)) == len(speeds)
+        for p, v in zip(found[1:], speeds[1:]):
+            assert v == pytest.approx(p.turn_speed_mps, abs=0.05)  # it meets the conflict at its turn's limit

@@ -347,14 +347,19 @@ def save_question_images(
     return written
 
 
-RATIO_CAP = 10.0
-"""The regime map's ratio axis ends here; an infinite ratio (LAVQA never collides) is drawn at it."""
+RATIO_LIMITS = (0.3, 12.0)
+"""The regime map's ratio axis (log scale); a ratio of 0 (only LAVQA collides) or infinity (only the
+baseline does) is drawn at its ends."""
 
 
 def plot_regime(table, path: Path) -> None:
     """The regime map: one panel per scenario (rows) and tau (columns), the reduction ratio baseline /
-    LAVQA against the LICP horizon, one line per turn speed, with the paired bootstrap 95% intervals."""
+    LAVQA against the LICP horizon, one line per turn speed, with the paired bootstrap 95% intervals. A cell
+    where neither collides has no point."""
+    import numpy as np
+
     plt = _plt()
+    lo_lim, hi_lim = RATIO_LIMITS
     scenarios = list(dict.fromkeys(table["scenario"]))
     lats = sorted(set(table["latency_ms"]))
     fig, axes = plt.subplots(len(scenarios), len(lats), figsize=(4.0 * len(lats), 3.0 * len(scenarios)), squeeze=False)
@@ -364,26 +369,34 @@ def plot_regime(table, path: Path) -> None:
             g = table[(table["scenario"] == sc) & (table["latency_ms"] == lat)]
             for (prof, v), gp in g.groupby(["profile", "conflict_speed_mps"], sort=False):
                 gp = gp.sort_values("horizon_s")
-                y = gp["reduction_ratio"].clip(upper=RATIO_CAP).fillna(1.0)
-                lo = gp["ratio_ci_low"].clip(upper=RATIO_CAP).fillna(1.0)
-                hi = gp["ratio_ci_high"].clip(upper=RATIO_CAP).fillna(RATIO_CAP)
+                y = gp["reduction_ratio"].to_numpy(dtype=float).clip(lo_lim, hi_lim)
+                lo = np.nan_to_num(gp["ratio_ci_low"].to_numpy(dtype=float), nan=lo_lim).clip(lo_lim, hi_lim)
+                hi = np.nan_to_num(gp["ratio_ci_high"].to_numpy(dtype=float), nan=hi_lim).clip(lo_lim, hi_lim)
+                err = np.where(np.isnan(y), 0.0, [np.clip(y - lo, 0, None), np.clip(hi - y, 0, None)])
                 ax.errorbar(
                     gp["horizon_s"],
                     y,
-                    yerr=[(y - lo).clip(lower=0), (hi - y).clip(lower=0)],
+                    yerr=np.nan_to_num(err),
                     marker="o",
                     capsize=3,
                     label=f"turn {prof} (conflict {v:.1f} m/s)",
                 )
+            ax.set_yscale("log")
             ax.axhline(1.0, color="0.5", lw=0.8)
             ax.axhspan(4.0, 9.0, color="tab:green", alpha=0.08)  # the paper's 4-9x
-            ax.set_ylim(0.5, RATIO_CAP + 0.5)
+            ax.set_ylim(lo_lim * 0.9, hi_lim * 1.1)
+            ax.set_yticks([0.5, 1, 2, 4, 8])
+            ax.set_yticklabels(["0.5", "1", "2", "4", "8"])
             ax.set_title(f"{sc}, tau {lat:g} ms", fontsize=9)
             ax.set_xlabel("LICP horizon [s]")
             if j == 0:
                 ax.set_ylabel("baseline / LAVQA")
             ax.legend(fontsize=6)
-    fig.suptitle("Where latency-awareness pays (shaded: the paper's 4-9x; ratios over 10 drawn at 10)", fontsize=10)
+    fig.suptitle(
+        "Where latency-awareness pays (shaded: the paper's 4-9x; 0 and infinity at the axis' ends; "
+        "no point: neither collided)",
+        fontsize=10,
+    )
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

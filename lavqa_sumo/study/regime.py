@@ -199,6 +199,9 @@ def run_regime(
 
 
 def _ratio(r) -> str:
+    if math.isnan(r["reduction_ratio"]):
+        return "neither collides"
+
     def f(x):
         return "inf" if math.isinf(x) else ("-" if math.isnan(x) else f"{x:.2f}")
 
