@@ -4,8 +4,6 @@ table, the profiles found, and the command's bad input (no SUMO but the last tes
 from __future__ import annotations
 
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pandas as pd
@@ -63,15 +61,12 @@ def test_the_profiles_are_the_built_in_scenarios_and_their_turn_speed_variants(t
     "args, message",
     [(["--trials", "0"], "--trials"), (["--horizons-s", "6"], "--horizons-s"), (["--scenario", "x"], "--scenario")],
 )
-def test_bad_input_is_one_line_and_exit_2(tmp_path, args, message):
-    done = subprocess.run(
-        [sys.executable, "-m", "lavqa_sumo.regime", *args, "--out", str(tmp_path / "out")],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
-    lines = done.stderr.strip().splitlines()
-    assert done.returncode == 2 and len(lines) == 1 and message in lines[0], done.stderr
+def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, args, message):
+    from lavqa_sumo.regime import main
+
+    assert main([*args, "--out", str(tmp_path / "out")]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("python -m lavqa_sumo.regime: error: ") and message in lines[0]
     assert not (tmp_path / "out").exists()
 
 

@@ -5,8 +5,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import subprocess
-import sys
 
 import pytest
 
@@ -83,13 +81,10 @@ def test_from_rest_the_maneuver_starts_five_seconds_in(simulator):
 
 
 @pytest.mark.parametrize("args, message", [(["--seed", "2026"], "evaluation seed"), (["--draws", "0"], "--draws")])
-def test_the_command_refuses_the_evaluation_seed_in_one_line(tmp_path, args, message):
-    done = subprocess.run(
-        [sys.executable, "-m", "lavqa_sumo.calibrate_speeds", *args, "--out", str(tmp_path)],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
-    lines = done.stderr.strip().splitlines()
-    assert done.returncode == 2 and len(lines) == 1 and message in lines[0], done.stderr
-    assert not list(tmp_path.iterdir())
+def test_the_command_refuses_the_evaluation_seed_in_one_line(tmp_path, capsys, args, message):
+    from lavqa_sumo.calibrate_speeds import main
+
+    assert main([*args, "--out", str(tmp_path)]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("python -m lavqa_sumo.calibrate_speeds: error: ")
+    assert message in lines[0] and not list(tmp_path.iterdir())
