@@ -14,13 +14,13 @@ from lavqa_sumo.scenario.schema import ManeuverSpec
 from lavqa_sumo.sim.network import junction_lanes
 from lavqa_sumo.study.reference import record_reference, turn_lane_speeds
 from lavqa_sumo.study.speed_calibration import (
-    CANDIDATES,
     FROM_REST_TOLERANCE_S,
     MAX_LATERAL_MPS2,
     PAPER_STRAIGHT_S,
     Candidate,
     _from_rest_start,
     candidate_scenario,
+    candidates_for,
     choose,
     phase_distance,
 )
@@ -41,7 +41,7 @@ def test_the_criterion_chooses_the_admissible_profile_closest_to_the_papers_phas
 
 
 def test_the_candidates_are_both_approaches_and_for_a_turn_every_turn_speed():
-    turn, lane_change = CANDIDATES("turn"), CANDIDATES("lane_change")
+    turn, lane_change = candidates_for("turn"), candidates_for("lane_change")
     assert {c.approach for c in turn} == {c.approach for c in lane_change} == {"cruise", "from_rest"}
     assert Candidate("cruise", None) in turn and Candidate("cruise", 5.0) in turn
     assert all(c.turn_speed_mps is None for c in lane_change) and len(lane_change) == 2

@@ -1,7 +1,7 @@
 """The ego's speed profile, chosen on the calibration seed by physical plausibility and the paper's phases
 (``python -m lavqa_sumo.calibrate_speeds``; issue 24 item 2).
 
-The candidates (:data:`CANDIDATES`) are an approach (``cruise``: the scenario's own start ranges, about
+The candidates (:func:`candidates_for`) are an approach (``cruise``: the scenario's own start ranges, about
 17 m/s; ``from_rest``: the co-author's harness, both cars start at rest and the ego accelerates at its
 type's ``accel``, its start placed so that the maneuver begins 5 s in) and, for a turn, the ego's speed
 limit through the junction (``[maneuver] turn_speed_mps``: the network's own, or 7, 6, 5 or 4 m/s).
@@ -20,7 +20,8 @@ import numpy as np
 
 __all__ = [
     "CRITERION",
-    "CANDIDATES",
+    "candidates_for",
+    "TURN_SPEEDS_MPS",
     "PAPER_START_DISTANCE_M",
     "PAPER_STRAIGHT_S",
     "PAPER_MANEUVER_S",
@@ -81,7 +82,7 @@ class Candidate:
         return f"{self.approach}, turn {turn}"
 
 
-def CANDIDATES(kind: str) -> tuple[Candidate, ...]:  # noqa: N802 - a table, by the scenario's maneuver
+def candidates_for(kind: str) -> tuple[Candidate, ...]:
     """The candidates for a maneuver ``kind``: both approaches, and for a turn every turn speed."""
     turns = TURN_SPEEDS_MPS if kind == "turn" else (None,)
     return tuple(Candidate(a, v) for a in ("cruise", "from_rest") for v in turns)
@@ -179,7 +180,7 @@ def calibrate_speeds(names, seed: int, draws: int = DRAWS, step_s: float = 0.01)
             draw_start_conditions(base, np.random.default_rng(trial_seed(seed, base.name, i))) for i in range(draws)
         ]
         rows = []
-        for cand in CANDIDATES(base.spec.maneuver.kind):
+        for cand in candidates_for(base.spec.maneuver.kind):
             sc = candidate_scenario(base, cand)
             if cand.approach == "cruise":
                 pairs = [(s.ego_depart_pos_m, s.ego_depart_speed_mps) for s in starts]
