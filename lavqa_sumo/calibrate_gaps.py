@@ -23,7 +23,7 @@ import sys
 from pathlib import Path
 
 from lavqa_sumo.core.config import InputError
-from lavqa_sumo.core.seeds import CALIBRATION_SEED, evaluation_seed_refused
+from lavqa_sumo.core.seeds import CALIBRATION_SEED, refuse_evaluation_seed
 
 __all__ = ["main"]
 
@@ -48,9 +48,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.trials < 1 or not all(0 < w <= 5 for w in args.half_widths_s):
         print(f"{PROG}: error: --trials must be >= 1 and each --half-widths-s in (0, 5]", file=sys.stderr)
         return 2
-    refused = evaluation_seed_refused(args.seed)
-    if refused:
-        print(f"{PROG}: error: {refused}", file=sys.stderr)
+    if refuse_evaluation_seed(PROG, args.seed):
         return 2
     from lavqa_sumo.scenario.load import load_scenario
     from lavqa_sumo.sim.sumo import process_simulator

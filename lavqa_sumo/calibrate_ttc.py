@@ -17,7 +17,7 @@ import sys
 from pathlib import Path
 
 from lavqa_sumo.core.config import InputError
-from lavqa_sumo.core.seeds import CALIBRATION_SEED, evaluation_seed_refused
+from lavqa_sumo.core.seeds import CALIBRATION_SEED, refuse_evaluation_seed
 
 __all__ = ["main"]
 
@@ -40,9 +40,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.trials < 1 or args.workers < 1:
         print(f"{PROG}: error: --trials and --workers must be >= 1", file=sys.stderr)
         return 2
-    refused = evaluation_seed_refused(args.seed)
-    if refused:
-        print(f"{PROG}: error: {refused}", file=sys.stderr)
+    if refuse_evaluation_seed(PROG, args.seed):
         return 2
     names = tuple(args.scenario or PAPER_SCENARIOS)
     try:

@@ -4,7 +4,7 @@ calibration commands refuse it."""
 
 from __future__ import annotations
 
-__all__ = ["CALIBRATION_SEED", "EVALUATION_SEED", "evaluation_seed_refused"]
+__all__ = ["CALIBRATION_SEED", "EVALUATION_SEED", "evaluation_seed_refused", "refuse_evaluation_seed"]
 
 EVALUATION_SEED = 2026
 """The sweep's default seed (``[sweep] seed`` of ``experiments/paper.toml``): the study's tables."""
@@ -20,3 +20,14 @@ def evaluation_seed_refused(seed: int) -> str | None:
             f"({CALIBRATION_SEED})"
         )
     return None
+
+
+def refuse_evaluation_seed(prog: str, seed: int) -> bool:
+    """A calibration command's check of ``--seed``: True (its one error line printed to stderr, the
+    command then exits 2) when it is the evaluation seed."""
+    import sys
+
+    refused = evaluation_seed_refused(seed)
+    if refused:
+        print(f"{prog}: error: {refused}", file=sys.stderr)
+    return refused is not None

@@ -161,6 +161,7 @@ def conflict_speed(profile: Profile) -> float:
     from lavqa_sumo.scenario.load import load_scenario
     from lavqa_sumo.sim.sumo import process_simulator
     from lavqa_sumo.study.reference import reference_for
+    from lavqa_sumo.study.speed_calibration import measure
 
     sc = load_scenario(profile.scenario)
     e = sc.spec.ego
@@ -170,8 +171,7 @@ def conflict_speed(profile: Profile) -> float:
         0.5 * (e.depart_pos_m.low + e.depart_pos_m.high),
         0.5 * (e.depart_speed_mps.low + e.depart_speed_mps.high),
     )
-    k = ref.conflict_step if ref.conflict_step is not None else ref.maneuver_start_step
-    return float(ref.speed_mps[k])
+    return measure(ref)["conflict_speed_mps"]
 
 
 def run_regime(

@@ -67,6 +67,33 @@ def mcnemar_exact_p(b: int, c: int) -> float:
     return float(binomtest(int(b), int(b + c), 0.5).pvalue)
 
 
+def _paired(a_hits, b_hits):
+    """Two paired outcome arrays as floats, checked to be 1-D and of the same trials."""
+    import numpy as np
+
+    a, b = np.asarray(a_hits, dtype=float), np.asarray(b_hits, dtype=float)
+    if a.shape != b.shape or a.ndim != 1:
+        raise ValueError("the outcomes must be two 1-D arrays of the same paired trials")
+    return a, b
+
+
+def _resampled_means(rng, resamples: int, *arrays):
+    """Each array's mean over the same ``resamples`` bootstrap resamples of its (paired) trials. Drawn in
+    blocks of about BOOTSTRAP_BLOCK draws (memory: 24 bytes a draw, not resamples x trials of them): the
+    generator's stream, hence every draw, is the same as in one call, and a mean of 0/1 outcomes is exact
+    in any order, so the interval is the same to the last bit."""
+    import numpy as np
+
+    n = arrays[0].size
+    rows = max(1, BOOTSTRAP_BLOCK // n)
+    out = [np.empty(resamples) for _ in arrays]
+    for lo in range(0, resamples, rows):
+        idx = rng.integers(0, n, size=(min(rows, resamples - lo), n))
+        for o, x in zip(out, arrays):
+            o[lo : lo + len(idx)] = x[idx].mean(axis=1)
+    return out
+
+
 def bootstrap_ratio_ci(
     reference_hits, method_hits, rng, resamples: int = BOOTSTRAP_RESAMPLES, level: float = 0.95
 ) -> tuple[float, float]:
@@ -80,20 +107,10 @@ def bootstrap_ratio_ci(
     """
     import numpy as np
 
-    a = np.asarray(reference_hits, dtype=float)
-    m = np.asarray(method_hits, dtype=float)
-    if a.shape != m.shape or a.ndim != 1:
-        raise ValueError("the outcomes must be two 1-D arrays of the same paired trials")
+    a, m = _paired(reference_hits, method_hits)
     if a.size == 0:
         return (math.nan, math.nan)
-    # the resamples in blocks of about BOOTSTRAP_BLOCK draws (memory: 24 bytes a draw, not resamples x
-    # trials of them): the generator's stream, hence every draw, is the same as in one call, and a mean
-    # of 0/1 outcomes is exact in any order, so the interval is the same to the last bit
-    rows = max(1, BOOTSTRAP_BLOCK // a.size)
-    ra, rm = np.empty(resamples), np.empty(resamples)
-    for lo in range(0, resamples, rows):
-        idx = rng.integers(0, a.size, size=(min(rows, resamples - lo), a.size))
-        ra[lo : lo + len(idx)], rm[lo : lo + len(idx)] = a[idx].mean(axis=1), m[idx].mean(axis=1)
+    ra, rm = _resampled_means(rng, resamples, a, m)
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = np.where(rm > 0, ra / np.where(rm > 0, rm, 1.0), np.where(ra > 0, np.inf, np.nan))
     ratio = ratio[~np.isnan(ratio)]
@@ -110,17 +127,9 @@ def bootstrap_difference_ci(
     by seed, same order), the pairs resampled together with ``rng``; ``(nan, nan)`` without trials."""
     import numpy as np
 
-    a = np.asarray(a_hits, dtype=float)
-    b = np.asarray(b_hits, dtype=float)
-    if a.shape != b.shape or a.ndim != 1:
-        raise ValueError("the outcomes must be two 1-D arrays of the same paired trials")
+    a, b = _paired(a_hits, b_hits)
     if a.size == 0:
         return (math.nan, math.nan)
-    d = a - b
-    rows = max(1, BOOTSTRAP_BLOCK // a.size)
-    out = np.empty(resamples)
-    for lo in range(0, resamples, rows):
-        idx = rng.integers(0, a.size, size=(min(rows, resamples - lo), a.size))
-        out[lo : lo + len(idx)] = d[idx].mean(axis=1)
+    (out,) = _resampled_means(rng, resamples, a - b)
     tail = 0.5 * (1.0 - level)
     return (float(np.quantile(out, tail, method="lower")), float(np.quantile(out, 1.0 - tail, method="higher")))

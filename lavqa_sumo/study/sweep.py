@@ -64,9 +64,9 @@ BATCH_TASKS = 4096
 seconds per batch against the hours of 10^5 trials); the sweep's process holds one batch of them."""
 
 DEFAULT_LATENCY_MS = (200.0, 300.0, 400.0)
+"""The paper's latencies [ms], the default grid."""
 OBSTACLE_SPEEDS = ("variable", "constant", "sumo")
 """The values of :attr:`SweepConfig.obstacle_speed`."""
-"""The paper's latencies [ms], the default grid."""
 
 
 @dataclass(frozen=True)
