@@ -19,7 +19,7 @@ from lavqa_sumo.core.config import FieldError, InputError
 from lavqa_sumo.core.progress import Progress
 from lavqa_sumo.core.resources import BUILTIN_SCENARIOS, PAPER_SCENARIOS, paper_study_file
 from lavqa_sumo.decision.latency import LATENCY_KINDS
-from lavqa_sumo.decision.methods import TRIGGERS, YIELD_DECELS, YIELD_MODES, method_names
+from lavqa_sumo.decision.methods import BASELINE_VIEWS, TRIGGERS, YIELD_DECELS, YIELD_MODES, method_names
 from lavqa_sumo.study.latency import MAX_SIGMA
 from lavqa_sumo.study.report import summary_text
 from lavqa_sumo.study.sweep import (
@@ -35,6 +35,10 @@ from lavqa_sumo.study.sweep import (
 __all__ = ["main", "parser", "options_from_args", "SweepOptions", "split_sweep_args"]
 
 PROG = "python -m lavqa_sumo.sweep"
+
+
+_OPERATOR_FLAGS = "risk_threshold horizon_s trigger yield_mode yield_decel baseline_view ttc_threshold_s".split()
+"""The ``[sweep.operator]`` keys with a flag of their own."""
 
 
 def split_sweep_args(argv: list[str]) -> tuple[list[str], list[str]]:
@@ -113,12 +117,17 @@ def parser() -> argparse.ArgumentParser:
     g.add_argument(
         "--yield-mode",
         choices=YIELD_MODES,
-        help=f"what a stop answer does (default: {d.operator.yield_mode}; stop_line is the variant)",
+        help=f"what a stop answer does (default: {d.operator.yield_mode}; the others are variants)",
     )
     g.add_argument(
         "--yield-decel",
         choices=YIELD_DECELS,
         help=f"the brake yield's deceleration: the type's decel or emergencyDecel (default: {d.operator.yield_decel})",
+    )
+    g.add_argument(
+        "--baseline-view",
+        choices=BASELINE_VIEWS,
+        help=f"the baseline operator judges as current the scene now or tau old (default: {d.operator.baseline_view})",
     )
     g.add_argument(
         "--obstacle-speed",
@@ -246,11 +255,7 @@ def options_from_args(args: argparse.Namespace) -> SweepOptions:
         if getattr(args, key) is not None:
             overrides[key] = getattr(args, key)
     overrides |= {key: False for key, off in (("obstacle", args.no_obstacle), ("ssm", args.no_ssm)) if off}
-    op = {
-        k: getattr(args, k)
-        for k in ("risk_threshold", "horizon_s", "trigger", "yield_mode", "yield_decel", "ttc_threshold_s")
-        if getattr(args, k) is not None
-    }
+    op = {k: getattr(args, k) for k in _OPERATOR_FLAGS if getattr(args, k) is not None}
     flags = {k: getattr(args, f.removeprefix("--").replace("-", "_")) for k, f in _LATENCY_FLAGS.items()}
     grid_given = args.latency_ms is not None
     try:

@@ -431,3 +431,12 @@ def test_an_instance_is_over_once_a_go_answer_takes_effect_and_a_stop_keeps_it_o
     answers = [e["answer"] for e in op.log]
     assert answers[0] == "Yield" and answers[-1] == "Turn" and "Turn" not in answers[:-1]
     assert [e["trigger"] for e in op.log][1:] == ["yielding"] * (len(answers) - 1)
+
+
+def test_the_baseline_judges_the_scene_tau_old_when_its_view_is_stale_and_lavqa_does_not():
+    spec = OperatorSpec(baseline_view="stale")
+    for name, steps in (("baseline", 30), ("lavqa", 0), ("zero_latency", 0), ("ttc", 0), ("baseline_stale", 30)):
+        assert operator(name, 0.3, spec=spec)[0].stale_view_steps == steps, name
+    assert operator("baseline", 0.3, spec=OperatorSpec())[0].stale_view_steps == 0
+    with pytest.raises(ValueError, match="must be one of fresh, stale"):
+        OperatorSpec(baseline_view="old")

@@ -71,3 +71,37 @@ def test_the_predicted_95_percent_region_covers_the_obstacle_on_a_seeded_run(sim
         inside = [r["inside_95"] for r in rows if r["horizon_s"] == h]
         assert len(inside) >= 20
         assert 0.8 <= np.mean(inside) <= 1.0, (h, np.mean(inside))
+
+
+def test_a_withheld_turn_goes_straight_on_in_sumo_and_cannot_be_taken_up_again(simulator, scenarios):
+    sc = scenarios["right_turn"]
+    seed = trial_seed(2026, sc.name, 0)
+    ref = run_trial(simulator, sc, TrialConfig(method="proceed", latency_ms=0.0, trial=0, seed=seed)).reference
+    k_stop = ref.maneuver_start_step + 40  # 0.4 s into the turn
+
+    def respond(q, p):  # the questions asked 0.3 s before k_stop say stop, every later one go
+        return q.answers[1 if k_stop - 40 <= q.asked_step + 30 <= k_stop else 0].capitalize()
+
+    spec = OperatorSpec(yield_mode="withhold", yield_decel="emergency")
+    r = run_trial(
+        simulator,
+        sc,
+        TrialConfig(method="baseline", latency_ms=300.0, trial=0, seed=seed, operator=spec, respond=respond),
+    )
+    row = r.row
+    k = int(round(row["brake_time_s"] / ref.step_s))
+    assert row["braked"] and k_stop - 40 <= k <= k_stop
+    assert row["rejected"] > 0 and "withheld past its start" in row["rejections"]
+    assert row["released"] == 0 and not row["completed"]
+    # from the brake on, SUMO has the ego straight on along the heading it had then, to a standstill
+    pivot_heading = r.ego_pose[k, 2]
+    after = r.ego_pose[k:]
+    assert np.allclose(after[:, 2], pivot_heading, atol=1e-6)
+    step = np.diff(after[:, :2], axis=0)
+    moving = np.hypot(*step.T) > 1e-6
+    assert moving.sum() > 10
+    direction = np.arctan2(step[moving, 1], step[moving, 0])
+    assert np.allclose(direction, pivot_heading, atol=1e-3)
+    assert np.all(np.hypot(*step[-50:].T) < 1e-9)  # at rest, and held there
+    # while on the turn the reference's heading goes on changing: the ego did not follow it
+    assert abs(ref.pose[ref.maneuver_end_step, 2] - pivot_heading) > 0.5

@@ -49,8 +49,9 @@ __all__ = [
 
 
 TRIGGERS = ("cadence", "rising_risk", "instance")
-YIELD_MODES = ("brake", "stop_line")
+YIELD_MODES = ("brake", "withhold", "stop_line")
 YIELD_DECELS = ("decel", "emergency")
+BASELINE_VIEWS = ("fresh", "stale")
 
 
 def yield_deceleration(yield_decel: str, decel_mps2: float | None, emergency_decel_mps2: float) -> float:
@@ -97,13 +98,22 @@ class OperatorSpec:
     that takes effect commits the maneuver, and the ego asks nothing more)."""
     yield_mode: str = "brake"
     """What a stop answer makes the ego do: ``"brake"`` (the default, the paper's "executes a braking
-    control immediately": brake at once along the path to a standstill and hold, wherever the ego is)
-    or ``"stop_line"`` (the variant: stop before the conflict zone, the answer rejected as infeasible
-    once that needs more than the emergency deceleration)."""
+    control immediately": brake at once along the path to a standstill and hold, wherever the ego is),
+    ``"withhold"`` (the co-author's harness's brake, ``brake = 1.0`` with steer 0: the same brake with
+    the maneuver withheld, straight on past the maneuver's start, or inside it along the heading where
+    the ego is, and no go answer can take it up again once the ego is past that point:
+    :class:`lavqa_sumo.decision.operator.AnswerExecutor`) or ``"stop_line"`` (the variant: stop before
+    the conflict zone, the answer rejected as infeasible once that needs more than the emergency
+    deceleration)."""
     yield_decel: str = "decel"
     """The deceleration of a ``brake`` yield: the ego type's ``"decel"`` (the default: the braking a
     planner commands in normal operation, SUMO's "deceleration ability") or ``"emergency"``
     (``emergencyDecel``, the physical limit SUMO keeps for collision avoidance)."""
+    baseline_view: str = "fresh"
+    """What the latency-agnostic ``baseline`` operator judges, as if current: ``"fresh"`` (the default:
+    the scene at the step the question is asked, LICP(t, 0)) or ``"stale"`` (the scene as it was tracked
+    tau ago, judged against the ego from now on, the co-author's harness's delayed perception and the
+    paper's figures' view: ``Scene.stale_risk``, the method ``baseline_stale``)."""
     ttc_threshold_s: float = TTC_THRESHOLD_S
     """theta: the ``ttc``/``ttc_lavqa`` operators withhold the maneuver when the perceived time to
     collision (:func:`lavqa_sumo.risk.ttc.time_to_collision`) is below it [s]."""
@@ -134,6 +144,11 @@ class OperatorSpec:
             self.yield_decel in YIELD_DECELS,
             "yield_decel",
             f"must be one of {', '.join(YIELD_DECELS)}, got {self.yield_decel!r}",
+        )
+        check(
+            self.baseline_view in BASELINE_VIEWS,
+            "baseline_view",
+            f"must be one of {', '.join(BASELINE_VIEWS)}, got {self.baseline_view!r}",
         )
         check(
             0 < self.ttc_threshold_s <= 10,

@@ -170,9 +170,13 @@ class AnswerExecutor:
     """An answer when it takes effect: parsed, checked by the planner, and turned into the ego's plan.
 
     ``yield_mode = "brake"`` (the default): a stop is ``EgoPlan.brake_now(yield_decel_mps2)``, at once
-    and wherever the ego is; it is rejected only when outdated or unparsable. ``"stop_line"`` (the
-    variant): a stop is ``EgoPlan.stop_before(conflict)`` and is rejected as infeasible once that needs
-    more than the emergency deceleration. A go is ``EgoPlan.CONTINUE`` and releases a yield (the ego
+    and wherever the ego is; it is rejected only when outdated or unparsable. ``"withhold"`` (the
+    co-author's harness's brake, wheels straightened): the same brake with the maneuver withheld,
+    ``EgoPlan.withhold(yield_decel_mps2, pivot)``, the pivot the maneuver's start on the reference or,
+    inside the maneuver, where the ego is; once the ego is past the pivot it cannot take up its
+    maneuver again, and a go answer is rejected as infeasible. ``"stop_line"`` (the variant): a stop
+    is ``EgoPlan.stop_before(conflict)`` and is rejected as infeasible once that needs more than the
+    emergency deceleration. A go is ``EgoPlan.CONTINUE`` and releases a yield (the ego
     accelerates back to its reference's speed from where it stands); a waypoint is a stop at its arc
     length. A rejected or unparsable answer leaves the plan being executed.
 
@@ -192,6 +196,8 @@ class AnswerExecutor:
         self.conflict_s_m = reference.conflict_s_m
         self.emergency_decel_mps2 = float(emergency_decel_mps2)
         self.stop_line = yield_mode == "stop_line"
+        self.withhold = yield_mode == "withhold"
+        self.maneuver_start_s_m = float(reference.s_m[reference.maneuver_start_step])
         self.yield_decel_mps2 = float(yield_decel_mps2 if yield_decel_mps2 is not None else emergency_decel_mps2)
         self.current = EgoPlan.CONTINUE
         self.current_question_id = 0
@@ -227,6 +233,8 @@ class AnswerExecutor:
                 conflict_s_m=waypoint_s,
                 emergency_decel_mps2=self.emergency_decel_mps2,
             )
+        if reason is None and answer.kind == "go" and self.current.off_path(ego_state.s_m):
+            reason = "infeasible: the maneuver was withheld past its start, the ego is off its path"
         if reason is not None:
             return f"rejected: {reason}"
         if answer.kind == "go":
@@ -234,7 +242,10 @@ class AnswerExecutor:
                 self.releases += 1
             self.current = EgoPlan.CONTINUE
         else:
-            if answer.kind == "stop" and not self.stop_line:
+            if answer.kind == "stop" and self.withhold:
+                pivot = max(ego_state.s_m, self.maneuver_start_s_m)
+                plan = self.current if self.current.is_stop else EgoPlan.withhold(self.yield_decel_mps2, pivot)
+            elif answer.kind == "stop" and not self.stop_line:
                 plan = self.current if self.current.is_stop else EgoPlan.brake_now(self.yield_decel_mps2)
             else:
                 stop_s = self.conflict_s_m if answer.kind == "stop" else waypoint_s
@@ -463,9 +474,11 @@ def _operator(name: str, perceived: str, signal: str = "risk"):
     """The factory of an operator method; ``perceived``: the tau its operator accounts for, ``"none"``
     (0, baseline), ``"tau"`` (LAVQA: the latency, or the ``lavqa_quantile`` quantile of a drawn one),
     ``"zero"`` (no latency at all: the oracle) or ``"stale"`` (0, and the scene it judges is tau old:
-    ``baseline_stale``); ``signal``: LICP or the time to collision."""
+    ``baseline_stale``; ``"none"`` too when ``OperatorSpec.baseline_view`` is ``"stale"``, for LICP);
+    ``signal``: LICP or the time to collision."""
 
     def factory(ctx: MethodContext) -> RemoteOperator:
+        stale_baseline = ctx.operator.baseline_view == "stale"
         latency = ctx.latency if perceived != "zero" else None
         tau = 0.0 if perceived == "zero" else ctx.latency_s
         perceived_tau = 0.0
@@ -478,7 +491,7 @@ def _operator(name: str, perceived: str, signal: str = "risk"):
             latency=latency,
             respond=ctx.respond,
             signal=signal,
-            stale_view=perceived == "stale",
+            stale_view=perceived == "stale" or (perceived == "none" and signal == "risk" and stale_baseline),
             **operator_context(ctx),
         )
 

@@ -6,6 +6,10 @@ The ego follows its reference path by arc length ``s``. What it executes is an :
 * ``EgoPlan.brake_now(d)``: brake at once at the constant deceleration ``d`` to a standstill, wherever
   the ego is, and hold (the paper's yield: "The local planner of the vehicles executes a braking
   control immediately");
+* ``EgoPlan.withhold(d, s_pivot)``: brake at once at ``d`` to a standstill with the maneuver withheld
+  (the ``withhold`` yield, the co-author's harness's full brake with the wheels straightened): the
+  ego's path is its reference up to ``s_pivot`` and, past it, the straight line along the reference's
+  heading at ``s_pivot`` (:meth:`lavqa_sumo.ego.reference.ReferenceTrajectory.pose_on`);
 * ``EgoPlan.stop_before(s_stop)``: brake to a stop with the front bumper at or before ``s_stop`` (the
   start of the conflict area), then hold (the ``stop_line`` yield variant). The deceleration is the
   constant one that stops exactly at ``s_stop``, limited by the vehicle type's emergency deceleration;
@@ -13,8 +17,8 @@ The ego follows its reference path by arc length ``s``. What it executes is an :
   its speed is below what the comfortable deceleration removes in one step, it comes to rest (no
   creeping towards the line).
 
-So the operator's answers map to plans: "proceed" -> CONTINUE, "yield"/"stop" -> brake_now (or
-stop_before in the ``stop_line`` variant).
+So the operator's answers map to plans: "proceed" -> CONTINUE, "yield"/"stop" -> brake_now (withhold in the
+``withhold`` yield, stop_before in the ``stop_line`` one).
 """
 
 from __future__ import annotations
@@ -27,11 +31,13 @@ __all__ = ["EgoPlan", "EgoState", "Limits", "required_deceleration", "longitudin
 
 @dataclass(frozen=True)
 class EgoPlan:
-    """What the ego is executing: follow the reference (neither field set), stop before ``stop_s_m``, or
-    brake now at ``brake_mps2`` to a standstill."""
+    """What the ego is executing: follow the reference (no field set), stop before ``stop_s_m``, or
+    brake now at ``brake_mps2`` to a standstill; with ``straight_from_s_m`` too, the brake withholds the
+    maneuver: past that arc length the ego goes straight on along the reference's heading there."""
 
     stop_s_m: float | None = None
     brake_mps2: float | None = None
+    straight_from_s_m: float | None = None
     CONTINUE: ClassVar["EgoPlan"]
     """Follow the reference (set below the class)."""
 
@@ -44,6 +50,17 @@ class EgoPlan:
         if not decel_mps2 > 0:
             raise ValueError(f"a brake needs a positive deceleration, got {decel_mps2}")
         return EgoPlan(brake_mps2=float(decel_mps2))
+
+    @staticmethod
+    def withhold(decel_mps2: float, straight_from_s_m: float) -> "EgoPlan":
+        """Brake now at ``decel_mps2`` to a standstill, the maneuver withheld: straight on past
+        ``straight_from_s_m`` (the pivot) along the path's heading there."""
+        return EgoPlan(brake_mps2=EgoPlan.brake_now(decel_mps2).brake_mps2, straight_from_s_m=float(straight_from_s_m))
+
+    def off_path(self, s_m: float) -> bool:
+        """Whether an ego at arc length ``s_m`` has left its reference path under this plan (withheld
+        maneuver, past the pivot): it can no longer take up its maneuver."""
+        return self.straight_from_s_m is not None and s_m > self.straight_from_s_m
 
     @property
     def is_stop(self) -> bool:

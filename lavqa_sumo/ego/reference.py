@@ -6,6 +6,7 @@ Recorded by :func:`lavqa_sumo.study.reference.record_reference` (the scenario ru
 from __future__ import annotations
 
 import bisect
+import math
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -114,6 +115,30 @@ class ReferenceTrajectory:
         with np.errstate(invalid="ignore", divide="ignore"):
             f = np.where(ds <= 0, 0.0, np.clip((q - s[i]) / np.where(ds <= 0, 1.0, ds), 0.0, 1.0))
         return self.pose[i] + f[:, None] * (self.pose[i + 1] - self.pose[i])
+
+    def pose_on(self, s_m: float, straight_from_s_m: float | None) -> tuple[float, float, float]:
+        """:meth:`pose_at` on the path of a plan (``EgoPlan.straight_from_s_m``): the reference up to the
+        pivot ``straight_from_s_m`` (None: no pivot), past it the straight line along the reference's
+        heading at the pivot (the maneuver withheld, the wheels straightened)."""
+        if straight_from_s_m is None or s_m <= straight_from_s_m:
+            return self.pose_at(s_m)
+        x, y, h = self.pose_at(straight_from_s_m)
+        d = s_m - straight_from_s_m
+        return (x + d * math.cos(h), y + d * math.sin(h), h)
+
+    def poses_on(self, s_m, straight_from_s_m: float | None) -> np.ndarray:
+        """:meth:`pose_on` for an array of arc lengths: (N, 3)."""
+        poses = self.poses_at(s_m)
+        if straight_from_s_m is None:
+            return poses
+        d = np.asarray(s_m, dtype=float) - straight_from_s_m
+        past = d > 0
+        if past.any():
+            x, y, h = self.pose_at(straight_from_s_m)
+            poses[past, 0] = x + d[past] * math.cos(h)
+            poses[past, 1] = y + d[past] * math.sin(h)
+            poses[past, 2] = h
+        return poses
 
     def continue_from(self, s_m: float, v_mps: float, n_steps: int, tol: float = 1e-9) -> np.ndarray | None:
         """Arc lengths after 1..n steps of following the reference from a state on it, else ``None``.

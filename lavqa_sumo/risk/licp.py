@@ -77,7 +77,12 @@ def ego_poses_after(
     ``t_d`` on it carries on with its maneuver (``EgoPlan.CONTINUE``): the risk being asked about.
     When the ego is on its reference and carrying on anyway, the arc lengths are read off the
     reference (:meth:`~lavqa_sumo.reference.ReferenceTrajectory.continue_from`) instead of stepping.
+    A withheld maneuver (``plan.straight_from_s_m``) is stepped here: once the ego is past its pivot it
+    cannot take up its maneuver again, so it keeps braking straight on (``EgoPlan.off_path``), and the
+    poses are on the plan's path (:meth:`~lavqa_sumo.ego.reference.ReferenceTrajectory.poses_on`).
     """
+    if plan.straight_from_s_m is not None:
+        return _withheld_poses(reference, state, plan, limits, step_s, delay_steps, horizon_steps)
     if _use_kernel:
         return _ego_poses_kernel(
             float(state.s_m),
@@ -118,6 +123,18 @@ def ego_poses_after(
             s_list[h] = state.s_m
             state = longitudinal_step(state, EgoPlan.CONTINUE, reference, limits, step_s)
     return reference.poses_at(s_list)
+
+
+def _withheld_poses(reference, state, plan, limits, step_s, delay_steps, horizon_steps) -> np.ndarray:
+    """:func:`ego_poses_after` for a plan that withholds the maneuver (stepped in Python)."""
+    for _ in range(delay_steps):
+        state = longitudinal_step(state, plan, reference, limits, step_s)
+    after = plan if plan.off_path(state.s_m) else EgoPlan.CONTINUE
+    s_list = np.empty(horizon_steps)
+    for h in range(horizon_steps):
+        s_list[h] = state.s_m
+        state = longitudinal_step(state, after, reference, limits, step_s)
+    return reference.poses_on(s_list, plan.straight_from_s_m if after is plan else None)
 
 
 _use_kernel = JIT

@@ -70,10 +70,13 @@ def ego_state_after(reference, state: EgoState, plan: EgoPlan, limits, delay_ste
     return state
 
 
-def ego_poses_at_constant_speed(reference, state: EgoState, u_s) -> np.ndarray:
+def ego_poses_at_constant_speed(reference, state: EgoState, u_s, straight_from_s_m: float | None = None) -> np.ndarray:
     """Ego centre poses (T, 3) at ``s = state.s_m + state.v_mps * u`` along the reference path, straight
-    on along its last heading past its end."""
+    on along its last heading past its end (and past ``straight_from_s_m``, a withheld maneuver's pivot,
+    along the heading there: :meth:`~lavqa_sumo.ego.reference.ReferenceTrajectory.poses_on`)."""
     s = state.s_m + max(float(state.v_mps), 0.0) * np.asarray(u_s, dtype=float)
+    if straight_from_s_m is not None:
+        return reference.poses_on(s, straight_from_s_m)
     poses = reference.poses_at(s)
     beyond = s - float(reference.s_m[-1])
     past = beyond > 0
@@ -116,6 +119,7 @@ def time_to_collision(
     delay = int(round(tau_s / reference.step_s))
     at_tau = ego_state_after(reference, ego_state, plan, limits, delay)
     u = spec.u_s
-    ego_poses = ego_poses_at_constant_speed(reference, at_tau, u)
+    pivot = plan.straight_from_s_m if plan.off_path(at_tau.s_m) else None  # a withheld maneuver stays so
+    ego_poses = ego_poses_at_constant_speed(reference, at_tau, u, pivot)
     t = delay * reference.step_s + u
     return min(_first_contact_s(ego_poses, ego_size, o, t, u, spec, prediction) for o in obstacles)

@@ -2,8 +2,10 @@
 
 :class:`Act` advances the ego's :class:`~lavqa_sumo.ego.control.EgoState` along its reference under
 the plan (``controller``, by default :func:`lavqa_sumo.ego.control.longitudinal_step`) and commands the
-ego to the reference pose at its new arc length (:class:`~lavqa_sumo.sim.boundary.PlaceEgo`); the
-commands are kept for replays (``TrialResult.ego_commands``).
+ego (:class:`~lavqa_sumo.sim.boundary.PlaceEgo`) to the pose at its new arc length on the plan's path
+(the reference, or past a withheld maneuver's pivot the straight line on:
+:meth:`~lavqa_sumo.ego.reference.ReferenceTrajectory.pose_on`); the commands are kept for replays
+(``TrialResult.ego_commands``).
 """
 
 from __future__ import annotations
@@ -39,7 +41,7 @@ class Act:
     def step(self, state: EgoState, plan: EgoPlan) -> EgoState:
         """The ego's state one step later under ``plan``, commanded to the simulator."""
         state = self.controller(state, plan, self.reference, self.limits, self.step_s)
-        x, y, h = self.reference.pose_at(state.s_m)
+        x, y, h = self.reference.pose_on(state.s_m, plan.straight_from_s_m)
         self.sim.command_ego(PlaceEgo(x, y, h, state.v_mps))
         self.commands.append((x, y, h, state.v_mps))
         return state
