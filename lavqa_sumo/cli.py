@@ -32,6 +32,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "calibrate-gaps": ("lavqa_sumo.calibrate_gaps", "choose a scenario's obstacle arrival gap on a calibration seed"),
     "calibrate-ttc": ("lavqa_sumo.calibrate_ttc", "choose the TTC operators' threshold theta on a calibration seed"),
     "calibrate-speeds": ("lavqa_sumo.calibrate_speeds", "choose the ego's speed profile on a calibration seed"),
+    "calibrate-starts": ("lavqa_sumo.calibrate_starts", "derive the trials' start ranges and check them on a seed"),
     "build": ("lavqa_sumo.build", "rebuild the built-in networks and write each scenario's .sumocfg"),
     "bench": ("lavqa_sumo.bench", "what a trial costs, per method, against bare SUMO on the same trials"),
 }
