@@ -1,11 +1,11 @@
 """``python -m lavqa_sumo.sensitivity``: the study over the variants of its mechanics.
 
-For each variant in ``--variants`` (default all of :data:`lavqa_sumo.study.sensitivity.VARIANTS`: yield
-mode, yield deceleration, trigger, obstacle speed, horizon 1 and 2 s, each one change from the default)
-it runs the sweep (same scenarios, latencies, trials and seed; methods baseline, lavqa and
-zero_latency) into ``OUT/<variant>/``, then writes ``OUT/sensitivity.csv`` and ``OUT/sensitivity.md``.
-Arguments after ``--`` are the sweep's own flags for every variant (e.g. ``-- --workers 2``). Exit
-codes as the sweep's.
+For each variant in ``--variants`` (default all of :data:`lavqa_sumo.study.sensitivity.VARIANTS`: the
+text-literal reading, then the horizon, the risk's instant, the yield, the baseline's view, the trigger,
+the turn speeds and the obstacle, each one change from the reconstructed default) it runs the sweep
+(same scenarios, latencies, trials and seed; methods baseline, lavqa and zero_latency) into
+``OUT/<variant>/``, then writes ``OUT/sensitivity.csv`` and ``OUT/sensitivity.md``. Arguments after
+``--`` are the sweep's own flags for every variant (e.g. ``-- --workers 2``). Exit codes as the sweep's.
 """
 
 from __future__ import annotations

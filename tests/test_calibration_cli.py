@@ -76,9 +76,10 @@ def test_a_written_calibration_reads_back_its_choice(tmp_path):
 
 
 EXPERIMENTS = Path(__file__).resolve().parents[1] / "experiments"
-TURN_SPEED_FILES = sorted((EXPERIMENTS / "turn_speed").glob("*_*mps.toml"))
-"""The paper's turns with a turn speed (``experiments/turn_speed/<name>_<v>mps.toml``), each with its arrival
-gap calibrated into ``results/calibration/turn_speed_<v>mps/``."""
+TURN_SPEED_FILES = sorted((EXPERIMENTS / "turn_speed").glob("*.toml"))
+"""The paper's turns at another turn speed than the built-in's (``experiments/turn_speed/<name>_<v>mps.toml``,
+``<name>_network.toml`` for the network's own), each with its arrival gap calibrated into
+``results/calibration/turn_speed_<v>mps/`` (``turn_speed_network/``)."""
 
 
 def _turn_speed_folder(path: Path) -> Path:
@@ -168,13 +169,15 @@ def test_the_scaling_benchmark_parks_its_road_users_off_the_two_routes(tmp_path)
 
 
 def test_the_turn_speed_files_are_the_built_in_turns_with_their_speed_and_gap():
-    """Each ``experiments/turn_speed`` file is its built-in scenario but for ``turn_speed_mps`` (its name's)
-    and the arrival gap (tied to its calibration above); the speed calibration's choice is among them."""
+    """Each ``experiments/turn_speed`` file is its built-in scenario but for ``turn_speed_mps`` (its name's,
+    another than the built-in's) and the arrival gap (tied to its calibration above)."""
     assert len(TURN_SPEED_FILES) >= 2
     for path in TURN_SPEED_FILES:
         variant = load_scenario(str(path))
         builtin = load_scenario(variant.name)
-        assert path.stem == f"{variant.name}_{variant.spec.maneuver.turn_speed_mps:g}mps"
+        v = variant.spec.maneuver.turn_speed_mps
+        assert path.stem == f"{variant.name}_" + ("network" if v is None else f"{v:g}mps")
+        assert v != builtin.spec.maneuver.turn_speed_mps
         assert variant.spec.ego == builtin.spec.ego
         assert variant.spec.maneuver == dataclasses.replace(
             builtin.spec.maneuver, turn_speed_mps=variant.spec.maneuver.turn_speed_mps
@@ -185,9 +188,10 @@ def test_the_turn_speed_files_are_the_built_in_turns_with_their_speed_and_gap():
 
 
 @pytest.mark.parametrize("name", ["right_turn", "left_turn"])
-def test_the_speed_calibrations_choice_follows_its_criterion_and_has_its_file(name):
+def test_the_speed_calibrations_choice_follows_its_criterion_and_is_the_built_ins(name):
     """The chosen row of ``results/calibration/speed_profiles.csv`` is the criterion's choice among the
-    file's candidates, a cruising profile (the built-in's start ranges), and its turn speed has a file."""
+    file's candidates, a cruising profile drawn from the built-in's start ranges as its TOML has them,
+    and its turn speed is the built-in scenario's; every other admissible turn speed has a file."""
     from lavqa_sumo.study.speed_calibration import choose
 
     table = pd.read_csv(CALIBRATIONS / "speed_profiles.csv")
@@ -196,4 +200,12 @@ def test_the_speed_calibrations_choice_follows_its_criterion_and_has_its_file(na
         r["turn_speed_mps"] = None if math.isnan(r["turn_speed_mps"]) else r["turn_speed_mps"]
     chosen = [r for r in rows if r["chosen"]]
     assert len(chosen) == 1 and rows.index(chosen[0]) == choose(rows) and chosen[0]["approach"] == "cruise"
-    assert (EXPERIMENTS / "turn_speed" / f"{name}_{chosen[0]['turn_speed_mps']:g}mps.toml").is_file()
+    builtin = load_scenario(name)
+    assert chosen[0]["turn_speed_mps"] == builtin.spec.maneuver.turn_speed_mps
+    pos = builtin.spec.ego.depart_pos_m
+    for r in rows:
+        if r["approach"] == "cruise":
+            lo, hi = (float(x) for x in r["ego_depart_pos_m"].split("-"))
+            assert pos.low <= lo <= hi <= pos.high and r["references"] == 20
+            if r["admissible"] and not r["chosen"]:
+                assert (EXPERIMENTS / "turn_speed" / f"{name}_{r['turn_speed_mps']:g}mps.toml").is_file()

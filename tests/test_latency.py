@@ -322,7 +322,10 @@ def _delays(cell) -> list[float]:
 @pytest.mark.sumo
 def test_a_lognormal_sweep_records_each_questions_drawn_delay_paired_across_methods(tmp_path, capsys):
     out = tmp_path / "ln"
-    t = _sweep(out, "--latency-ms", "300", "--latency-kind", "lognormal", "--latency-sigma", "0.5")
+    # the cadence trigger: many questions a trial, each with its own delay
+    t = _sweep(
+        out, "--latency-ms", "300", "--latency-kind", "lognormal", "--latency-sigma", "0.5", "--trigger", "cadence"
+    )
     assert len(t) == 4 and (t["error"].isna()).all()
     every = []
     for _, r in t.iterrows():
@@ -344,9 +347,10 @@ def test_a_lognormal_sweep_records_each_questions_drawn_delay_paired_across_meth
     assert config["latency"]["kind"] == "lognormal" and config["latency"]["sigma"] == 0.5
     # the same command resumes; another sigma into the same folder is refused, saying what differs
     capsys.readouterr()
-    _sweep(out, "--latency-ms", "300", "--latency-kind", "lognormal", "--latency-sigma", "0.5")
+    _sweep(out, "--latency-ms", "300", "--latency-kind", "lognormal", "--latency-sigma", "0.5", "--trigger", "cadence")
     assert "resuming: 4 of 4 trial runs" in capsys.readouterr().err
     argv = ["--scenario", "right_turn", "--methods", "baseline", "lavqa", "--trials", "2", "--latency-ms", "300"]
+    argv += ["--trigger", "cadence"]
     rc = sweep_main([*argv, "--latency-kind", "lognormal", "--latency-sigma", "0.25", "--out", str(out), "--quiet"])
     assert rc == 2 and "sweep.latency.sigma: 0.5 -> 0.25" in capsys.readouterr().err
 
@@ -357,7 +361,9 @@ def test_an_empirical_sweep_resamples_the_files_delays(tmp_path):
     write_delays(tmp_path / "delays.csv", delays)
     cfg = tmp_path / "study.toml"
     cfg.write_text('[sweep]\n[sweep.latency]\nkind = "empirical"\nfile = "delays.csv"\n')
-    t = _sweep(tmp_path / "emp", "--config", str(cfg), scenario="merge", methods=("proceed", "lavqa"))
+    t = _sweep(
+        tmp_path / "emp", "--config", str(cfg), "--trigger", "cadence", scenario="merge", methods=("proceed", "lavqa")
+    )
     assert set(t["latency_ms"]) == {310.0}  # the grid: the file's median
     drawn = [d for cell in t.loc[t["method"] == "lavqa", "question_delays_ms"] for d in _delays(cell)]
     assert len(drawn) > 20 and set(drawn) <= set(delays) and len(set(drawn)) == len(delays)
@@ -492,7 +498,8 @@ def test_the_jitter_study_writes_its_table_figure_and_configuration(tmp_path):
 
     out = tmp_path / "jitter"
     argv = ["--sigma", "0.5", "--out", str(out), "--", "--scenario", "right_turn", "--latency-ms", "300"]
-    assert main([*argv, "--trials", "2", "--workers", "2", "--quiet"]) == 0
+    # (the cadence trigger: many questions, so the delays' spread shows in two trials)
+    assert main([*argv, "--trials", "2", "--workers", "2", "--quiet", "--trigger", "cadence"]) == 0
     assert sorted(p.name for p in out.iterdir()) == [
         "collision_rate_vs_median_latency.png",
         "config.json",

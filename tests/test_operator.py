@@ -14,7 +14,10 @@ from lavqa_sumo.ego.reference import ReferenceTrajectory
 
 DT = 0.01
 LIMITS = Limits(3.0, 4.5, 9.0)
-VARIANT = OperatorSpec(trigger="rising_risk", yield_mode="stop_line")
+CADENCE = OperatorSpec(trigger="cadence", yield_mode="brake", yield_decel="decel", baseline_view="fresh", horizon_s=0.4)
+"""Questions at a cadence, a brake along the path at the type's decel, the baseline judging the scene now:
+the variants (the first version's defaults) the tests of the cadence below exercise."""
+VARIANT = dataclasses.replace(CADENCE, trigger="rising_risk", yield_mode="stop_line")
 """The rising-risk trigger and the stop-line yield: the variants most tests below exercise."""
 
 
@@ -312,11 +315,22 @@ def test_the_registry_refuses_a_name_twice():
         register("proceed", "again")(lambda ctx: None)
 
 
-# --- the defaults: questions at a fixed cadence, several in flight, and stop answers that brake at once ---
+# --- the cadence variant: questions at a fixed cadence, several in flight, and stop answers that brake at once ---
 
 
-def test_by_default_the_ego_asks_every_interval_through_its_window_with_several_questions_in_flight():
-    op, ref = operator("lavqa", 0.3, OperatorSpec(approach_s=2.0))
+def test_the_default_is_the_reconstructed_loop():
+    spec = OperatorSpec()
+    assert (spec.horizon_s, spec.trigger, spec.yield_mode, spec.yield_decel, spec.baseline_view) == (
+        2.0,
+        "instance",
+        "withhold",
+        "emergency",
+        "stale",
+    )
+
+
+def test_with_the_cadence_the_ego_asks_every_interval_through_its_window_with_several_questions_in_flight():
+    op, ref = operator("lavqa", 0.3, dataclasses.replace(CADENCE, approach_s=2.0))
     plans, states = drive(op, ref, RiskScript(lambda k, tau: 0.0), 1000)
     steps = [round(e["asked_s"] / DT) for e in op.log]
     assert steps[0] == 300  # the window opens 2 s before the maneuver (step 500)
@@ -330,9 +344,9 @@ def test_by_default_the_ego_asks_every_interval_through_its_window_with_several_
 @pytest.mark.parametrize("name", ["baseline", "lavqa"])
 def test_every_method_is_asked_at_the_same_times(name):
     fn = lambda k, tau: min(1.0, max(0.0, 0.01 * (k + tau / DT - 420)))  # noqa: E731
-    op, ref = operator(name, 0.3, OperatorSpec())
+    op, ref = operator(name, 0.3, CADENCE)
     drive(op, ref, RiskScript(fn), 700)
-    ref_op, _ = operator("zero_latency", 0.3, OperatorSpec())
+    ref_op, _ = operator("zero_latency", 0.3, CADENCE)
     drive(ref_op, ref, RiskScript(lambda k, tau: 0.0), 700)
     # with the ego never stopped (risk 0), when questions are asked does not depend on the method
     assert [e["asked_s"] for e in op.log][:5] == [e["asked_s"] for e in ref_op.log][:5]
@@ -340,7 +354,7 @@ def test_every_method_is_asked_at_the_same_times(name):
 
 def test_a_stop_answer_brakes_at_once_at_the_stated_deceleration_and_is_never_infeasible():
     for yield_decel, decel in (("decel", LIMITS.decel_mps2), ("emergency", LIMITS.emergency_decel_mps2)):
-        op, ref = operator("lavqa", 0.2, OperatorSpec(yield_decel=yield_decel))
+        op, ref = operator("lavqa", 0.2, dataclasses.replace(CADENCE, yield_decel=yield_decel))
         # risk appears at 4.6 s: too late for a stop before the maneuver (the variant rejects it)
         script = RiskScript(lambda k, tau: 0.9 if k >= 460 else 0.0)
         plans, states = drive(op, ref, script, 900)
@@ -358,7 +372,7 @@ def test_a_stop_answer_brakes_at_once_at_the_stated_deceleration_and_is_never_in
 
 
 def test_a_go_answer_releases_a_yield_and_the_release_is_counted():
-    op, ref = operator("lavqa", 0.3, OperatorSpec())
+    op, ref = operator("lavqa", 0.3, CADENCE)
     # dangerous from 3 s to 6 s, clear after: the ego brakes, stands, and is released by a go
     script = RiskScript(lambda k, tau: 0.9 if 300 <= k < 600 else 0.0)
     plans, states = drive(op, ref, script, 1600)
@@ -371,7 +385,7 @@ def test_a_go_answer_releases_a_yield_and_the_release_is_counted():
 
 
 def test_the_operator_judges_the_risk_of_proceeding_after_tau_of_what_the_ego_is_doing():
-    op, ref = operator("lavqa", 0.3, OperatorSpec())
+    op, ref = operator("lavqa", 0.3, CADENCE)
     script = RiskScript(lambda k, tau: 0.9 if 300 <= k < 600 else 0.0)
     drive(op, ref, script, 700)
     asked = {round(e["asked_s"] / DT) for e in op.log}
@@ -396,7 +410,7 @@ def test_the_stale_baseline_judges_the_scene_of_tau_ago_as_if_current():
     fn = lambda k, tau: 0.9 if k >= 250 else 0.0  # noqa: E731 - the risk the current scene shows from step 250
     firsts = {}
     for name in ("baseline", "baseline_stale"):
-        op, ref = operator(name, 0.3, spec=OperatorSpec())  # the default cadence: asked every 0.1 s
+        op, ref = operator(name, 0.3, spec=CADENCE)  # the default cadence: asked every 0.1 s
         script = StaleScript(fn)
         drive(op, ref, script, 400)
         firsts[name] = next(int(round(e["asked_s"] / DT)) for e in op.log if e["answer"] == "Yield")
@@ -418,7 +432,7 @@ def test_an_instance_is_over_once_a_go_answer_takes_effect_and_a_stop_keeps_it_o
     rising = lambda k, tau: min(1.0, 0.02 * (k - 240)) if k >= 240 else 0.0  # noqa: E731 - crosses 0.3 at 255
     logs = {}
     for trigger in ("rising_risk", "instance"):
-        op, ref = operator("baseline", 0.3, spec=OperatorSpec(trigger=trigger))
+        op, ref = operator("baseline", 0.3, spec=dataclasses.replace(CADENCE, trigger=trigger))
         drive(op, ref, RiskScript(rising), 600)
         logs[trigger] = op.log
     first = logs["instance"][0]
@@ -426,7 +440,7 @@ def test_an_instance_is_over_once_a_go_answer_takes_effect_and_a_stop_keeps_it_o
     assert len(logs["instance"]) == 1  # the go answer took effect 0.3 s later: the maneuver is committed
     assert any(e["answer"] == "Yield" for e in logs["rising_risk"])  # the variant kept asking as risk rose
     # a stop answer leaves the instance open: the yielding ego asks again until a go answer commits it
-    op, ref = operator("baseline", 0.3, spec=OperatorSpec(trigger="instance"))
+    op, ref = operator("baseline", 0.3, spec=dataclasses.replace(CADENCE, trigger="instance"))
     drive(op, ref, RiskScript(lambda k, tau: 0.9 if 240 <= k < 400 else 0.0), 900)
     answers = [e["answer"] for e in op.log]
     assert answers[0] == "Yield" and answers[-1] == "Turn" and "Turn" not in answers[:-1]
@@ -434,9 +448,10 @@ def test_an_instance_is_over_once_a_go_answer_takes_effect_and_a_stop_keeps_it_o
 
 
 def test_the_baseline_judges_the_scene_tau_old_when_its_view_is_stale_and_lavqa_does_not():
-    spec = OperatorSpec(baseline_view="stale")
+    spec = dataclasses.replace(CADENCE, baseline_view="stale")
     for name, steps in (("baseline", 30), ("lavqa", 0), ("zero_latency", 0), ("ttc", 0), ("baseline_stale", 30)):
         assert operator(name, 0.3, spec=spec)[0].stale_view_steps == steps, name
-    assert operator("baseline", 0.3, spec=OperatorSpec())[0].stale_view_steps == 0
+    assert operator("baseline", 0.3, spec=CADENCE)[0].stale_view_steps == 0  # the fresh view
+    assert operator("baseline", 0.3, spec=OperatorSpec())[0].stale_view_steps == 30  # the default's
     with pytest.raises(ValueError, match="must be one of fresh, stale"):
         OperatorSpec(baseline_view="old")

@@ -1,10 +1,16 @@
 """The sensitivity over the mechanics' variants, with a stand-in for the sweep (no SUMO)."""
 
+import dataclasses
+from pathlib import Path
+
 import pandas as pd
 
+from lavqa_sumo.scenario.load import load_scenario
 from lavqa_sumo.sensitivity import main
-from lavqa_sumo.study.sensitivity import VARIANTS, run_sensitivity, sensitivity_markdown
-from lavqa_sumo.study.sweep import SweepConfig, SweepResult
+from lavqa_sumo.study.sensitivity import TEXT_LITERAL, VARIANTS, run_sensitivity, sensitivity_markdown
+from lavqa_sumo.study.sweep import SweepConfig, SweepResult, sweep_config_from_file
+
+EXPERIMENTS = Path(__file__).resolve().parents[1] / "experiments"
 
 
 def _summary(rate):
@@ -32,21 +38,40 @@ def test_each_variant_is_the_base_sweep_with_one_change_its_methods_and_folder(t
     table, results = run_sensitivity(base, names, ("baseline", "lavqa"), tmp_path, run)
     by = dict(zip(names, seen))
     assert by["default"].operator == base.operator and by["default"].obstacle_speed == "variable"
-    assert by["yield_stop_line"].operator.yield_mode == "stop_line"
-    assert by["decel_emergency"].operator.yield_decel == "emergency"
-    assert by["trigger_rising_risk"].operator.trigger == "rising_risk"
-    assert by["obstacle_constant"].obstacle_speed == "constant"
-    assert by["horizon_1s"].operator.horizon_s == 1.0 and by["horizon_2s"].operator.horizon_s == 2.0
-    # one change at a time: every other operator setting is the default's
+    assert by["horizon_0_4"].operator.horizon_s == 0.4 and by["risk_instant"].operator.horizon_s == 0.01
+    assert (by["yield_brake_path"].operator.yield_mode, by["yield_brake_path"].operator.yield_decel) == (
+        "brake",
+        "decel",
+    )
+    assert by["view_fresh"].operator.baseline_view == "fresh"
+    assert by["trigger_cadence"].operator.trigger == "cadence"
+    assert by["obstacle_sumo"].obstacle_speed == "sumo"
+    # the network's turn speeds: the built-in turns replaced by their files, the merge kept
+    net = by["speed_network"].scenarios
+    assert net[0] == "merge" and [Path(s).name for s in net[1:]] == [
+        "right_turn_network.toml",
+        "left_turn_network.toml",
+    ]
+    assert all(load_scenario(s).spec.maneuver.turn_speed_mps is None for s in net)
+    assert load_scenario("right_turn").spec.maneuver.turn_speed_mps == 5.0
+    # the text-literal reading: every change at once, and the same as experiments/text_literal.toml
+    lit = by["text_literal"]
+    assert lit.scenarios == net and lit.operator == dataclasses.replace(base.operator, **TEXT_LITERAL)
+    from_file = sweep_config_from_file(EXPERIMENTS / "text_literal.toml")
+    assert from_file.operator == lit.operator
+    assert [load_scenario(s).spec for s in from_file.scenarios] == [load_scenario(s).spec for s in net]
+    # one change at a time (but the text-literal reading): every other operator setting is the default's
     for name, cfg in by.items():
+        if name == "text_literal":
+            continue
         changed = {k for k in vars(base.operator) if getattr(cfg.operator, k) != getattr(base.operator, k)}
-        assert len(changed) <= 1, (name, changed)
+        assert len(changed) <= 1 or changed == {"yield_mode", "yield_decel"}, (name, changed)  # one: the yield
     assert all(c.trials == 3 and c.seed == 5 and c.methods == ("baseline", "lavqa") for c in seen)
-    assert by["horizon_2s"].out == str(tmp_path / "horizon_2s")
+    assert by["horizon_0_4"].out == str(tmp_path / "horizon_0_4")
     assert len(results) == len(names) and list(table["variant"])[:3] == ["default"] * 3
     md = sensitivity_markdown(table)
     # the fourth variant's lavqa rate is 0.6
-    assert "trigger_rising_risk" in md and "80% -> 60% (1.33x, p 0.03) [10%]" in md
+    assert names[3] == "risk_instant" and "80% -> 60% (1.33x, p 0.03) [10%]" in md
 
 
 def test_an_interrupted_variant_stops_the_study(tmp_path):
@@ -56,7 +81,9 @@ def test_an_interrupted_variant_stops_the_study(tmp_path):
         seen.append(cfg)
         return SweepResult(pd.DataFrame(), _summary(0.4), 1, 0, 1, interrupted="trials" if len(seen) == 2 else "")
 
-    table, results = run_sensitivity(SweepConfig(), ["default", "horizon_1s", "horizon_2s"], ("lavqa",), tmp_path, run)
+    table, results = run_sensitivity(
+        SweepConfig(), ["default", "horizon_0_4", "risk_instant"], ("lavqa",), tmp_path, run
+    )
     assert table is None and len(seen) == 2 and results[-1].interrupted == "trials"
 
 

@@ -2,16 +2,23 @@
 arithmetic; the evaluation seed refused."""
 
 import types
+from pathlib import Path
 
+import pandas as pd
 import pytest
 
+from lavqa_sumo.core.resources import PAPER_SCENARIOS
+from lavqa_sumo.scenario.load import load_scenario
 from lavqa_sumo.study.start_calibration import (
     CRITERION,
     OBSTACLE_SPEED_FACTORS,
     POSITION_SPREAD_M,
     SPEED_SPREAD_MPS,
     StartRanges,
+    chosen_ranges,
     derive,
+    first_version,
+    start_calibration_file,
 )
 
 
@@ -59,3 +66,19 @@ def test_calibrate_starts_refuses_bad_input_in_one_line(capsys, argv):
 
     assert main(argv) == 2
     assert len(capsys.readouterr().err.strip().splitlines()) == 1
+
+
+CALIBRATIONS = Path(__file__).resolve().parents[1] / "results" / "calibration"
+
+
+@pytest.mark.parametrize("name", PAPER_SCENARIOS)
+def test_each_paper_scenarios_start_ranges_are_the_committed_calibrations_choice(name):
+    """The frozen ego and obstacle ranges of each paper scenario's TOML are what ``calibrate_starts``
+    chose (``results/calibration/start_ranges.csv``); the turn-speed files are tied to their built-in."""
+    chosen = chosen_ranges(CALIBRATIONS)[name]
+    assert first_version(load_scenario(name)) == chosen
+    rows = pd.read_csv(start_calibration_file(CALIBRATIONS))
+    rows = rows[rows["scenario"] == name]
+    assert list(rows["candidate"]) == ["first version (chosen on seed 2026)", "derived"]
+    assert list(rows["chosen"]) == [False, True] and bool(rows["check_passes"].iloc[1])
+    assert abs(rows["median_start_distance_m"].iloc[1] - 90.0) <= 1.0

@@ -74,8 +74,10 @@ class OperatorSpec:
 
     risk_threshold: float = 0.3
     """lambda: the operator withholds the maneuver when the perceived collision probability exceeds it."""
-    horizon_s: float = 0.4
-    """LICP's planning horizon after the answer takes effect [s] (the paper: 40 steps of 0.01 s)."""
+    horizon_s: float = 2.0
+    """LICP's planning horizon after the answer takes effect [s]: the co-author's harness's 200 steps of
+    0.01 s (the reconstructed default: the only horizon of those measured that gives the paper's risk
+    timings, l.543-556); the text's "40 steps, 0.01 seconds apart" (l.389), 0.4 s, is the variant."""
     approach_s: float = 3.0
     """The approach window opens this long before the maneuver starts on the reference [s]."""
     rise_threshold: float = 0.01
@@ -87,33 +89,34 @@ class OperatorSpec:
     question_interval_s: float = 0.1
     """The cadence of the questions (``trigger = "cadence"``), or the least time between two questions
     (``"rising_risk"``) [s]."""
-    trigger: str = "cadence"
-    """When the ego asks: ``"cadence"`` (the default: every ``question_interval_s`` from the moment it
-    enters its approach window until its maneuver ends, several questions in flight, the latest answer
-    to take effect wins, so every method is asked the same questions and they differ only in what the
-    operator perceives), ``"rising_risk"`` (a variant: when its own LICP(t, 0) starts to rise, one
-    question in flight) or ``"instance"`` (a variant, the paper's VQA instance: "initiated by a
+    trigger: str = "instance"
+    """When the ego asks: ``"instance"`` (the default, the paper's VQA instance: "initiated by a
     triggering condition", l.276, over the decision space {turn} / {stop}, l.271: triggered as
     ``rising_risk``; a stop answer yields and the ego asks again while it yields; the first go answer
-    that takes effect commits the maneuver, and the ego asks nothing more)."""
-    yield_mode: str = "brake"
-    """What a stop answer makes the ego do: ``"brake"`` (the default, the paper's "executes a braking
-    control immediately": brake at once along the path to a standstill and hold, wherever the ego is),
-    ``"withhold"`` (the co-author's harness's brake, ``brake = 1.0`` with steer 0: the same brake with
-    the maneuver withheld, straight on past the maneuver's start, or inside it along the heading where
-    the ego is, and no go answer can take it up again once the ego is past that point:
-    :class:`lavqa_sumo.decision.operator.AnswerExecutor`) or ``"stop_line"`` (the variant: stop before
-    the conflict zone, the answer rejected as infeasible once that needs more than the emergency
-    deceleration)."""
-    yield_decel: str = "decel"
-    """The deceleration of a ``brake`` yield: the ego type's ``"decel"`` (the default: the braking a
-    planner commands in normal operation, SUMO's "deceleration ability") or ``"emergency"``
-    (``emergencyDecel``, the physical limit SUMO keeps for collision avoidance)."""
-    baseline_view: str = "fresh"
-    """What the latency-agnostic ``baseline`` operator judges, as if current: ``"fresh"`` (the default:
-    the scene at the step the question is asked, LICP(t, 0)) or ``"stale"`` (the scene as it was tracked
-    tau ago, judged against the ego from now on, the co-author's harness's delayed perception and the
-    paper's figures' view: ``Scene.stale_risk``, the method ``baseline_stale``)."""
+    that takes effect commits the maneuver, and the ego asks nothing more), ``"cadence"`` (a variant:
+    every ``question_interval_s`` from the moment it enters its approach window until its maneuver
+    ends, several questions in flight, the latest answer to take effect wins, so every method is asked
+    the same questions and they differ only in what the operator perceives) or ``"rising_risk"`` (a
+    variant: when its own LICP(t, 0) starts to rise, one question in flight, never committed)."""
+    yield_mode: str = "withhold"
+    """What a stop answer makes the ego do: ``"withhold"`` (the default, the co-author's harness's
+    brake, ``brake = 1.0`` with steer 0, and the paper's "the human operator withhold[s] the turning
+    action. The local planner ... executes a braking control immediately", l.404: brake at once to a
+    standstill with the maneuver withheld, straight on past the maneuver's start, or inside it along
+    the heading where the ego is, and no go answer can take it up again once the ego is past that
+    point: :class:`lavqa_sumo.decision.operator.AnswerExecutor`), ``"brake"`` (a variant: the same
+    brake along the path, the turn kept) or ``"stop_line"`` (a variant: stop before the conflict zone,
+    the answer rejected as infeasible once that needs more than the emergency deceleration)."""
+    yield_decel: str = "emergency"
+    """The deceleration of a ``withhold`` or ``brake`` yield: the ego type's ``"emergency"``
+    (``emergencyDecel``, the default: the harness's full brake, ``brake = 1.0``) or ``"decel"`` (a
+    variant: the braking a planner commands in normal operation, SUMO's "deceleration ability")."""
+    baseline_view: str = "stale"
+    """What the latency-agnostic ``baseline`` operator judges, as if current: ``"stale"`` (the default:
+    the scene as it was tracked tau ago, judged against the ego from now on, the co-author's harness's
+    delayed perception, its EKF fed poses ``delta_k`` steps old: ``Scene.stale_risk``) or ``"fresh"`` (a
+    variant: the scene at the step the question is asked, LICP(t, 0), the text's "based solely on the
+    current scene state", l.406)."""
     ttc_threshold_s: float = TTC_THRESHOLD_S
     """theta: the ``ttc``/``ttc_lavqa`` operators withhold the maneuver when the perceived time to
     collision (:func:`lavqa_sumo.risk.ttc.time_to_collision`) is below it [s]."""

@@ -1,17 +1,23 @@
 """The study over the mechanics' variants: one sweep per named variant of the default study, and the table
 of baseline -> LAVQA collision rates across them (``python -m lavqa_sumo.sensitivity``).
 
-Each variant changes one thing of the default (one at a time, the rest the paper's reading):
+Each variant changes one thing of the default, the paper's loop as reconstructed from all its evidence
+(``docs/study.md``, "The reconstructed loop"), but ``text_literal``, which changes every one of them the
+paper's text states otherwise:
 
-* ``default``: brake-now yields at the type's ``decel``, questions at a cadence, a variable obstacle,
-  horizon 0.4 s;
-* ``yield_stop_line``: a stop means stopping before the conflict zone (rejected once infeasible);
-* ``decel_emergency``: brake-now yields at the type's ``emergencyDecel``;
-* ``trigger_rising_risk``: ask when the own-time risk rises, one question in flight;
-* ``obstacle_constant``: the obstacle keeps its start speed;
+* ``default``: a 2 s horizon, one VQA instance per triggering condition, a full brake with the maneuver
+  withheld, the baseline judging the scene tau old, the turns at the speed-profile calibration's speeds;
+* ``text_literal``: the text's reading (``experiments/text_literal.toml``): a 0.4 s horizon, the brake
+  along the path at the type's ``decel``, the baseline judging the scene now, the network's turn speeds;
+* ``horizon_0_4``: the text's 40 steps of 0.01 s (l.389);
+* ``risk_instant``: LICP the probability at t_d alone (the Definition's instant, l.337-345), not the
+  maximum over the horizon after it;
+* ``yield_brake_path``: a stop brakes along the path at the type's ``decel``, the turn kept;
+* ``view_fresh``: the baseline judges the scene now (l.406);
+* ``trigger_cadence``: a question every 0.1 s through the approach window, the latest answer wins;
+* ``speed_network``: the turns at the network's own speeds (``experiments/turn_speed/*_network.toml``);
 * ``obstacle_sumo``: SUMO's car-following and junction model drives the obstacle (it brakes for a vehicle
-  in its path), at most at its start speed;
-* ``horizon_1s``, ``horizon_2s``: LICP's horizon after the answer takes effect.
+  in its path), at most at its start speed.
 """
 
 from __future__ import annotations
@@ -31,15 +37,37 @@ def _operator(**changes) -> Callable[[SweepConfig], SweepConfig]:
     return lambda c: dataclasses.replace(c, operator=dataclasses.replace(c.operator, **changes))
 
 
+def _network_turn_speeds(c: SweepConfig) -> SweepConfig:
+    """The built-in turns replaced by their network-speed files (``experiments/turn_speed/``)."""
+    from lavqa_sumo.core.resources import data_root
+
+    folder = data_root() / "experiments" / "turn_speed"
+
+    def swap(name: str) -> str:
+        path = folder / f"{name}_network.toml"
+        if not path.is_file():
+            return name
+        try:
+            return str(path.resolve().relative_to(Path.cwd().resolve()))
+        except ValueError:
+            return str(path)
+
+    return dataclasses.replace(c, scenarios=tuple(swap(s) for s in c.scenarios))
+
+
+TEXT_LITERAL = {"horizon_s": 0.4, "yield_mode": "brake", "yield_decel": "decel", "baseline_view": "fresh"}
+"""The operator of the text-literal reading (``experiments/text_literal.toml``)."""
+
 VARIANTS: dict[str, Callable[[SweepConfig], SweepConfig]] = {
     "default": lambda c: c,
-    "yield_stop_line": _operator(yield_mode="stop_line"),
-    "decel_emergency": _operator(yield_decel="emergency"),
-    "trigger_rising_risk": _operator(trigger="rising_risk"),
-    "obstacle_constant": lambda c: dataclasses.replace(c, obstacle_speed="constant"),
+    "text_literal": lambda c: _operator(**TEXT_LITERAL)(_network_turn_speeds(c)),
+    "horizon_0_4": _operator(horizon_s=0.4),
+    "risk_instant": _operator(horizon_s=0.01),
+    "yield_brake_path": _operator(yield_mode="brake", yield_decel="decel"),
+    "view_fresh": _operator(baseline_view="fresh"),
+    "trigger_cadence": _operator(trigger="cadence"),
+    "speed_network": _network_turn_speeds,
     "obstacle_sumo": lambda c: dataclasses.replace(c, obstacle_speed="sumo"),
-    "horizon_1s": _operator(horizon_s=1.0),
-    "horizon_2s": _operator(horizon_s=2.0),
 }
 """Variant name -> the change it makes to the base sweep."""
 
