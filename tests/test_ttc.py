@@ -2,6 +2,7 @@
 
 import json
 import math
+import pathlib
 
 import numpy as np
 import pytest
@@ -201,3 +202,17 @@ def test_bad_ttc_threshold_is_one_line_exit_2(tmp_path, capsys, args, expected):
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and expected.replace("op.toml", str(tmp_path / "op.toml")) in lines[0], lines
     assert not (tmp_path / "r").exists()
+
+
+def test_the_default_theta_is_the_committed_calibrations_choice():
+    """``TTC_THRESHOLD_S`` is what ``calibrate_ttc`` chose from its committed per-trial table
+    (``results/calibration/ttc.csv``), by the criterion's matching of false alarms."""
+    import pandas as pd
+
+    from lavqa_sumo.decision.methods import TTC_THRESHOLD_S
+    from lavqa_sumo.study.ttc_calibration import matched_threshold
+
+    table = pd.read_csv(pathlib.Path(__file__).resolve().parents[1] / "results" / "calibration" / "ttc.csv")
+    safe = table[~table["collided"]]
+    assert len(table) == 300 and set(table["scenario"]) == {"merge", "right_turn", "left_turn"}
+    assert matched_threshold(safe["min_ttc_0_s"].to_numpy(), safe["fired_licp"].to_numpy()) == TTC_THRESHOLD_S

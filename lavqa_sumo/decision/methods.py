@@ -61,11 +61,12 @@ def yield_deceleration(yield_decel: str, decel_mps2: float | None, emergency_dec
     return emergency_decel_mps2 if yield_decel == "emergency" or decel_mps2 is None else decel_mps2
 
 
-TTC_THRESHOLD_S = 0.85  # python -m lavqa_sumo.calibrate_ttc --seed 777 --trials 100 (results/calibration/ttc.md)
+TTC_THRESHOLD_S = 1.45  # python -m lavqa_sumo.calibrate_ttc --seed 777 --trials 100 (results/calibration/ttc.md)
 """The TTC operators' default threshold theta [s], frozen from ``python -m lavqa_sumo.calibrate_ttc`` on the
 calibration seed 777, 100 proceed trials of each paper scenario; criterion: the same false-alarm rate as
 ``LICP(t, 0) > lambda = 0.3`` (the share of the trials that do not collide under ``proceed`` on which the
-signal crosses its threshold at a question time: 18% of 51 for both)."""
+signal crosses its threshold at a question time: 52% of 42 for both, at the 2 s horizon of the
+reconstructed default and its start ranges; the first version, 0.85 s, matched 18% of 51 at 0.4 s)."""
 
 
 @dataclass(frozen=True)
