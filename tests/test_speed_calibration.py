@@ -55,7 +55,7 @@ def test_a_turn_speed_is_only_for_a_turn_and_in_range():
 
 
 def test_the_turn_speed_limits_the_egos_junction_lanes_and_it_slows_before_them(simulator):
-    right = load_scenario("right_turn")
+    right = candidate_scenario(load_scenario("right_turn"), Candidate("cruise", None))  # the network's own
     assert junction_lanes(right.network, right.ego_edges, right.turn_junction) == (":C_6_0",)
     left = load_scenario("left_turn")
     assert len(junction_lanes(left.network, left.ego_edges, left.turn_junction)) == 2  # with its internal junction
@@ -77,7 +77,10 @@ def test_from_rest_the_maneuver_starts_five_seconds_in(simulator):
     pos, ref = _from_rest_start(simulator, sc, 0.01)
     assert ref.speed_mps[0] == 0.0 and pos > 0.0
     assert abs(ref.maneuver_start_s - PAPER_STRAIGHT_S) <= FROM_REST_TOLERANCE_S
-    assert dataclasses.replace(sc.spec.maneuver, turn_speed_mps=None) == load_scenario("right_turn").spec.maneuver
+    builtin = load_scenario("right_turn").spec.maneuver
+    assert dataclasses.replace(sc.spec.maneuver, turn_speed_mps=None) == dataclasses.replace(
+        builtin, turn_speed_mps=None
+    )
 
 
 @pytest.mark.parametrize("args, message", [(["--seed", "2026"], "evaluation seed"), (["--draws", "0"], "--draws")])

@@ -1,6 +1,8 @@
 """The paper's mechanics on real SUMO: a stop answer brakes the ego at once, the obstacle drives its
 driver model's speeds, and the predictor's 95% region covers where it goes."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -10,9 +12,12 @@ from lavqa_sumo.study.trial import TrialConfig, obstacle_speed_profile, run_tria
 
 pytestmark = pytest.mark.sumo
 
+BRAKE_ALONG_PATH = OperatorSpec(trigger="cadence", yield_mode="brake", yield_decel="decel")
+"""Questions at a cadence and a stop that brakes along the path at the type's decel (the variants)."""
+
 
 @pytest.mark.parametrize("name", ["merge", "right_turn", "left_turn"])
-def test_a_stop_answer_brakes_at_once_wherever_the_ego_is_and_is_never_rejected(simulator, scenarios, name):
+def test_a_brake_along_the_path_brakes_at_once_wherever_the_ego_is_and_is_never_rejected(simulator, scenarios, name):
     sc = scenarios[name]
     seed = trial_seed(2026, sc.name, 0)
     r = run_trial(
@@ -23,7 +28,7 @@ def test_a_stop_answer_brakes_at_once_wherever_the_ego_is_and_is_never_rejected(
             latency_ms=300.0,
             trial=0,
             seed=seed,
-            operator=OperatorSpec(),
+            operator=BRAKE_ALONG_PATH,
             respond=lambda q, p: q.answers[1].capitalize(),  # always the stop word
             with_obstacle=True,
         ),
@@ -79,10 +84,10 @@ def test_a_withheld_turn_goes_straight_on_in_sumo_and_cannot_be_taken_up_again(s
     ref = run_trial(simulator, sc, TrialConfig(method="proceed", latency_ms=0.0, trial=0, seed=seed)).reference
     k_stop = ref.maneuver_start_step + 40  # 0.4 s into the turn
 
-    def respond(q, p):  # the questions asked 0.3 s before k_stop say stop, every later one go
-        return q.answers[1 if k_stop - 40 <= q.asked_step + 30 <= k_stop else 0].capitalize()
+    def respond(q, p):  # the one question taking effect in the 0.1 s up to k_stop says stop, every other go
+        return q.answers[1 if k_stop - 10 < q.asked_step + 30 <= k_stop else 0].capitalize()
 
-    spec = OperatorSpec(yield_mode="withhold", yield_decel="emergency")
+    spec = OperatorSpec(trigger="cadence")  # the default's withhold at emergencyDecel; questions every 0.1 s
     r = run_trial(
         simulator,
         sc,
@@ -90,8 +95,10 @@ def test_a_withheld_turn_goes_straight_on_in_sumo_and_cannot_be_taken_up_again(s
     )
     row = r.row
     k = int(round(row["brake_time_s"] / ref.step_s))
-    assert row["braked"] and k_stop - 40 <= k <= k_stop
+    assert row["braked"] and k_stop - 10 < k <= k_stop
+    # the go answers still in flight are infeasible, and the ego off its path asks nothing more
     assert row["rejected"] > 0 and "withheld past its start" in row["rejections"]
+    assert max(e["asked_s"] for e in json.loads(row["question_log"])) <= row["brake_time_s"]
     assert row["released"] == 0 and not row["completed"]
     # from the brake on, SUMO has the ego straight on along the heading it had then, to a standstill
     pivot_heading = r.ego_pose[k, 2]

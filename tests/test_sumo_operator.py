@@ -13,10 +13,10 @@ from lavqa_sumo.study.trial import TrialConfig, run_trial, trial_seed
 # when braking can no longer avoid it, see docs/study.md). The trial checked in detail is fixed, not
 # searched for: the first of seed 2026's trials at 300 ms where the ego collides on its own and with
 # none of the operators (listed once, 2026-12-17: right turn, trial 0; merge, trials 0 and 1 collide
-# with every method, trial 2 is the first). The test asserts that it still is such a trial, so a change
-# of the mechanics that loses the effect fails here. The default mechanics: questions at a cadence,
-# stop answers that brake at once.
-SPEC = OperatorSpec(horizon_s=2.0, risk_threshold=0.3)
+# with every method, trial 2 is the first; checked again with the start ranges of 2026-12-18). The test
+# asserts that it still is such a trial, so a change of the mechanics that loses the effect fails here.
+# The mechanics: questions at a cadence, stop answers that brake at once along the path (the variants).
+SPEC = OperatorSpec(horizon_s=2.0, trigger="cadence", yield_mode="brake", yield_decel="decel", baseline_view="fresh")
 TRIAL = {"right_turn": 0, "merge": 2}
 
 
@@ -91,3 +91,26 @@ def test_the_stale_view_in_a_sumo_trial_is_the_tracks_of_tau_ago(simulator, scen
     assert (stale30[: first + 30] == 0.0).all()  # nobody was tracked 30 steps before
     assert fresh.max() > SPEC.risk_threshold and stale30.max() > SPEC.risk_threshold
     assert not np.array_equal(stale30[first + 30 :], fresh[first + 30 :])
+
+
+def test_with_the_reconstructed_default_the_stale_baseline_goes_like_proceed_and_lavqa_withholds(simulator, scenarios):
+    """The default mechanics (issue 24 item 1) on a fixed trial (right turn, trial 0, 300 ms; trials 0-5
+    all show it, listed once 2026-12-18): the baseline's one question comes at the risk's onset, it says go
+    and the maneuver is committed, so it collides as the ego on its own does; LAVQA's look tau further
+    says stop, the ego brakes at emergencyDecel with the turn withheld and stays off its path, asking
+    nothing more."""
+    sc = scenarios["right_turn"]
+    seed = trial_seed(2026, sc.name, 0)
+    rows = {
+        m: run_trial(simulator, sc, TrialConfig(method=m, latency_ms=300.0, trial=0, seed=seed)).row
+        for m in ("proceed", "baseline", "lavqa")
+    }
+    assert rows["proceed"]["collided"] and rows["baseline"]["collided"]
+    assert rows["baseline"]["collision_time_s"] == rows["proceed"]["collision_time_s"]
+    base = json.loads(rows["baseline"]["question_log"])
+    assert rows["baseline"]["questions"] == 1 and base[0]["answer"] == "Turn" and not rows["baseline"]["braked"]
+    lav = rows["lavqa"]
+    log = json.loads(lav["question_log"])
+    assert not lav["collided"] and lav["braked"] and not lav["completed"] and lav["released"] == 0
+    assert log[0]["asked_s"] == base[0]["asked_s"] and log[0]["answer"] == "Yield"  # the same first question
+    assert log[0]["perceived_risk"] > 0.3 >= base[0]["perceived_risk"]

@@ -20,6 +20,7 @@ from lavqa_sumo.study.gap_calibration import (
     judge_gap_trials,
     meets_criterion,
 )
+from lavqa_sumo.study.speed_calibration import MAX_LATERAL_MPS2
 from lavqa_sumo.study.trial import TrialConfig, obstacle_speed_profile, run_trial, trial_seed
 
 SEED = 7
@@ -52,9 +53,19 @@ def test_reference_matches_the_papers_setup(simulator, scenarios, name):
     assert ref.conflict_s_m == ref.s_m[ref.conflict_step]
     # the approach does not slow for right of way: at most to the junction's curve speed
     assert ref.speed_mps[: ref.maneuver_start_step].min() >= ref.speed_mps[ref.maneuver_start_step] - 0.5
-    # about 5 s straight, about 2.5 s of maneuver, 2 s after it
+    # about 5 s straight; the merge about 2.5 s of maneuver, a turn as long as its speed limit makes it
+    # (the speed-profile calibration's measured median for the chosen profile, its lateral acceleration
+    # within the criterion's bound); 2 s after it
     assert 4.5 <= ref.maneuver_start_s <= 6.5
-    assert 1.8 <= ref.maneuver_end_s - ref.maneuver_start_s <= 2.8
+    duration = ref.maneuver_end_s - ref.maneuver_start_s
+    if sc.spec.maneuver.turn_speed_mps is None:
+        assert 1.8 <= duration <= 2.8
+    else:
+        profiles = pd.read_csv(Path(__file__).resolve().parents[1] / "results" / "calibration" / "speed_profiles.csv")
+        chosen = profiles[(profiles["scenario"] == name) & profiles["chosen"]].iloc[0]
+        assert chosen["turn_speed_mps"] == sc.spec.maneuver.turn_speed_mps
+        assert duration == pytest.approx(chosen["median_maneuver_s"], abs=0.1)
+        assert ref.lateral_acceleration_mps2().max() <= MAX_LATERAL_MPS2
     assert ref.duration_s - ref.maneuver_end_s == pytest.approx(2.0, abs=0.011)
     start_heading, end_heading = ref.pose[0, 2], ref.pose[-1, 2]
     assert np.isclose(np.cos(end_heading), np.cos(END_HEADING[name]), atol=0.02)

@@ -1,5 +1,6 @@
 """The sweep command end to end on real SUMO, and its handling of bad input."""
 
+import dataclasses
 import json
 import subprocess
 import sys
@@ -8,6 +9,7 @@ import pandas as pd
 import pytest
 from conftest import run_main_once, sweep_argv
 
+from lavqa_sumo.decision.methods import OperatorSpec
 from lavqa_sumo.sweep import main
 
 TRIAL_COLUMNS = [
@@ -355,7 +357,8 @@ def test_without_config_the_sweep_reads_the_paper_study_file(tmp_path):
     assert main(sweep_argv("left_turn", out, "--no-figures", trials="1")) == 0
     config = json.loads((out / "config.json").read_text())
     assert config["config_file"].endswith("experiments/paper.toml")
-    assert config["sweep"]["operator"] == {**config["sweep"]["operator"], "risk_threshold": 0.3, "horizon_s": 0.4}
+    assert config["sweep"]["operator"] == dataclasses.asdict(OperatorSpec())  # the file is the code's defaults
+    assert config["sweep"]["operator"]["horizon_s"] == 2.0 and config["sweep"]["operator"]["risk_threshold"] == 0.3
 
 
 def test_run_sweep_returns_the_tables_and_without_an_out_dir_writes_nothing(tmp_path, monkeypatch):

@@ -1,5 +1,6 @@
 """TTC against its definition (analytic cases), and the ``ttc``/``ttc_lavqa`` operators on real SUMO."""
 
+import dataclasses
 import json
 import math
 import pathlib
@@ -15,6 +16,8 @@ from lavqa_sumo.risk.ttc import TTCSpec, time_to_collision
 from lavqa_sumo.sim.network import Path
 
 DT = 0.01
+CADENCE = OperatorSpec(trigger="cadence")
+"""Questions every 0.1 s (the variant): the same questions for every method, many of them."""
 EGO = (4.6, 1.9)
 OBS = (4.5, 1.8)
 LIMITS = Limits(3.0, 4.5, 9.0)
@@ -151,14 +154,16 @@ def test_the_ttc_operators_ask_the_baselines_questions_and_answer_on_ttc(simulat
     rows = {}
     for m in ("baseline", "ttc", "ttc_lavqa"):
         asked[m] = []
-        rows[m] = _trial(simulator, sc, m, respond=recorder(m)).row
+        rows[m] = _trial(simulator, sc, m, respond=recorder(m), operator=CADENCE).row
     steps = {m: [k for k, _ in asked[m]] for m in asked}
     assert steps["baseline"] == steps["ttc"] == steps["ttc_lavqa"] and len(steps["ttc"]) > 20  # the same cadence
     # perceived: LICP for the baseline, a TTC [s] for the others; ttc_lavqa's is never longer, and once the
     # ego is on its turn (constant speed), about tau shorter
     assert all(0.0 <= p <= 1.0 for _, p in asked["baseline"])
-    pairs = [(a, b) for (_, a), (_, b) in zip(asked["ttc"], asked["ttc_lavqa"])]
-    assert all(b <= a for a, b in pairs)
+    # (before the contact: once the boxes overlap, TTC(t) is 0 while at t + tau they may have parted)
+    k_hit = round(rows["ttc"]["collision_time_s"] / DT) if rows["ttc"]["collided"] else math.inf
+    pairs = [(a, b) for (k, a), (_, b) in zip(asked["ttc"], asked["ttc_lavqa"]) if k < k_hit]
+    assert len(pairs) > 20 and all(b <= a for a, b in pairs)
     close = [(a, b) for a, b in pairs if 0.5 < a < 2.0]
     assert len(close) >= 5 and all(abs(a - b - 0.3) <= 0.02 for a, b in close)
     for m in ("ttc", "ttc_lavqa"):
@@ -172,15 +177,15 @@ def test_the_ttc_operators_ask_the_baselines_questions_and_answer_on_ttc(simulat
 def test_the_threshold_decides_and_ttc_lavqa_brakes_no_later(simulator, scenarios):
     sc = scenarios["right_turn"]
     proceed = _trial(simulator, sc, "proceed").row
-    always = _trial(simulator, sc, "ttc", operator=OperatorSpec(ttc_threshold_s=10.0)).row
-    never = _trial(simulator, sc, "ttc", operator=OperatorSpec(ttc_threshold_s=0.001)).row
+    always = _trial(simulator, sc, "ttc", operator=dataclasses.replace(CADENCE, ttc_threshold_s=10.0)).row
+    never = _trial(simulator, sc, "ttc", operator=dataclasses.replace(CADENCE, ttc_threshold_s=0.001)).row
     assert proceed["collided"] and always["braked"]
     # theta at the horizon: the first answer once any contact is predicted, seconds before the collision
     assert always["brake_time_s"] < proceed["collision_time_s"] - 1.0
     # theta below any TTC before contact: the ego carries on as under proceed until the collision
     assert never["collided"] and never["collision_time_s"] == proceed["collision_time_s"]
     assert not never["braked"] or never["brake_time_s"] > never["collision_time_s"]
-    ttc, lav = (_trial(simulator, sc, m).row for m in ("ttc", "ttc_lavqa"))
+    ttc, lav = (_trial(simulator, sc, m, operator=CADENCE).row for m in ("ttc", "ttc_lavqa"))
     assert lav["braked"] and (not ttc["braked"] or lav["brake_time_s"] <= ttc["brake_time_s"])
 
 

@@ -126,3 +126,17 @@ def test_the_ttc_rollout_of_an_ego_past_its_pivot_goes_straight_on():
 
 def test_withhold_is_a_yield_mode_of_the_operator_spec():
     assert OperatorSpec(yield_mode="withhold").yield_mode == "withhold"
+
+
+def test_an_ego_past_its_pivot_asks_nothing_more():
+    from lavqa_sumo.decision.methods import Scene
+    from lavqa_sumo.decision.operator import QuestionTrigger
+
+    ref = turning_reference()
+    scene = Scene(("obstacle",), (0.3,), lambda tau, plan: 0.9)
+    for trigger in ("cadence", "rising_risk", "instance"):
+        t = QuestionTrigger(OperatorSpec(trigger=trigger), ref, DT)
+        pivot = float(ref.s_m[ref.maneuver_start_step])
+        plan = EgoPlan.withhold(9.0, pivot)
+        assert t.reason(510, EgoState(pivot - 0.5, 3.0), scene, None, plan) != ""  # still before it
+        assert t.reason(520, EgoState(pivot + 0.5, 3.0), scene, None, plan) == ""

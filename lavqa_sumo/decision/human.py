@@ -7,8 +7,9 @@ person in the loop needs:
 * **One question in flight.** A person cannot answer ten questions a second: the ego asks when it is in
   its approach window with an obstacle tracked and no question of its is waiting, at least
   ``question_interval_s`` after the last one. A question still unanswered when the maneuver is over is
-  withdrawn. (The simulated operator's default ``cadence`` trigger asks every 0.1 s with several in
-  flight; this is the console's trigger, stated, not a silent change of the study's.)
+  withdrawn. (The simulated operator's ``cadence`` variant asks every 0.1 s with several in flight, its
+  default ``instance`` trigger on rising risk until a go answer; this is the console's trigger, stated,
+  not a silent change of the study's.)
 * **The answer comes from the person**, through a :class:`HumanChannel`: the question is put on the
   person's screen half the network delay after it is asked (uplink), and the answer takes effect the
   other half after the key press (downlink). So an answer takes effect at
@@ -93,6 +94,10 @@ class HumanOperator(RemoteOperator):
         """Questions asked and not yet answered: id -> (question, asked step, network delay [s], entry)."""
         self.in_flight: int | None = None
         """The question whose answer has not yet taken effect (one at a time)."""
+        reference = kwargs["reference"]
+        self.window_end_s_m = float(reference.s_m[reference.maneuver_end_step])
+        """The console asks until the ego has reached its maneuver's end, whatever the simulated
+        operator's trigger (its ``instance`` trigger would keep the window open to the trial's end)."""
         self.asked: list[int] = []
         self.network_ms: dict[int, float] = {}
         self.response_ms: dict[int, float] = {}
@@ -104,12 +109,12 @@ class HumanOperator(RemoteOperator):
         self._deliver(step, ego_state)
         if self.in_flight is not None and self.in_flight not in self.waiting and not self.pending:
             self.in_flight = None  # its answer has taken effect
-        over = ego_state.s_m >= self.trigger.window_end_s_m
+        over = ego_state.s_m >= self.window_end_s_m
         if over and self.in_flight is not None and self.in_flight in self.waiting:
             self._withdraw(self.in_flight, "the maneuver is over")
         if self.in_flight is None and scene.obstacle_ids:
             t = self.trigger
-            in_window = t.window_start_s_m <= ego_state.s_m < t.window_end_s_m
+            in_window = t.window_start_s_m <= ego_state.s_m < self.window_end_s_m
             due = t.last_asked_step is None or step - t.last_asked_step >= t.interval_steps
             if in_window and due:
                 self._ask(step, scene, scene.obstacle_ids[0], "human: none in flight")

@@ -85,6 +85,9 @@ class QuestionTrigger:
     ``trigger = "instance"`` (the paper's VQA instance, l.271-277): as ``rising_risk`` until a go answer
     takes effect (:meth:`committed`); from then on the maneuver is committed and nothing is asked. A
     stop answer yields, and the ego yielding asks again (c) until a go answer commits it.
+
+    With any trigger, an ego whose maneuver is withheld past its pivot (the ``withhold`` yield,
+    ``EgoPlan.off_path``) asks nothing more: no answer could take the maneuver up again.
     """
 
     def __init__(self, spec: OperatorSpec, reference: ReferenceTrajectory, step_s: float):
@@ -109,6 +112,8 @@ class QuestionTrigger:
         obstacle of the question in flight (None if none); ``current``: the plan being executed."""
         if self.done or not scene.obstacle_ids or not (self.window_start_s_m <= ego_state.s_m < self.window_end_s_m):
             return ""
+        if current.off_path(ego_state.s_m):
+            return ""  # the maneuver is withheld for good (past its pivot): nothing is left to decide
         if self.cadence:
             due = self.last_asked_step is None or step - self.last_asked_step >= self.interval_steps
             return "cadence" if due else ""
@@ -466,7 +471,9 @@ class RemoteOperator:
         ``question_delays_ms``: every question's delay, in order, ``;``-separated)."""
         rec = self.questions.record(step_s, self.executor.brake_step, self.executor.releases)
         if self.latency is not None:
-            rec["question_delays_ms"] = ";".join(f"{d:g}" for d in self.delays_ms)
+            rec["question_delays_ms"] = ";".join(
+                f"{d:.10g}" for d in self.delays_ms
+            )  # :g would cut 1112.551 to 6 digits
         return rec
 
 

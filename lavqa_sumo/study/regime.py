@@ -62,19 +62,18 @@ class Profile:
 
 
 def profiles(root: Path | None = None) -> list[Profile]:
-    """Every paper scenario as built in, and each turn-speed variant ``experiments/turn_speed/<name>_<v>mps.toml``
-    there is (slowest last)."""
+    """Every paper scenario as built in (at its own turn speed) and each turn-speed variant
+    ``experiments/turn_speed/<name>_*.toml`` there is, per scenario the fastest turn first (the network's
+    own, ``turn_speed_mps`` None, before any limit)."""
     from lavqa_sumo.scenario.load import load_scenario
 
     folder = (root or data_root() / "experiments") / "turn_speed"
     out = []
     for name in PAPER_SCENARIOS:
-        out.append(Profile(name, name))
-        variants = []
-        for path in sorted(folder.glob(f"{name}_*mps.toml")) if folder.is_dir() else ():
-            v = load_scenario(str(path)).spec.maneuver.turn_speed_mps
-            variants.append(Profile(name, _shown(path), v))
-        out += sorted(variants, key=lambda p: -(p.turn_speed_mps or 0.0))
+        found = [Profile(name, name, load_scenario(name).spec.maneuver.turn_speed_mps)]
+        for path in sorted(folder.glob(f"{name}_*.toml")) if folder.is_dir() else ():
+            found.append(Profile(name, _shown(path), load_scenario(str(path)).spec.maneuver.turn_speed_mps))
+        out += sorted(found, key=lambda p: -(math.inf if p.turn_speed_mps is None else p.turn_speed_mps))
     return out
 
 
