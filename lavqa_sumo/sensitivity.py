@@ -4,7 +4,8 @@ For each variant in ``--variants`` (default all of :data:`lavqa_sumo.study.sensi
 text-literal reading, then the horizon, the risk's instant, the yield, the baseline's view, the trigger,
 the turn speeds and the obstacle, each one change from the reconstructed default) it runs the sweep
 (same scenarios, latencies, trials and seed; methods baseline, lavqa and zero_latency) into
-``OUT/<variant>/``, then writes ``OUT/sensitivity.csv`` and ``OUT/sensitivity.md``. Arguments after
+``OUT/<variant>/``, then writes ``OUT/sensitivity.csv``, ``OUT/sensitivity.md`` and ``OUT/claims.md``
+(which reading reproduces which of the paper's claims, :mod:`lavqa_sumo.study.claims`). Arguments after
 ``--`` are the sweep's own flags for every variant (e.g. ``-- --workers 2``). Exit codes as the sweep's.
 """
 
@@ -16,6 +17,7 @@ from pathlib import Path
 
 from lavqa_sumo.core.config import FieldError, InputError
 from lavqa_sumo.core.files import atomic_write_text
+from lavqa_sumo.study.claims import claims_markdown
 from lavqa_sumo.study.sensitivity import VARIANTS, run_sensitivity, sensitivity_markdown, variant_config
 from lavqa_sumo.study.sweep import FigureOptions, run_sweep
 from lavqa_sumo.sweep import options_from_args, split_sweep_args
@@ -73,7 +75,8 @@ def main(argv: list[str] | None = None) -> int:
         return 130
     atomic_write_text(out / "sensitivity.csv", table.to_csv(index=False))
     atomic_write_text(out / "sensitivity.md", sensitivity_markdown(table) + "\n")
-    print(f"wrote {out / 'sensitivity.csv'} and {out / 'sensitivity.md'}")
+    atomic_write_text(out / "claims.md", claims_markdown(table) + "\n")
+    print(f"wrote {out / 'sensitivity.csv'}, {out / 'sensitivity.md'} and {out / 'claims.md'}")
     return 1 if any(r.failed or r.figures_error for r in results) else 0
 
 

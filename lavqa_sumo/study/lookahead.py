@@ -127,11 +127,9 @@ def brake_table(trials) -> str:
         sc, m = key[0], key[1]
         tau = f" {key[2]:g} |" if len(by) == 3 else ""
         b = g[g["braked"].astype(bool)]
-        early = (b["brake_time_s"] < b["maneuver_start_s"]).mean() if len(b) else float("nan")
+        early = f"{100 * (b['brake_time_s'] < b['maneuver_start_s']).mean():.0f}%" if len(b) else "-"
         bc = b[b["collided"].astype(bool)]
         lead = bc["collision_time_s"] - bc["brake_time_s"]
         lead_s = f"{lead.median():.2f} s ({lead.min():.2f}-{lead.max():.2f})" if len(lead) else "-"
-        lines.append(
-            f"| {sc} | {m} |{tau} {len(g)} | {100 * len(b) / len(g):.0f}% | {100 * early:.0f}% | {len(bc)} | {lead_s} |"
-        )
+        lines.append(f"| {sc} | {m} |{tau} {len(g)} | {100 * len(b) / len(g):.0f}% | {early} | {len(bc)} | {lead_s} |")
     return "\n".join(lines)
