@@ -12,53 +12,29 @@ Writes ``<out>/speed_profiles.csv`` (one row per scenario and candidate) and ``<
 
 from __future__ import annotations
 
-import argparse
 import sys
-from pathlib import Path
 
-from lavqa_sumo.core.config import InputError
-from lavqa_sumo.core.seeds import CALIBRATION_SEED, refuse_evaluation_seed
+from lavqa_sumo.study.reference_command import reference_calibration_main
 
 __all__ = ["main"]
 
 PROG = "python -m lavqa_sumo.calibrate_speeds"
 
 
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
-    p.add_argument(
-        "--scenario", nargs="+", default=None, help="built-in names or .toml files (default: the paper's three)"
-    )
-    p.add_argument(
-        "--seed", type=int, default=CALIBRATION_SEED, help="the calibration seed (never the evaluation seed)"
-    )
-    p.add_argument("--draws", type=int, default=20, help="ego start draws per cruising candidate (default: 20)")
-    p.add_argument("--out", default="results/calibration", help="folder of speed_profiles.csv and .md")
-    args = p.parse_args(argv)
-    from lavqa_sumo.core.resources import PAPER_SCENARIOS
-    from lavqa_sumo.scenario.load import load_scenario
-
-    if args.draws < 1:
-        print(f"{PROG}: error: --draws must be >= 1", file=sys.stderr)
-        return 2
-    if refuse_evaluation_seed(PROG, args.seed):
-        return 2
-    names = tuple(args.scenario or PAPER_SCENARIOS)
-    try:
-        for s in names:
-            load_scenario(s)
-    except InputError as exc:
-        print(f"{PROG}: error: {exc}", file=sys.stderr)
-        return 2
+def _run(names, seed: int, draws: int, command: str, out) -> str:
     from lavqa_sumo.study.speed_calibration import calibrate_speeds, speed_markdown, write_speeds
 
-    table = calibrate_speeds(names, args.seed, args.draws)
-    command = PROG + ("" if args.scenario is None else " --scenario " + " ".join(names))
-    command += "" if args.draws == 20 else f" --draws {args.draws}"
-    md = speed_markdown(table, args.seed, command)
-    write_speeds(Path(args.out), table, md)
-    print(md)
-    return 0
+    table = calibrate_speeds(names, seed, draws)
+    md = speed_markdown(table, seed, command)
+    write_speeds(out, table, md)
+    return md
+
+
+def main(argv: list[str] | None = None) -> int:
+    doc = __doc__.splitlines()[0]
+    return reference_calibration_main(
+        PROG, doc, argv, "ego start draws per cruising candidate", "folder of speed_profiles.csv and .md", _run
+    )
 
 
 if __name__ == "__main__":

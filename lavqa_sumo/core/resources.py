@@ -19,6 +19,7 @@ __all__ = [
     "data_root",
     "builtin_scenario_file",
     "paper_study_file",
+    "shown_path",
 ]
 
 PAPER_SCENARIOS = ("merge", "right_turn", "left_turn")
@@ -46,3 +47,12 @@ def builtin_scenario_file(name: str) -> Path:
 def paper_study_file() -> Path:
     """``experiments/paper.toml``: the sweep read when no ``--config`` is given (the paper's study)."""
     return data_root() / "experiments" / "paper.toml"
+
+
+def shown_path(path: Path) -> str:
+    """``path`` relative to the working folder where it is inside it (as a sweep's ``config.json``
+    records a scenario file, rerunnable from a checkout), else absolute."""
+    try:
+        return str(path.resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path)

@@ -23,6 +23,7 @@ So the operator's answers map to plans: "proceed" -> CONTINUE, "yield"/"stop" ->
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import ClassVar, NamedTuple
 
@@ -55,7 +56,7 @@ class EgoPlan:
     def withhold(decel_mps2: float, straight_from_s_m: float) -> "EgoPlan":
         """Brake now at ``decel_mps2`` to a standstill, the maneuver withheld: straight on past
         ``straight_from_s_m`` (the pivot) along the path's heading there."""
-        return EgoPlan(brake_mps2=EgoPlan.brake_now(decel_mps2).brake_mps2, straight_from_s_m=float(straight_from_s_m))
+        return dataclasses.replace(EgoPlan.brake_now(decel_mps2), straight_from_s_m=float(straight_from_s_m))
 
     def off_path(self, s_m: float) -> bool:
         """Whether an ego at arc length ``s_m`` has left its reference path under this plan (withheld

@@ -19,7 +19,7 @@ from typing import Callable
 
 import numpy as np
 
-from lavqa_sumo.core.resources import PAPER_SCENARIOS, data_root
+from lavqa_sumo.core.resources import PAPER_SCENARIOS, data_root, shown_path
 
 __all__ = [
     "HORIZONS_S",
@@ -72,18 +72,9 @@ def profiles(root: Path | None = None) -> list[Profile]:
     for name in PAPER_SCENARIOS:
         found = [Profile(name, name, load_scenario(name).spec.maneuver.turn_speed_mps)]
         for path in sorted(folder.glob(f"{name}_*.toml")) if folder.is_dir() else ():
-            found.append(Profile(name, _shown(path), load_scenario(str(path)).spec.maneuver.turn_speed_mps))
+            found.append(Profile(name, shown_path(path), load_scenario(str(path)).spec.maneuver.turn_speed_mps))
         out += sorted(found, key=lambda p: -(math.inf if p.turn_speed_mps is None else p.turn_speed_mps))
     return out
-
-
-def _shown(path: Path) -> str:
-    """``path`` relative to the working folder where it is inside it (as the cells' ``config.json`` records
-    it, rerunnable from a checkout), else absolute."""
-    try:
-        return str(path.resolve().relative_to(Path.cwd().resolve()))
-    except ValueError:
-        return str(path)
 
 
 def cell_config(profile: Profile, horizon_s: float, trials: int, seed: int, workers: int, out: Path):

@@ -39,18 +39,13 @@ def _operator(**changes) -> Callable[[SweepConfig], SweepConfig]:
 
 def _network_turn_speeds(c: SweepConfig) -> SweepConfig:
     """The built-in turns replaced by their network-speed files (``experiments/turn_speed/``)."""
-    from lavqa_sumo.core.resources import data_root
+    from lavqa_sumo.core.resources import data_root, shown_path
 
     folder = data_root() / "experiments" / "turn_speed"
 
     def swap(name: str) -> str:
         path = folder / f"{name}_network.toml"
-        if not path.is_file():
-            return name
-        try:
-            return str(path.resolve().relative_to(Path.cwd().resolve()))
-        except ValueError:
-            return str(path)
+        return shown_path(path) if path.is_file() else name
 
     return dataclasses.replace(c, scenarios=tuple(swap(s) for s in c.scenarios))
 
