@@ -3,7 +3,7 @@ the trials whose first contact is a pedestrian, the first question after the ego
 last go answer) whose perceived risk reached lambda, and how long before the contact it was asked and
 took effect.
 
-    python benchmarks/signalized_pedestrians.py [--trials results/signalized/horizon_1s/trials.csv] [--out FILE]
+    python benchmarks/signalized_pedestrians.py [--trials results/signalized/trials.csv] [--out FILE]
 
 Reads the sweep's ``trials.csv`` only (its ``question_log``: every question's ``asked_s``, ``effect_s``,
 ``perceived_risk`` and answer); questions asked after the contact are left out.
@@ -52,7 +52,7 @@ def table(trials) -> str:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--trials", default="results/signalized/horizon_1s/trials.csv")
+    parser.add_argument("--trials", default="results/signalized/trials.csv")
     parser.add_argument("--out", default=None, help="also write the table to this Markdown file")
     args = parser.parse_args(argv)
     import pandas as pd

@@ -22,6 +22,7 @@ from pathlib import Path
 
 from lavqa_sumo.core.config import InputError
 from lavqa_sumo.core.resources import PAPER_SCENARIOS
+from lavqa_sumo.decision.operator import OperatorSpec
 
 __all__ = ["main"]
 
@@ -35,7 +36,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--latency-ms", nargs="+", type=float, default=[200.0, 300.0, 400.0])
     p.add_argument("--trials", type=int, default=100)
     p.add_argument("--seed", type=int, default=2026)
-    p.add_argument("--horizon-s", type=float, default=0.4, help="LICP's horizon (default: the paper's 0.4 s)")
+    p.add_argument(
+        "--horizon-s",
+        type=float,
+        default=OperatorSpec().horizon_s,
+        help=f"LICP's horizon (default: the operators' default, {OperatorSpec().horizon_s:g} s)",
+    )
     p.add_argument("--far", type=float, default=0.1, help="the false-alarm rate of the lead times (default 0.1)")
     p.add_argument("--approach-s", type=float, default=3.0, help="the approach window's opening before the maneuver")
     p.add_argument("--workers", type=int, default=2)
