@@ -1,0 +1,240 @@
+"""A scenario file for each listed conflict (:mod:`lavqa_sumo.sim.conflicts`), in the format of
+``docs/scenarios.md``, so a network's conflicts can be described, swept and studied like the built-in ones.
+
+Each file (``<slug>.toml``, the slug of the conflict's id) says, with every path relative to it:
+
+* ``network``: the scanned network; ``routes``: ``scan.rou.xml`` beside the files, written once, with the
+  ``ego`` and ``obstacle`` vTypes of the built-in scenarios (the ego's ``vClass`` the scan's) and no routes;
+* ``[ego]``: ``edges``: the ego's approach (:attr:`Conflict.ego_approach_edges`, trimmed at the front to the
+  edges it needs) and its to-edge, ``depart_lane`` the conflict's lane when it starts on its from-edge
+  (else SUMO's ``best``); it starts ``lead_s`` (default 5 s, the paper's time before the maneuver)
+  at its from-lane's speed limit before the junction, give or take 2 m, at 0.9-1.0 of its first edge's
+  speed limit;
+* ``[obstacle]``: ``edges``: its approach and to-edge; ``arrival_gap_s = [-0.5, 0.5]``, a placeholder (the
+  file says so) that a calibration (``python -m lavqa_sumo.calibrate_gaps`` or the later ``--study``)
+  replaces; a start speed of 0.9-1.0 of its first edge's limit; ``depart_lane`` as the ego's. The
+  obstacle's approach must be long enough for the gap: one the route cannot give fails the trial, and
+  ``describe`` shows it;
+* ``[maneuver]``: ``kind = "turn"`` with ``junction`` the conflict's junction, for every kind: a merge at an
+  on-ramp, a lane drop or a zipper node is the ego's time on that junction's internal lanes, which the
+  format's ``turn`` takes (a ``lane_change`` is a change between the lanes of one edge, as Scenario I's
+  overtaking, which a junction's merge is not); ``question`` and ``situation`` by kind (``left_turn``,
+  ``right_turn``, ``merge``, else ``generic``);
+* ``[traffic] sumocfg``: the engineer's ``.sumocfg`` when one is given (its route and additional files are the
+  background demand).
+
+A ``crossing`` conflict gets no file: the format's obstacle is a vehicle on edges, and pedestrians enter
+only as background demand (``[traffic]``); :func:`write_scenarios` returns it as skipped with that reason.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+from lavqa_sumo.core.files import atomic_write_text
+from lavqa_sumo.sim.conflicts import Conflict, Skipped, conflict_slug
+from lavqa_sumo.sim.network import network_topology
+
+__all__ = ["ROUTES_FILE", "QUESTIONS", "routes_text", "scenario_text", "write_scenarios", "WrittenScenario"]
+
+ROUTES_FILE = "scan.rou.xml"
+"""The route file every generated scenario names (the two vTypes)."""
+
+QUESTIONS = {
+    "left_turn": ("Should I turn left?", "left_turn"),
+    "minor_entry_right": ("Should I turn right?", "right_turn"),
+    "minor_entry_straight": ("Should I cross?", "generic"),
+    "minor_entry_left": ("Should I turn left?", "generic"),
+    "merge": ("Should I merge?", "merge"),
+}
+"""Kind -> the scenario's ``[maneuver] question`` and ``situation`` (the visual question's template)."""
+
+_DEPART_POS_SPREAD_M = 2.0
+
+
+def routes_text(vclass: str = "passenger") -> str:
+    """The route file of the generated scenarios: the built-in scenarios' two vTypes, no routes."""
+    return f"""<?xml version="1.0" encoding="UTF-8"?>
+<!-- Written by python -m lavqa_sumo.scan: the vehicle types of its scenarios (their routes are in the
+     scenario files, [ego] edges and [obstacle] edges). -->
+<routes>
+    <!-- The automated ego vehicle: a mid-size car. Deterministic driver (sigma 0, speedFactor 1). -->
+    <vType id="ego" vClass="{vclass}" guiShape="passenger/sedan" length="4.6" width="1.9" minGap="2.0"
+           accel="3.0" decel="4.5" emergencyDecel="9.0" maxSpeed="30.0" color="0,110,255"
+           sigma="0" speedFactor="1" speedDev="0"/>
+    <!-- The obstacle: a red car that drives its route and does not yield (speed mode set by lavqa_sumo). -->
+    <vType id="obstacle" vClass="passenger" guiShape="passenger" length="4.5" width="1.8" minGap="2.0"
+           accel="2.6" decel="4.5" emergencyDecel="9.0" maxSpeed="30.0" color="220,30,30"
+           sigma="0" speedFactor="1" speedDev="0"/>
+</routes>
+"""
+
+
+def _q(s: str) -> str:
+    """A TOML basic string."""
+    return '"' + s.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+def _floor2(v: float) -> float:
+    return math.floor(v * 100 + 1e-9) / 100
+
+
+def _speed_range(v: float) -> str:
+    hi = _floor2(v)
+    return f"[{_floor2(0.9 * hi)}, {hi}]"
+
+
+def _rel(path: Path, base: Path) -> str:
+    return Path(os.path.relpath(Path(path).resolve(), base.resolve())).as_posix()
+
+
+def _depart_lane(first_edge: str, from_edge: str, from_lane: str) -> list[str]:
+    """``depart_lane`` = the conflict's lane where the route starts on the conflict's from-edge (a lane drop's
+    two lanes, a left-turn lane); else none (SUMO's ``best``)."""
+    if first_edge != from_edge:
+        return []
+    return [f'depart_lane = "{from_lane.rsplit("_", 1)[1]}"   # the conflict\'s lane, {from_lane}']
+
+
+@dataclass(frozen=True)
+class WrittenScenario:
+    conflict: Conflict
+    path: Path
+
+
+def _ego_start(conflict: Conflict, lengths: dict, lead_s: float) -> tuple[tuple[str, ...], float, float]:
+    """The ego's edges (the approach trimmed at the front) and its start range on the first one [m]."""
+    edges = list(conflict.ego_approach_edges)
+    dist = lead_s * conflict.ego_speed_limit_mps
+    total = sum(lengths[e] for e in edges)
+    while len(edges) > 1 and total - lengths[edges[0]] >= dist + _DEPART_POS_SPREAD_M:
+        total -= lengths[edges.pop(0)]
+    first = lengths[edges[0]]
+    mid = min(max(total - dist, 0.0), first)
+    lo = max(0.0, mid - _DEPART_POS_SPREAD_M)
+    hi = min(first - 0.1, mid + _DEPART_POS_SPREAD_M)
+    lo = min(lo, hi)
+    return (*edges, conflict.ego_to_edge), round(lo, 2), round(max(hi, 0.0), 2)
+
+
+def scenario_text(
+    conflict: Conflict,
+    *,
+    name: str,
+    network: str,
+    routes: str,
+    sumocfg: str | None,
+    lengths: dict,
+    speeds: dict,
+    lead_s: float = 5.0,
+) -> str:
+    """The scenario file of one (non-crossing) conflict; ``network``, ``routes`` and ``sumocfg`` relative to
+    it, ``lengths`` and ``speeds`` the network's (:func:`lavqa_sumo.sim.network.network_topology`)."""
+    question, situation = QUESTIONS[conflict.kind]
+    ego_edges, lo, hi = _ego_start(conflict, lengths, lead_s)
+    ob_edges = conflict.obstacle_edges
+    c = conflict
+    lines = [
+        f"# Written by python -m lavqa_sumo.scan: conflict {c.conflict_id}",
+        f"# {c.kind} at junction {c.junction_id}: the ego drives {c.ego_from_lane} > {c.ego_to_lane} "
+        f"({c.turn}, dir {c.ego_dir}, state {c.ego_state}); the obstacle {c.obstacle_from_lane} > "
+        f"{c.obstacle_to_lane} (dir {c.obstacle_dir})"
+        + ("; signalized" if c.signalized else "")
+        + ("; protected by the signal" if c.protected else ""),
+        f"name = {_q(name)}",
+        f"description = {_q(f'{c.kind} at junction {c.junction_id}: {c.ego_from_edge} > {c.ego_to_edge} against {c.obstacle_from_edge} > {c.obstacle_to_edge}')}",  # noqa: E501
+        f"network = {_q(network)}",
+        f"routes = {_q(routes)}",
+        "",
+        "[ego]",
+        'type = "ego"',
+        "edges = [" + ", ".join(_q(e) for e in ego_edges) + "]",
+        f"# about {lead_s:g} s at {c.ego_speed_limit_mps:g} m/s before the junction "
+        f"({c.ego_approach_m:g} m of approach)",
+        *_depart_lane(ego_edges[0], c.ego_from_edge, c.ego_from_lane),
+        f"depart_pos_m = [{lo}, {hi}]",
+        f"depart_speed_mps = {_speed_range(speeds[ego_edges[0]])}",
+        "",
+        "[obstacle]",
+        'type = "obstacle"',
+        "edges = [" + ", ".join(_q(e) for e in ob_edges) + "]",
+        "# A placeholder: the obstacle's front reaches the conflict zone this long after the ego's front would.",
+        "# Calibrate it before a study (python -m lavqa_sumo.calibrate_gaps, or the scan's later --study).",
+        "arrival_gap_s = [-0.5, 0.5]",
+        *_depart_lane(ob_edges[0], c.obstacle_from_edge, c.obstacle_from_lane),
+        f"speed_mps = {_speed_range(speeds[ob_edges[0]])}",
+        "",
+        "[maneuver]",
+        'kind = "turn"',
+        f"junction = {_q(c.junction_id)}",
+        f"question = {_q(question)}",
+        f"situation = {_q(situation)}",
+        "post_maneuver_s = 2.0",
+    ]
+    if sumocfg is not None:
+        lines += [
+            "",
+            "[traffic]",
+            f"sumocfg = {_q(sumocfg)}",
+            "# warmup_s = 90.0   # simulated time for the demand to fill the network before the ego enters",
+        ]
+    return "\n".join(lines) + "\n"
+
+
+def write_scenarios(
+    conflicts,
+    out_dir,
+    net_path,
+    *,
+    sumocfg=None,
+    vclass: str = "passenger",
+    lead_s: float = 5.0,
+) -> tuple[list[WrittenScenario], list[Skipped]]:
+    """Write ``out_dir/<slug>.toml`` for each conflict and ``out_dir/scan.rou.xml``; the files written and
+    the conflicts that got none (crossings), with the reason. Slugs that collide get ``-2``, ``-3``, ..."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    topo = network_topology(net_path)
+    atomic_write_text(out / ROUTES_FILE, routes_text(vclass))
+    network = _rel(Path(net_path), out)
+    cfg = None if sumocfg is None else _rel(Path(sumocfg), out)
+    written: list[WrittenScenario] = []
+    skipped: list[Skipped] = []
+    used: set[str] = set()
+    for c in conflicts:
+        if c.kind not in QUESTIONS:
+            skipped.append(
+                Skipped(
+                    c.conflict_id,
+                    c.kind,
+                    c.junction_id,
+                    c.ego_from_lane,
+                    c.ego_to_lane,
+                    c.obstacle_from_lane,
+                    "no scenario file: the format's obstacle is a vehicle on edges; pedestrians come only "
+                    "as [traffic] demand",
+                )
+            )
+            continue
+        slug = base = conflict_slug(c.conflict_id)
+        n = 2
+        while slug.lower() in used:
+            slug, n = f"{base}-{n}", n + 1
+        used.add(slug.lower())
+        path = out / f"{slug}.toml"
+        text = scenario_text(
+            c,
+            name=slug,
+            network=network,
+            routes=ROUTES_FILE,
+            sumocfg=cfg,
+            lengths=topo.edge_lengths_m,
+            speeds=topo.edge_speeds_mps,
+            lead_s=lead_s,
+        )
+        atomic_write_text(path, text)
+        written.append(WrittenScenario(c, path))
+    return written, skipped
