@@ -24,6 +24,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "roc": ("lavqa_sumo.roc", "is LICP a better yield trigger than TTC under latency? (ROC, AUC, lead time)"),
     "console": ("lavqa_sumo.console.app", "a person as the remote operator, in a browser"),
     "describe": ("lavqa_sumo.describe", "check scenario files and print what their ego does"),
+    "scan": ("lavqa_sumo.scan", "list every conflict of a network and write a scenario file for each"),
     "trace": ("lavqa_sumo.trace", "one trial, step by step, with the tracker's estimate and LICP per latency"),
     "sumo-gui": ("lavqa_sumo.sumo_gui", "a trial's LICOM on the network in sumo-gui (polygons and a .sumocfg)"),
     "lookahead": ("lavqa_sumo.lookahead", "how far ahead an operator must see to stop the ego in time"),

@@ -1,0 +1,390 @@
+"""Pointing the tool at a whole network (issue 25): ``lavqa_sumo.sim.conflicts.list_conflicts`` lists the
+conflicts of small networks built with netconvert here, by kind, against counts derived from how each
+network is built; ``lavqa_sumo.scenario.generate`` writes a scenario file for each that loads; and
+``python -m lavqa_sumo.scan`` writes the tables and answers bad input with one line and exit code 2.
+
+The counts follow the traffic rules of right-hand traffic, not the code: at a priority junction a left turn
+yields to oncoming straight traffic, a minor road yields to the priority road's traffic whose path it
+crosses or merges into, a right turn from the minor road only to the stream coming from its left (the one
+it merges into), an on-ramp to the main road's lane it feeds, both roads at a zipper node to each other."""
+
+from __future__ import annotations
+
+import csv
+import gzip
+import json
+import shutil
+import subprocess
+import sys
+import xml.etree.ElementTree as ET
+from collections import Counter
+from pathlib import Path
+
+import pytest
+
+from lavqa_sumo import scan
+from lavqa_sumo.scenario.generate import write_scenarios
+from lavqa_sumo.scenario.load import load_scenario
+from lavqa_sumo.sim.conflicts import KINDS, list_conflicts
+from lavqa_sumo.sim.netbuild import NETCONVERT_OPTIONS, sumo_binary
+
+PROG = "python -m lavqa_sumo.scan"
+
+
+def _node(nid, x, y, kind):
+    return f'  <node id="{nid}" x="{x}" y="{y}" type="{kind}"/>'
+
+
+def _edge(eid, a, b, prio, lanes=1, speed=13.89, extra=""):
+    return f'  <edge id="{eid}" from="{a}" to="{b}" priority="{prio}" numLanes="{lanes}" speed="{speed}" {extra}/>'
+
+
+def _build(folder: Path, name: str, nodes: list[str], edges: list[str], connections: str = "") -> Path:
+    """netconvert of plain XML in ``folder``, with the options of the built-in networks."""
+    (folder / f"{name}.nod.xml").write_text("<nodes>\n" + "\n".join(nodes) + "\n</nodes>\n")
+    (folder / f"{name}.edg.xml").write_text("<edges>\n" + "\n".join(edges) + "\n</edges>\n")
+    args = [sumo_binary("netconvert"), "-n", f"{name}.nod.xml", "-e", f"{name}.edg.xml"]
+    if connections:
+        (folder / f"{name}.con.xml").write_text(f"<connections>\n{connections}\n</connections>\n")
+        args += ["-x", f"{name}.con.xml"]
+    done = subprocess.run(
+        args + list(NETCONVERT_OPTIONS) + ["-o", f"{name}.net.xml"], cwd=folder, capture_output=True, text=True
+    )
+    assert done.returncode == 0, done.stderr
+    return folder / f"{name}.net.xml"
+
+
+def _two_way(a, b, prio, **kw):
+    return [_edge(f"{a}{b}", a, b, prio, **kw), _edge(f"{b}{a}", b, a, prio, **kw)]
+
+
+@pytest.fixture(scope="module")
+def nets(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("scan_nets")
+    out = {}
+    # grid: W - P - T - E along a priority road (priority 3), 200 m apart; P a priority junction with
+    # minor arms N and S (priority 1, 200 m), T a traffic light with a 200 m south arm and a 40 m north arm
+    out["grid"] = _build(
+        folder,
+        "grid",
+        [
+            _node("W", -200, 0, "dead_end"),
+            _node("P", 0, 0, "priority"),
+            _node("T", 200, 0, "traffic_light"),
+            _node("E", 400, 0, "dead_end"),
+            _node("N", 0, 200, "dead_end"),
+            _node("S", 0, -200, "dead_end"),
+            _node("TN", 200, 40, "dead_end"),
+            _node("TS", 200, -200, "dead_end"),
+        ],
+        [
+            *_two_way("W", "P", 3),
+            *_two_way("P", "T", 3),
+            *_two_way("T", "E", 3),
+            *_two_way("N", "P", 1),
+            *_two_way("S", "P", 1),
+            *_two_way("TN", "T", 1),
+            *_two_way("TS", "T", 1),
+        ],
+    )
+    # bus: a priority junction B like P, its south arm bus-only
+    out["bus"] = _build(
+        folder,
+        "bus",
+        [
+            _node("W", -200, 0, "dead_end"),
+            _node("B", 0, 0, "priority"),
+            _node("E", 200, 0, "dead_end"),
+            _node("N", 0, 200, "dead_end"),
+            _node("S", 0, -200, "dead_end"),
+        ],
+        [
+            *_two_way("W", "B", 3),
+            *_two_way("E", "B", 3),
+            *_two_way("N", "B", 1),
+            *_two_way("S", "B", 1, extra='allow="bus"'),
+        ],
+    )
+    # merges: an on-ramp R (1 lane) onto the 2-lane main road A -> B at J (2 lanes on); a zipper node Z
+    # where two 1-lane roads become one; a lane drop at D, 2 lanes to 1, both lanes connected to it
+    out["merge"] = _build(
+        folder,
+        "merge",
+        [
+            _node("A", -300, 0, "dead_end"),
+            _node("J", 0, 0, "priority"),
+            _node("B", 300, 0, "dead_end"),
+            _node("R", -300, -60, "dead_end"),
+            _node("Z1", -300, 200, "dead_end"),
+            _node("Z2", -300, 260, "dead_end"),
+            _node("Z", 0, 200, "zipper"),
+            _node("ZB", 300, 200, "dead_end"),
+            _node("L0", -300, 400, "dead_end"),
+            _node("D", 0, 400, "priority"),
+            _node("L1", 300, 400, "dead_end"),
+        ],
+        [
+            _edge("AJ", "A", "J", 3, lanes=2, speed=27.78),
+            _edge("RJ", "R", "J", 1, speed=22.22),
+            _edge("JB", "J", "B", 3, lanes=2, speed=27.78),
+            _edge("Z1Z", "Z1", "Z", 2),
+            _edge("Z2Z", "Z2", "Z", 2),
+            _edge("ZZB", "Z", "ZB", 2),
+            _edge("L0D", "L0", "D", 2, lanes=2),
+            _edge("DL1", "D", "L1", 2),
+        ],
+        '  <connection from="L0D" to="DL1" fromLane="0" toLane="0"/>\n'
+        '  <connection from="L0D" to="DL1" fromLane="1" toLane="0"/>',
+    )
+    # crossing: a T junction C (priority road W - E, minor arm S), 2 m sidewalks, a zebra over the S arm
+    out["crossing"] = _build(
+        folder,
+        "crossing",
+        [
+            _node("W", -200, 0, "dead_end"),
+            _node("C", 0, 0, "priority"),
+            _node("E", 200, 0, "dead_end"),
+            _node("S", 0, -200, "dead_end"),
+        ],
+        [
+            *_two_way("W", "C", 3, extra='sidewalkWidth="2"'),
+            *_two_way("E", "C", 3, extra='sidewalkWidth="2"'),
+            *_two_way("S", "C", 1, extra='sidewalkWidth="2"'),
+        ],
+        '  <crossing node="C" edges="CS SC" priority="true"/>',
+    )
+    return out
+
+
+def _ids(found, kind=None):
+    return sorted(c.conflict_id for c in found.conflicts if kind is None or c.kind == kind)
+
+
+def test_the_grid_priority_junction_and_signal(nets):
+    """P (priority, one lane each way): left turns from all four arms, each yielding to the oncoming straight
+    (4); from each minor arm (N, S) a right turn yielding to the priority stream it merges into (the one from
+    its left: 2), a straight and a left crossing both priority streams (one row per priority approach: 2 + 2
+    per arm, 8). T (signal, netconvert's program: each axis green in turn, its left turns a permissive 'g'
+    beside the oncoming 'G'): four permissive left turns, but the north arm is 40 m (33 m of edge), short of
+    5 s at 13.89 m/s (69.5 m): its own left turn is skipped for the ego's approach, the south arm's left turn
+    (against the north arm's straight) for the obstacle's; 2 listed."""
+    net = nets["grid"]
+    tl = ET.parse(net).getroot().find("tlLogic")
+    left_links = {
+        int(c.get("linkIndex"))
+        for c in ET.parse(net).getroot().iter("connection")
+        if c.get("tl") == "T" and c.get("dir") == "l"
+    }
+    assert len(left_links) == 4
+    straight_links = {
+        int(c.get("linkIndex"))
+        for c in ET.parse(net).getroot().iter("connection")
+        if c.get("tl") == "T" and c.get("dir") == "s"
+    }
+    for i in left_links:  # a phase with this left turn permissive while the straight links of its axis are green
+        assert any(p.get("state")[i] == "g" and sum(p.get("state")[j] == "G" for j in straight_links) == 2 for p in tl)
+
+    found = list_conflicts(net)
+    counts = Counter((c.junction_id, c.kind) for c in found.conflicts)
+    assert counts == {
+        ("P", "left_turn"): 4,
+        ("P", "minor_entry_right"): 2,
+        ("P", "minor_entry_straight"): 4,
+        ("P", "minor_entry_left"): 4,
+        ("T", "left_turn"): 2,
+    }
+    assert _ids(found, "left_turn") == [
+        "left_turn:P:NP_0>PT_0:SP_0",
+        "left_turn:P:SP_0>PW_0:NP_0",
+        "left_turn:P:TP_0>PS_0:WP_0",
+        "left_turn:P:WP_0>PN_0:TP_0",
+        "left_turn:T:ET_0>TTS_0:PT_0",
+        "left_turn:T:PT_0>TTN_0:ET_0",
+    ]
+    # the minor right turns meet the stream from their left, the one they merge into
+    rights = {
+        c.ego_from_edge: (c.obstacle_from_edge, c.obstacle_to_edge)
+        for c in found.conflicts
+        if c.kind == "minor_entry_right"
+    }
+    assert rights == {"NP": ("TP", "PW"), "SP": ("WP", "PT")}
+    # the minor approaches cross both priority streams, the through traffic the obstacle
+    for c in found.conflicts:
+        if c.kind in ("minor_entry_straight", "minor_entry_left"):
+            assert c.ego_from_edge in ("NP", "SP") and c.obstacle_from_edge in ("WP", "TP") and c.obstacle_dir == "s"
+    assert all(c.signalized == (c.junction_id == "T") and not c.protected for c in found.conflicts)
+    # the approach to T from the west runs back over P's straight priority pass (200 m + 200 m, capped at 300)
+    through = next(c for c in found.conflicts if c.conflict_id == "left_turn:T:PT_0>TTN_0:ET_0")
+    assert through.ego_approach_edges == ("WP", "PT") and through.ego_approach_m > 300
+
+    reasons = {s.conflict_id: s.reason for s in found.skipped}
+    assert set(reasons) == {"left_turn:T:TNT_0>TE_0:TST_0", "left_turn:T:TST_0>TP_0:TNT_0"}
+    assert reasons["left_turn:T:TNT_0>TE_0:TST_0"].startswith("ego approach 3")
+    assert reasons["left_turn:T:TNT_0>TE_0:TST_0"].endswith("m < 5 s at 13.9 m/s = 69.5 m")
+    assert reasons["left_turn:T:TST_0>TP_0:TNT_0"].startswith("obstacle approach 3")
+    # a shorter requirement lists them; a longer one skips the 200 m approaches too
+    assert len(list_conflicts(net, min_approach_m=30.0).conflicts) == 18
+    assert not list_conflicts(net, min_approach_s=20.0).conflicts
+
+
+def test_a_bus_only_approach_is_never_listed(nets):
+    """B as P with its south arm bus-only: of P's rows only those without the south arm remain: the west
+    arm's left turn (against the east's straight; the east arm's left turn goes into the bus-only arm), the
+    north arm's right turn (1) and left turn (against both priority streams: 2); its straight goes into the
+    bus-only arm, its left turn's oncoming straight would come from it."""
+    found = list_conflicts(nets["bus"])
+    assert found.by_kind() == {
+        "left_turn": 1,
+        "minor_entry_right": 1,
+        "minor_entry_straight": 0,
+        "minor_entry_left": 2,
+        "merge": 0,
+        "crossing": 0,
+    }
+    for c in found.conflicts:
+        assert not {"SB", "BS"} & {*c.ego_edges, *c.obstacle_edges}
+    assert not found.skipped
+    # a bus sees the south arm (and, the other roads allowing all, more)
+    assert any(
+        c.ego_from_edge == "SB" for c in list_conflicts(nets["bus"], vclass="bus", obstacle_vclass="bus").conflicts
+    )
+
+
+def test_merges_at_an_on_ramp_a_zipper_and_a_lane_drop(nets):
+    """J: the ramp's lane feeds the main road's lane 0 and yields to it (1). Z: a zipper, each road the
+    other's foe (2, each as the ego). D: netconvert makes the lane drop's right lane yield to the left (1)."""
+    found = list_conflicts(nets["merge"])
+    assert _ids(found) == [
+        "merge:D:L0D_0>DL1_0:L0D_1",
+        "merge:J:RJ_0>JB_0:AJ_0",
+        "merge:Z:Z1Z_0>ZZB_0:Z2Z_0",
+        "merge:Z:Z2Z_0>ZZB_0:Z1Z_0",
+    ]
+    assert not found.skipped
+    assert list_conflicts(nets["merge"], kinds=["left_turn"]).conflicts == ()
+
+
+def test_turns_across_a_pedestrian_crossing(nets):
+    """C (a T: priority road W - E, minor arm S with a zebra over it): the four turns all cross the zebra
+    (into the S arm from W and E, out of it to W and E; 4 crossing rows); the east arm's left turn yields to
+    the west's straight (1 left turn); from S the right turn meets the stream from its left (1), the left
+    turn both priority streams (2)."""
+    found = list_conflicts(nets["crossing"])
+    assert found.by_kind() == {
+        "left_turn": 1,
+        "minor_entry_right": 1,
+        "minor_entry_straight": 0,
+        "minor_entry_left": 2,
+        "merge": 0,
+        "crossing": 4,
+    }
+    crossings = [c for c in found.conflicts if c.kind == "crossing"]
+    assert {(c.ego_from_edge, c.ego_to_edge) for c in crossings} == {
+        ("EC", "CS"),
+        ("WC", "CS"),
+        ("SC", "CE"),
+        ("SC", "CW"),
+    }
+    assert {c.obstacle_from_edge for c in crossings} == {":C_c0"} and all(c.obstacle_to_edge == "" for c in crossings)
+    # the sidewalks are never egos
+    assert all(c.ego_from_lane.endswith("_1") for c in found.conflicts)
+
+
+@pytest.mark.parametrize("name", ["grid", "merge", "crossing"])
+def test_every_written_scenario_loads(nets, name, tmp_path):
+    found = list_conflicts(nets[name])
+    written, skipped = write_scenarios(found.conflicts, tmp_path / "scenarios", nets[name])
+    assert len(written) + len(skipped) == len(found.conflicts)
+    assert [s.kind for s in skipped] == ["crossing"] * sum(c.kind == "crossing" for c in found.conflicts)
+    for w in written:
+        sc = load_scenario(w.path)
+        assert sc.ego_edges == w.conflict.ego_edges[-len(sc.ego_edges) :]
+        assert sc.obstacle_edges == w.conflict.obstacle_edges
+        assert sc.turn_junction == w.conflict.junction_id
+        assert "arrival_gap_s = [-0.5, 0.5]" in w.path.read_text() and "placeholder" in w.path.read_text()
+
+
+@pytest.mark.sumo
+def test_describe_takes_a_written_scenario(nets, tmp_path, capsys):
+    from lavqa_sumo import describe
+
+    found = list_conflicts(nets["grid"], junctions=["P"], kinds=["minor_entry_right"])
+    written, _ = write_scenarios(found.conflicts[:1], tmp_path, nets["grid"])
+    assert describe.main([str(written[0].path)]) == 0
+    assert written[0].path.stem in capsys.readouterr().out
+
+
+def test_the_command_writes_the_tables_the_scenarios_and_its_configuration(nets, tmp_path, capsys):
+    demand = tmp_path / "demand.rou.xml"
+    demand.write_text('<routes>\n  <flow id="f" begin="0" end="60" vehsPerHour="300" from="WC" to="CE"/>\n</routes>\n')
+    cfg = tmp_path / "district.sumocfg"
+    cfg.write_text(
+        f'<configuration><input><net-file value="{nets["crossing"]}"/>'
+        '<route-files value="demand.rou.xml"/></input></configuration>\n'
+    )
+    out = tmp_path / "out"
+    assert scan.main([str(nets["crossing"]), "--sumocfg", str(cfg), "--out", str(out)]) == 0
+    assert "8 conflicts at 1 junctions" in capsys.readouterr().out
+    rows = list(csv.DictReader((out / "conflicts.csv").open()))
+    assert len(rows) == 8 and list(rows[0]) == scan.CONFLICT_COLUMNS
+    assert {r["scenario"] == "" for r in rows if r["kind"] == "crossing"} == {True}
+    skipped = list(csv.DictReader((out / "skipped.csv").open()))
+    assert len(skipped) == 4 and all("pedestrians" in s["reason"] for s in skipped)
+    for r in rows:
+        if r["scenario"]:
+            sc = load_scenario(out / r["scenario"])
+            assert sc.traffic_routes == (demand.resolve(),)
+    config = json.loads((out / "config.json").read_text())
+    assert config["conflicts"] == 8 and config["scenario_files"] == 4 and config["sumocfg"] == str(cfg)
+
+    # filters, a cap, and a gzipped network give the same rows
+    gz = tmp_path / "grid.net.xml.gz"
+    with open(nets["grid"], "rb") as src, gzip.open(gz, "wb") as dst:
+        shutil.copyfileobj(src, dst)
+    out2 = tmp_path / "out2"
+    assert (
+        scan.main([str(gz), "--out", str(out2), "--kinds", "left_turn", "--junctions", "P", "--max-conflicts", "3"])
+        == 0
+    )
+    rows = list(csv.DictReader((out2 / "conflicts.csv").open()))
+    assert [r["conflict_id"] for r in rows] == _ids(list_conflicts(nets["grid"], junctions=["P"]), "left_turn")[:3]
+    assert len(list((out2 / "scenarios").glob("*.toml"))) == 3
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["{missing}"], "{missing}: network file not found"),
+        (["{garbage}"], "{garbage}: line 1, column 0: malformed XML (network file)"),
+        (["{empty}"], "{empty}: not a SUMO network (no edges)"),
+        (["{net}", "--kinds", "u_turn"], "--kinds: unknown kind 'u_turn' (known: " + ", ".join(KINDS) + ")"),
+        (["{net}", "--junctions", "nosuch"], "--junctions: 'nosuch': no such junction in {net}"),
+        (["{net}", "--sumocfg", "{missing}"], "{missing}: sumocfg file not found"),
+        (["{net}", "--vclass", "hovercraft"], "--vclass: unknown vehicle class 'hovercraft'"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(nets, tmp_path, capsys, argv, message):
+    paths = {
+        "missing": str(tmp_path / "nosuch.net.xml"),
+        "garbage": str(tmp_path / "garbage.net.xml"),
+        "empty": str(tmp_path / "empty.net.xml"),
+        "net": str(nets["merge"]),
+    }
+    Path(paths["garbage"]).write_text("this is not xml\n")
+    Path(paths["empty"]).write_text("<routes/>\n")
+    out = tmp_path / "out"
+    assert scan.main([a.format(**paths) for a in argv] + ["--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"{PROG}: error: {message.format(**paths)}"), err
+    assert not out.exists()
+
+
+def test_python_m_scan_in_its_own_process(tmp_path):
+    done = subprocess.run(
+        [sys.executable, "-m", "lavqa_sumo.scan", str(tmp_path / "nosuch.net.xml"), "--out", str(tmp_path / "o")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 2 and done.stdout == "" and "Traceback" not in done.stderr
+    assert done.stderr == f"{PROG}: error: {tmp_path / 'nosuch.net.xml'}: network file not found\n"
