@@ -24,14 +24,15 @@ from pathlib import Path
 
 from lavqa_sumo.core.config import InputError
 from lavqa_sumo.core.seeds import CALIBRATION_SEED, refuse_evaluation_seed
+from lavqa_sumo.study import gap_calibration
 
 __all__ = ["main"]
 
 PROG = "python -m lavqa_sumo.calibrate_gaps"
 OUT_DEFAULT = "results/calibration"
-CENTRES_S = [0.0, -0.25, 0.25, -0.5, 0.5, -1.0, 1.0]
-HALF_WIDTHS_S = [0.5, 0.25]
-TRIALS = 40
+CENTRES_S = list(gap_calibration.CENTRES_S)
+HALF_WIDTHS_S = list(gap_calibration.HALF_WIDTHS_S)
+TRIALS = gap_calibration.TRIALS
 
 
 def main(argv: list[str] | None = None) -> int:

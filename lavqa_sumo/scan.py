@@ -15,90 +15,120 @@ docstring) and writes into ``DIR``:
   ``arrival_gap_s`` is a placeholder to calibrate;
 * ``config.json``: the command line and the effective settings.
 
-``--max-conflicts N`` keeps the first N conflicts in id order (the rest are in neither file). Exit codes: 0
-done, 2 bad input (one line on stderr: a missing or unreadable file, an unknown kind or junction).
+``conflicts.csv`` lists every conflict found; ``--max-conflicts N`` selects N of them for scenario files
+(and the study), spread over the junctions (:func:`lavqa_sumo.study.scan.select_conflicts`); without it,
+all of them, or with ``--study`` 24.
+
+``--study`` then studies the selected conflicts (:func:`lavqa_sumo.study.scan.run_scan_study`): each one's
+arrival gap calibrated on the calibration seed by the built-in scenarios' criterion (``calibration/``), the
+latency sweep over the calibrated ones (``study/``, resumable: run the same command again), and the report:
+``ranking.csv``, ``report.md``, ``conflict_map.png``, ``sumo_gui/conflicts.{add.xml,sumocfg}``
+(:mod:`lavqa_sumo.study.scan_report`).
+
+Exit codes: 0 done, 1 some trials or calibrations failed (the rest are reported), 2 bad input (one line on
+stderr: a missing or unreadable file, an unknown kind, junction or method), 130 interrupted.
 """
 
 from __future__ import annotations
 
 import argparse
-import csv
-import io
-import json
 import sys
-from dataclasses import asdict, fields
+import time
 from pathlib import Path
 
 from lavqa_sumo.core.config import InputError
-from lavqa_sumo.sim.conflicts import KINDS, Conflict, Skipped
+from lavqa_sumo.sim.conflicts import KINDS
 
-__all__ = ["main", "CONFLICT_COLUMNS", "SKIPPED_COLUMNS"]
+__all__ = ["main"]
 
 PROG = "python -m lavqa_sumo.scan"
 
-CONFLICT_COLUMNS = [f.name for f in fields(Conflict)] + ["scenario"]
-"""The columns of ``conflicts.csv`` (edge lists space-separated)."""
-SKIPPED_COLUMNS = [f.name for f in fields(Skipped)]
 
+def _parser() -> argparse.ArgumentParser:
+    from lavqa_sumo.study.scan import ScanStudySpec
 
-def _csv(columns: list[str], rows: list[dict]) -> str:
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=columns, lineterminator="\n")
-    w.writeheader()
-    for r in rows:
-        w.writerow({k: " ".join(v) if isinstance(v, tuple) else v for k, v in r.items()})
-    return buf.getvalue()
-
-
-def _check_sumocfg(path: Path) -> None:
-    import xml.etree.ElementTree as ET
-
-    if not path.is_file():
-        raise InputError(f"{path}: sumocfg file not found")
-    try:
-        ET.parse(path)
-    except ET.ParseError as exc:
-        raise InputError(f"{path}: not XML: {exc}") from None
-
-
-def main(argv: list[str] | None = None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
+    d = ScanStudySpec()
     p = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
     p.add_argument("net", metavar="NET", help="the network, .net.xml or .net.xml.gz")
     p.add_argument("--sumocfg", help="a .sumocfg whose demand each scenario takes as [traffic]")
     p.add_argument("--out", required=True, help="the output folder")
-    p.add_argument("--kinds", nargs="+", default=list(KINDS), help=f"kinds to list (default all: {' '.join(KINDS)})")
-    p.add_argument("--junctions", nargs="+", help="only these junction ids (default: every junction)")
-    p.add_argument("--max-conflicts", type=int, help="keep the first N conflicts in id order")
-    p.add_argument("--vclass", default="passenger", help="the ego's vehicle class (default passenger)")
-    p.add_argument(
+    g = p.add_argument_group("what to list")
+    g.add_argument("--kinds", nargs="+", default=list(KINDS), help=f"kinds to list (default all: {' '.join(KINDS)})")
+    g.add_argument("--junctions", nargs="+", help="only these junction ids (default: every junction)")
+    g.add_argument("--max-conflicts", type=int, help="select N conflicts, spread over the junctions (--study: 24)")
+    g.add_argument("--vclass", default="passenger", help="the ego's vehicle class (default passenger)")
+    g.add_argument(
         "--min-approach-s",
         type=float,
         default=5.0,
         help="the approach a conflict needs, in seconds at its speed limit (default 5)",
     )
-    p.add_argument("--min-approach-m", type=float, help="... or in metres (replaces --min-approach-s)")
-    p.add_argument("--max-approach-m", type=float, default=300.0, help="approaches are extended to this (default 300)")
-    p.add_argument("--include-protected", action="store_true", help="list signal-protected conflicts too")
-    args = p.parse_args(argv)
+    g.add_argument("--min-approach-m", type=float, help="... or in metres (replaces --min-approach-s)")
+    g.add_argument("--max-approach-m", type=float, default=300.0, help="approaches are extended to this (default 300)")
+    g.add_argument("--include-protected", action="store_true", help="list signal-protected conflicts too")
+    s = p.add_argument_group("the study (--study)")
+    s.add_argument("--study", action="store_true", help="calibrate, sweep and rank the selected conflicts")
+    s.add_argument("--trials", type=int, default=d.trials, help=f"trials per conflict, latency, method ({d.trials})")
+    s.add_argument("--latency-ms", nargs="+", type=float, default=list(d.latency_ms), help="tau (default 200 400)")
+    s.add_argument("--methods", nargs="+", default=list(d.methods), help="default: " + " ".join(d.methods))
+    s.add_argument("--seed", type=int, default=d.seed, help=f"the evaluation seed (default {d.seed})")
+    s.add_argument("--calibration-seed", type=int, default=d.calibration_seed)
+    s.add_argument("--calibration-trials", type=int, default=d.calibration_trials, help="per gap candidate")
+    s.add_argument("--gap-centres-s", nargs="+", type=float, default=list(d.centres_s))
+    s.add_argument("--gap-half-widths-s", nargs="+", type=float, default=list(d.half_widths_s))
+    s.add_argument("--workers", type=int, default=d.workers, help=f"worker processes (default {d.workers})")
+    s.add_argument("--executor", choices=("processes", "dask"), default="processes")
+    s.add_argument("--dask-scheduler", help="run the trials on this Dask scheduler (tcp://HOST:PORT)")
+    s.add_argument("--trial-timeout-s", type=float, default=d.trial_timeout_s)
+    s.add_argument("--fresh", action="store_true", help="discard calibrations and trials already in --out")
+    s.add_argument("--quiet", action="store_true", help="no progress")
+    return p
+
+
+def _check(args) -> None:
+    import sumolib.net.lane
+
+    from lavqa_sumo.study.scan import check_sumocfg
+
+    for k in args.kinds:
+        if k not in KINDS:
+            raise InputError(f"--kinds: unknown kind {k!r} (known: {', '.join(KINDS)})")
+    if args.vclass not in sumolib.net.lane.SUMO_VEHICLE_CLASSES:
+        raise InputError(f"--vclass: unknown vehicle class {args.vclass!r}")
+    if args.max_conflicts is not None and args.max_conflicts < 0:
+        raise InputError(f"--max-conflicts: must be >= 0, got {args.max_conflicts}")
+    if not args.min_approach_s >= 0 or (args.min_approach_m is not None and not args.min_approach_m >= 0):
+        raise InputError("--min-approach-s/--min-approach-m: must be >= 0")
+    if not args.max_approach_m > 0:
+        raise InputError(f"--max-approach-m: must be > 0, got {args.max_approach_m:g}")
+    if args.sumocfg is not None:
+        check_sumocfg(Path(args.sumocfg))
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = _parser().parse_args(argv)
+    command = f"{PROG} {' '.join(argv)}"
     try:
-        import sumolib.net.lane
-
-        for k in args.kinds:
-            if k not in KINDS:
-                raise InputError(f"--kinds: unknown kind {k!r} (known: {', '.join(KINDS)})")
-        if args.vclass not in sumolib.net.lane.SUMO_VEHICLE_CLASSES:
-            raise InputError(f"--vclass: unknown vehicle class {args.vclass!r}")
-        if args.max_conflicts is not None and args.max_conflicts < 0:
-            raise InputError(f"--max-conflicts: must be >= 0, got {args.max_conflicts}")
-        if not args.min_approach_s >= 0 or (args.min_approach_m is not None and not args.min_approach_m >= 0):
-            raise InputError("--min-approach-s/--min-approach-m: must be >= 0")
-        if not args.max_approach_m > 0:
-            raise InputError(f"--max-approach-m: must be > 0, got {args.max_approach_m:g}")
-        if args.sumocfg is not None:
-            _check_sumocfg(Path(args.sumocfg))
+        _check(args)
         from lavqa_sumo.sim.conflicts import list_conflicts
+        from lavqa_sumo.study.scan import STUDY_CONFLICTS, ScanStudySpec, write_scan_config
 
+        spec = None
+        if args.study:
+            spec = ScanStudySpec(
+                calibration_seed=args.calibration_seed,
+                calibration_trials=args.calibration_trials,
+                centres_s=tuple(args.gap_centres_s),
+                half_widths_s=tuple(args.gap_half_widths_s),
+                seed=args.seed,
+                trials=args.trials,
+                latency_ms=tuple(args.latency_ms),
+                methods=tuple(args.methods),
+                workers=args.workers,
+                trial_timeout_s=args.trial_timeout_s,
+            )
+        t0 = time.monotonic()
         try:
             found = list_conflicts(
                 args.net,
@@ -111,51 +141,98 @@ def main(argv: list[str] | None = None) -> int:
                 include_protected=args.include_protected,
             )
         except InputError as exc:
-            msg = str(exc)
-            if msg.startswith("junctions:"):
-                raise InputError("--" + msg) from None
-            raise
+            raise InputError("--" + str(exc)) if str(exc).startswith("junctions:") else exc from None
+        listed_s = time.monotonic() - t0
+        limit = args.max_conflicts if args.max_conflicts is not None or not args.study else STUDY_CONFLICTS
+        out = Path(args.out)
+        if out.exists() and not out.is_dir():
+            raise InputError(f"{out}: --out exists and is not a folder")
+        write_scan_config(out, command, {"argv": argv, **vars(args)}, found, limit, spec, listed_s)
+        if spec is None:
+            from lavqa_sumo.study.scan import write_listing
+
+            listing = write_listing(
+                found, out, args.net, limit=limit, sumocfg=args.sumocfg, vclass=args.vclass, lead_s=args.min_approach_s
+            )
+            _say_listing(found, listing, out, listed_s)
+            return 0
+        return _study(args, found, out, spec, limit, command, argv, listed_s)
     except InputError as exc:
-        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        print(f"{PROG}: error: {exc}".replace("\n", " "), file=sys.stderr)
         return 2
 
-    from lavqa_sumo.core.files import atomic_write_text
-    from lavqa_sumo.scenario.generate import write_scenarios
 
-    out = Path(args.out)
-    conflicts = list(found.conflicts)
-    if args.max_conflicts is not None:
-        conflicts = conflicts[: args.max_conflicts]
-    written, no_file = write_scenarios(
-        conflicts, out / "scenarios", args.net, sumocfg=args.sumocfg, vclass=args.vclass, lead_s=args.min_approach_s
-    )
-    files = {w.conflict.conflict_id: w.path.relative_to(out).as_posix() for w in written}
-    rows = [{**asdict(c), "scenario": files.get(c.conflict_id, "")} for c in conflicts]
-    skipped = list(found.skipped) + no_file
-    atomic_write_text(out / "conflicts.csv", _csv(CONFLICT_COLUMNS, rows))
-    atomic_write_text(out / "skipped.csv", _csv(SKIPPED_COLUMNS, [asdict(s) for s in skipped]))
-    from lavqa_sumo import __version__
-
-    counts = {k: sum(c.kind == k for c in conflicts) for k in KINDS}
-    settings = {
-        "command": f"{PROG} {' '.join(argv)}",
-        "argv": argv,
-        **vars(args),
-        "lavqa_sumo": __version__,
-        "junctions_scanned": found.junctions_scanned,
-        "conflicts": len(conflicts),
-        "conflicts_by_kind": counts,
-        "skipped": len(skipped),
-        "scenario_files": len(written),
-    }
-    atomic_write_text(out / "config.json", json.dumps(settings, indent=2) + "\n")
+def _say_listing(found, listing, out, listed_s) -> None:
+    counts = {k: sum(c.kind == k for c in found.conflicts) for k in KINDS}
     by_kind = ", ".join(f"{n} {k}" for k, n in counts.items() if n)
     print(
-        f"{len(conflicts)} conflicts at {found.junctions_scanned} junctions ({by_kind or 'none'}), "
-        f"{len(skipped)} skipped; wrote {out / 'conflicts.csv'}, {out / 'skipped.csv'}, "
-        f"{len(written)} scenario files in {out / 'scenarios'} and {out / 'config.json'}"
+        f"{len(found.conflicts)} conflicts at {found.junctions_scanned} junctions ({by_kind or 'none'}), "
+        f"{len(listing.skipped)} skipped, listed in {listed_s:.1f} s; wrote {out / 'conflicts.csv'}, "
+        f"{out / 'skipped.csv'}, {len(listing.files)} scenario files in {out / 'scenarios'} and {out / 'config.json'}"
     )
-    return 0
+
+
+def _study(args, found, out, spec, limit, command, argv, listed_s) -> int:
+    from lavqa_sumo.core.progress import Progress
+    from lavqa_sumo.study.scan import run_scan_study
+
+    bars: list[Progress] = []
+
+    def start(n: int) -> None:
+        for b in bars:
+            b.close()
+        bars.append(Progress(n, label="calibrations" if len(bars) == 0 else "trials", enabled=not args.quiet))
+
+    def stage(text: str) -> None:
+        if not args.quiet:
+            print(f"{PROG}: {text}", file=sys.stderr)
+
+    t0 = time.monotonic()
+    try:
+        result = run_scan_study(
+            found,
+            args.net,
+            out,
+            spec,
+            limit=limit,
+            sumocfg=args.sumocfg,
+            vclass=args.vclass,
+            lead_s=args.min_approach_s,
+            executor=args.executor,
+            dask_scheduler=args.dask_scheduler,
+            fresh=args.fresh,
+            command=command,
+            on_stage=stage,
+            on_start=start,
+            on_item=lambda: bars[-1].update(),
+            provenance={"argv": argv, "config_file": None},
+        )
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted; run the same command again to resume", file=sys.stderr)
+        return 130
+    finally:
+        for b in bars:
+            b.close()
+    failed_cal = [g for g in result.gaps.values() if g.error]
+    sweep = result.sweep
+    print(
+        f"{len(found.conflicts)} conflicts listed in {listed_s:.1f} s, {len(result.gaps)} calibrated "
+        f"({sum(g.chosen is not None for g in result.gaps.values())} chosen), "
+        f"studied in {time.monotonic() - t0:.0f} s; "
+        f"wrote {result.report}, {out / 'ranking.csv'}, {out / 'conflict_map.png'} and {out / 'sumo_gui'}"
+    )
+    if sweep is not None and sweep.interrupted:
+        print(f"{PROG}: interrupted; run the same command again to resume", file=sys.stderr)
+        return 130
+    rc = 0
+    if failed_cal:
+        print(f"{PROG}: {len(failed_cal)} calibrations failed; first: {failed_cal[0].error}", file=sys.stderr)
+        rc = 1
+    if sweep is not None and sweep.failed:
+        rows, first = sweep.failures()
+        print(f"{PROG}: {sweep.failed} of {rows} trials failed; first: {first}", file=sys.stderr)
+        rc = 1
+    return rc
 
 
 if __name__ == "__main__":

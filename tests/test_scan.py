@@ -13,9 +13,12 @@ from __future__ import annotations
 import csv
 import gzip
 import json
+import os
 import shutil
+import signal
 import subprocess
 import sys
+import time
 import xml.etree.ElementTree as ET
 from collections import Counter
 from pathlib import Path
@@ -23,10 +26,12 @@ from pathlib import Path
 import pytest
 
 from lavqa_sumo import scan
+from lavqa_sumo.core.config import Range
 from lavqa_sumo.scenario.generate import write_scenarios
 from lavqa_sumo.scenario.load import load_scenario
 from lavqa_sumo.sim.conflicts import KINDS, list_conflicts
 from lavqa_sumo.sim.netbuild import NETCONVERT_OPTIONS, sumo_binary
+from lavqa_sumo.study.scan import CONFLICT_COLUMNS
 
 PROG = "python -m lavqa_sumo.scan"
 
@@ -326,7 +331,7 @@ def test_the_command_writes_the_tables_the_scenarios_and_its_configuration(nets,
     assert scan.main([str(nets["crossing"]), "--sumocfg", str(cfg), "--out", str(out)]) == 0
     assert "8 conflicts at 1 junctions" in capsys.readouterr().out
     rows = list(csv.DictReader((out / "conflicts.csv").open()))
-    assert len(rows) == 8 and list(rows[0]) == scan.CONFLICT_COLUMNS
+    assert len(rows) == 8 and list(rows[0]) == CONFLICT_COLUMNS
     assert {r["scenario"] == "" for r in rows if r["kind"] == "crossing"} == {True}
     skipped = list(csv.DictReader((out / "skipped.csv").open()))
     assert len(skipped) == 4 and all("pedestrians" in s["reason"] for s in skipped)
@@ -335,9 +340,10 @@ def test_the_command_writes_the_tables_the_scenarios_and_its_configuration(nets,
             sc = load_scenario(out / r["scenario"])
             assert sc.traffic_routes == (demand.resolve(),)
     config = json.loads((out / "config.json").read_text())
-    assert config["conflicts"] == 8 and config["scenario_files"] == 4 and config["sumocfg"] == str(cfg)
+    assert config["conflicts"] == 8 and config["sumocfg"] == str(cfg)
+    assert len(list((out / "scenarios").glob("*.toml"))) == 4
 
-    # filters, a cap, and a gzipped network give the same rows
+    # filters and a gzipped network give the same rows; a cap selects that many for scenario files
     gz = tmp_path / "grid.net.xml.gz"
     with open(nets["grid"], "rb") as src, gzip.open(gz, "wb") as dst:
         shutil.copyfileobj(src, dst)
@@ -347,7 +353,9 @@ def test_the_command_writes_the_tables_the_scenarios_and_its_configuration(nets,
         == 0
     )
     rows = list(csv.DictReader((out2 / "conflicts.csv").open()))
-    assert [r["conflict_id"] for r in rows] == _ids(list_conflicts(nets["grid"], junctions=["P"]), "left_turn")[:3]
+    ids = _ids(list_conflicts(nets["grid"], junctions=["P"]), "left_turn")
+    assert [r["conflict_id"] for r in rows] == ids and len(ids) > 3
+    assert [r["conflict_id"] for r in rows if r["selected"] == "True"] == ids[:3]  # one junction: in id order
     assert len(list((out2 / "scenarios").glob("*.toml"))) == 3
 
 
@@ -388,3 +396,126 @@ def test_python_m_scan_in_its_own_process(tmp_path):
     )
     assert done.returncode == 2 and done.stdout == "" and "Traceback" not in done.stderr
     assert done.stderr == f"{PROG}: error: {tmp_path / 'nosuch.net.xml'}: network file not found\n"
+
+
+# --- the study over the conflicts (--study) -----------------------------------------------------------------
+
+STUDY = [
+    "--study",
+    "--junctions",
+    "P",
+    "--max-conflicts",
+    "2",
+    "--trials",
+    "4",
+    "--latency-ms",
+    "200",
+    "--methods",
+    "proceed",
+    "baseline",
+    "lavqa",
+    "--calibration-trials",
+    "6",
+    "--gap-centres-s",
+    "0",
+    "--gap-half-widths-s",
+    "0.5",
+    "--workers",
+    "2",
+    "--quiet",
+]
+"""A study small enough for CI: two left turns of the grid's priority junction, one gap candidate."""
+
+
+def _study_cmd(net, out) -> list[str]:
+    return [sys.executable, "-m", "lavqa_sumo.scan", str(net), "--out", str(out), *STUDY]
+
+
+@pytest.fixture(scope="module")
+def studied(nets, tmp_path_factory):
+    """The study run once, uninterrupted."""
+    out = tmp_path_factory.mktemp("scan_study") / "out"
+    done = subprocess.run(_study_cmd(nets["grid"], out), capture_output=True, text=True, timeout=900)
+    assert done.returncode == 0, done.stderr
+    return out
+
+
+def _rows(path: Path) -> list[dict]:
+    with path.open(newline="") as f:
+        return list(csv.DictReader(f))
+
+
+@pytest.mark.sumo
+def test_the_study_calibrates_each_conflict_sweeps_and_ranks_them(studied, nets):
+    from lavqa_sumo.study.gap_calibration import chosen_gap
+
+    selected = [r for r in _rows(studied / "conflicts.csv") if r["selected"] == "True"]
+    # --junctions P: the junction's conflicts in the selection's kind order, the two left turns first (by id)
+    assert [r["conflict_id"] for r in selected] == _ids(list_conflicts(nets["grid"], junctions=["P"]), "left_turn")[:2]
+    chosen = {}
+    for r in selected:
+        name = Path(r["scenario"]).stem
+        gap = chosen_gap(studied / "calibration" / f"arrival_gaps_{name}.csv")
+        sc = load_scenario(studied / r["scenario"])
+        if gap is None:  # not calibrated: the placeholder stays, and it is not studied
+            assert sc.spec.obstacle.arrival_gap_s == Range(-0.5, 0.5)
+        else:
+            assert sc.spec.obstacle.arrival_gap_s == gap  # the calibrated range is in the scenario file
+            chosen[name] = r["conflict_id"]
+    assert chosen, "no conflict calibrated: nothing to rank"
+    rank = _rows(studied / "ranking.csv")
+    assert sorted(r["scenario"] for r in rank) == sorted(chosen)
+    assert [int(r["rank"]) for r in rank] == list(range(1, len(rank) + 1))
+    summary = {
+        (r["scenario"], r["method"]): float(r["collision_rate"]) for r in _rows(studied / "study" / "summary.csv")
+    }
+    losses = [float(r["loss_points"]) for r in rank]
+    for r in rank:  # the measure recomputed from the sweep's own summary
+        expect = 100 * (summary[(r["scenario"], "baseline")] - summary[(r["scenario"], "lavqa")])
+        assert float(r["loss_points_200ms"]) == pytest.approx(expect) == float(r["loss_points"])
+    assert losses == sorted(losses, reverse=True)
+    report = (studied / "report.md").read_text()
+    assert all(f"`{cid}`" in report for cid in chosen.values())
+    assert (studied / "conflict_map.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # sumo loads the marks: the network and a POI per ranked conflict, named by its scenario
+    pois = ET.parse(studied / "sumo_gui" / "conflicts.add.xml").getroot().findall("poi")
+    assert sorted(p.get("id") for p in pois) == sorted(chosen)
+    done = subprocess.run(
+        [sumo_binary("sumo"), "-c", "conflicts.sumocfg", "--end", "1", "--no-step-log"],
+        cwd=studied / "sumo_gui",
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 0 and "Error" not in done.stderr and "Invalid" not in done.stderr, done.stderr
+
+
+def _wait_until(ready, proc, timeout_s=600) -> None:
+    t0 = time.monotonic()
+    while not ready():
+        assert proc.poll() is None, "the study ended before it could be interrupted"
+        assert time.monotonic() - t0 < timeout_s, "no progress"
+        time.sleep(0.02)
+
+
+@pytest.mark.sumo
+def test_the_study_killed_twice_resumes_to_identical_tables(studied, nets, tmp_path):
+    out = tmp_path / "out"
+    records = out / "study" / "trials.jsonl"
+    stops = (
+        lambda: any((out / "calibration").glob("*.json")),  # a conflict calibrated, the others maybe not
+        lambda: records.is_file() and records.read_bytes().count(b"\n") >= 1,  # inside the sweep
+    )
+    for ready in stops:
+        proc = subprocess.Popen(
+            _study_cmd(nets["grid"], out), start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+        )
+        _wait_until(ready, proc)
+        os.killpg(proc.pid, signal.SIGKILL)  # the study and its workers, at once
+        proc.wait()
+    done = subprocess.run(_study_cmd(nets["grid"], out), capture_output=True, text=True, timeout=900)
+    assert done.returncode == 0, done.stderr
+    tables = ["conflicts.csv", "ranking.csv", "study/summary.csv", "study/trials.csv"]
+    tables += sorted(p.relative_to(studied).as_posix() for p in (studied / "calibration").glob("*.csv"))
+    for name in tables:
+        assert (out / name).read_bytes() == (studied / name).read_bytes(), name

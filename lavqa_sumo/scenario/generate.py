@@ -99,6 +99,20 @@ def _depart_lane(first_edge: str, from_edge: str, from_lane: str) -> list[str]:
     return [f'depart_lane = "{from_lane.rsplit("_", 1)[1]}"   # the conflict\'s lane, {from_lane}']
 
 
+def _gap_lines(gap) -> list[str]:
+    """``arrival_gap_s``: the placeholder, or ``(range, note)`` as calibrated."""
+    head = "# The obstacle's front reaches the conflict zone this long after the ego's front would [s]"
+    if gap is None:
+        return [
+            head + ": a placeholder.",
+            "# Calibrate it before a study: python -m lavqa_sumo.calibrate_gaps, or python -m lavqa_sumo.scan",
+            "# with --study.",
+            "arrival_gap_s = [-0.5, 0.5]",
+        ]
+    rng, note = gap
+    return [head + ",", f"# {note}", f"arrival_gap_s = [{rng.low:g}, {rng.high:g}]"]
+
+
 @dataclass(frozen=True)
 class WrittenScenario:
     conflict: Conflict
@@ -130,9 +144,11 @@ def scenario_text(
     lengths: dict,
     speeds: dict,
     lead_s: float = 5.0,
+    gap=None,
 ) -> str:
     """The scenario file of one (non-crossing) conflict; ``network``, ``routes`` and ``sumocfg`` relative to
-    it, ``lengths`` and ``speeds`` the network's (:func:`lavqa_sumo.sim.network.network_topology`)."""
+    it, ``lengths`` and ``speeds`` the network's (:func:`lavqa_sumo.sim.network.network_topology`); ``gap``:
+    ``(range, note)``, a calibrated ``arrival_gap_s`` and where it comes from, in place of the placeholder."""
     question, situation = QUESTIONS[conflict.kind]
     ego_edges, lo, hi = _ego_start(conflict, lengths, lead_s)
     ob_edges = conflict.obstacle_edges
@@ -161,9 +177,7 @@ def scenario_text(
         "[obstacle]",
         'type = "obstacle"',
         "edges = [" + ", ".join(_q(e) for e in ob_edges) + "]",
-        "# A placeholder: the obstacle's front reaches the conflict zone this long after the ego's front would.",
-        "# Calibrate it before a study (python -m lavqa_sumo.calibrate_gaps, or the scan's later --study).",
-        "arrival_gap_s = [-0.5, 0.5]",
+        *_gap_lines(gap),
         *_depart_lane(ob_edges[0], c.obstacle_from_edge, c.obstacle_from_lane),
         f"speed_mps = {_speed_range(speeds[ob_edges[0]])}",
         "",
@@ -192,9 +206,12 @@ def write_scenarios(
     sumocfg=None,
     vclass: str = "passenger",
     lead_s: float = 5.0,
+    gaps=None,
 ) -> tuple[list[WrittenScenario], list[Skipped]]:
     """Write ``out_dir/<slug>.toml`` for each conflict and ``out_dir/scan.rou.xml``; the files written and
-    the conflicts that got none (crossings), with the reason. Slugs that collide get ``-2``, ``-3``, ..."""
+    the conflicts that got none (crossings), with the reason. Slugs that collide get ``-2``, ``-3``, ...
+    ``gaps``: conflict id -> ``(range, note)``, the calibrated arrival gaps (:func:`scenario_text`)."""
+    gaps = gaps or {}
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     topo = network_topology(net_path)
@@ -234,6 +251,7 @@ def write_scenarios(
             lengths=topo.edge_lengths_m,
             speeds=topo.edge_speeds_mps,
             lead_s=lead_s,
+            gap=gaps.get(c.conflict_id),
         )
         atomic_write_text(path, text)
         written.append(WrittenScenario(c, path))

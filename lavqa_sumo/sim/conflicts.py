@@ -146,6 +146,13 @@ class Conflict:
     ego_approach_edges: tuple[str, ...]
     """The ego's approach in driving order, its from-edge last."""
     obstacle_approach_edges: tuple[str, ...]
+    junction_x_m: float = math.nan
+    """The junction's position in the network's coordinates [m] (where maps and sumo-gui mark it)."""
+    junction_y_m: float = math.nan
+    ego_stop_x_m: float = math.nan
+    """Where the ego's from-lane ends (its stop line) [m]: where a map marks this conflict, so that the
+    conflicts of one junction are marks of their own."""
+    ego_stop_y_m: float = math.nan
 
     @property
     def ego_edges(self) -> tuple[str, ...]:
@@ -500,6 +507,10 @@ def _scan_junction(
             ego_state=ego.getState(),
             ego_approach_edges=e_edges,
             obstacle_approach_edges=o_edges,
+            junction_x_m=round(float(node.getCoord()[0]), 2),
+            junction_y_m=round(float(node.getCoord()[1]), 2),
+            ego_stop_x_m=round(float(ego.getFromLane().getShape()[-1][0]), 2),
+            ego_stop_y_m=round(float(ego.getFromLane().getShape()[-1][1]), 2),
         )
 
         def skip(reason):

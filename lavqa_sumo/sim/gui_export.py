@@ -16,13 +16,13 @@ import numpy as np
 
 from lavqa_sumo.core.files import atomic_write_text
 
-__all__ = ["CMAP", "licom_additional_xml", "sumocfg_xml", "write_sumo_gui"]
+__all__ = ["CMAP", "licom_additional_xml", "sumocfg_xml", "write_sumo_gui", "xml_comment", "xml_text"]
 
 CMAP = "RdYlGn_r"
 """Green (0, safe) to red (1, unsafe): the colours of every LICOM the package draws."""
 
 
-def _xml_text(root) -> str:
+def xml_text(root) -> str:
     import xml.etree.ElementTree as ET
 
     ET.indent(root, space="    ")
@@ -37,7 +37,7 @@ def _schema(xsd: str) -> dict:
     }
 
 
-def _comment(text: str):
+def xml_comment(text: str):
     """An XML comment (a comment may not contain "--")."""
     import xml.etree.ElementTree as ET
 
@@ -57,7 +57,7 @@ def licom_additional_xml(m, levels: int = 20, layer: float = 5.0, alpha: int = 1
     grid = m.grid
     root = ET.Element("additional", _schema("additional_file.xsd"))
     root.append(
-        _comment(
+        xml_comment(
             f" LICOM for tau = {m.tau_s:g} s: {grid.nx} x {grid.ny} cells of {grid.cell_m:g} m; colour = "
             f"collision probability in {levels} steps (green 0 .. red 1){'; ' + note if note else ''} "
         )
@@ -81,7 +81,7 @@ def licom_additional_xml(m, levels: int = 20, layer: float = 5.0, alpha: int = 1
             n += 1
     for uid, colour, corners in users:
         _poly(root, f"user_{uid}", "road_user", f"{colour},255", layer + 1, [*map(tuple, corners), tuple(corners[0])])
-    return _xml_text(root)
+    return xml_text(root)
 
 
 def _poly(root, pid: str, kind: str, colour: str, layer: float, ring) -> None:
@@ -98,14 +98,14 @@ def sumocfg_xml(net_file: str, additional_file: str, note: str = "") -> str:
 
     root = ET.Element("configuration", _schema("sumoConfiguration.xsd"))
     if note:
-        root.append(_comment(f" {note} "))
+        root.append(xml_comment(f" {note} "))
     inp = ET.SubElement(root, "input")
     ET.SubElement(inp, "net-file", value=net_file)
     ET.SubElement(inp, "additional-files", value=additional_file)
     t = ET.SubElement(root, "time")
     ET.SubElement(t, "begin", value="0")
     ET.SubElement(t, "end", value="1")
-    return _xml_text(root)
+    return xml_text(root)
 
 
 def write_sumo_gui(m, network: Path, out_dir: Path, name: str, note: str = "", users=()) -> tuple[Path, Path]:

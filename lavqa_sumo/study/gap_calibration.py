@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import io
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,12 +22,16 @@ from typing import Callable
 import numpy as np
 
 from lavqa_sumo.core.config import InputError, Range
+from lavqa_sumo.core.files import atomic_write_text
 
 __all__ = [
+    "CENTRES_S",
     "COLLISION_RATE",
     "CONTACT_AFTER_ZONE_S",
     "CRITERION",
     "GapCandidate",
+    "HALF_WIDTHS_S",
+    "TRIALS",
     "calibrate_gap",
     "candidate_row",
     "candidates",
@@ -55,6 +60,12 @@ CRITERION = (
 
 COLLISION_RATE = (0.8, 1.0)
 CONTACT_AFTER_ZONE_S = 1.0
+CENTRES_S = (0.0, -0.25, 0.25, -0.5, 0.5, -1.0, 1.0)
+"""The candidate centres of ``arrival_gap_s`` [s] (``calibrate_gaps`` and the scan's study)."""
+HALF_WIDTHS_S = (0.5, 0.25)
+"""The candidate half widths [s], the widest taken first."""
+TRIALS = 40
+"""``proceed`` trials per candidate (``calibrate_gaps``; the scan's study takes fewer, stated in its report)."""
 
 
 def candidates(centres, half_width_s: float) -> list[Range]:
@@ -175,12 +186,12 @@ def write_gap_calibration(out: Path, rows: list[GapCandidate], chosen: Range | N
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     fields = [f.name for f in dataclasses.fields(GapCandidate)]
-    with gap_calibration_file(out, name).open("w", newline="") as f:
-        w = csv.writer(f, lineterminator="\n")
-        w.writerow([*fields, "chosen"])
-        for r in rows:
-            is_chosen = chosen is not None and (r.arrival_gap_low_s, r.arrival_gap_high_s) == (chosen.low, chosen.high)
-            w.writerow([*(getattr(r, k) for k in fields), is_chosen])
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow([*fields, "chosen"])
+    for r in rows:
+        is_chosen = chosen is not None and (r.arrival_gap_low_s, r.arrival_gap_high_s) == (chosen.low, chosen.high)
+        w.writerow([*(getattr(r, k) for k in fields), is_chosen])
     lines = [
         f"# The arrival gap of {name}, chosen on the calibration seed {rows[0].seed}",
         "",
@@ -195,7 +206,9 @@ def write_gap_calibration(out: Path, rows: list[GapCandidate], chosen: Range | N
     ]
     lines += [candidate_row(r) for r in rows]
     lines += ["", "Chosen: arrival_gap_s = " + (f"[{chosen.low:g}, {chosen.high:g}]" if chosen else "none"), ""]
-    gap_calibration_file(out, name, ".md").write_text("\n".join(lines))
+    # both written whole (a killed run leaves the old file or the new, never a part), the table last
+    atomic_write_text(gap_calibration_file(out, name, ".md"), "\n".join(lines))
+    atomic_write_text(gap_calibration_file(out, name), buf.getvalue())
 
 
 def chosen_gap(path: Path) -> Range | None:
