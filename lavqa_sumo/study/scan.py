@@ -118,6 +118,9 @@ class Listing:
     files: dict = field(default_factory=dict)
     """conflict id -> its scenario file (selected conflicts that have one)."""
     skipped: tuple[Skipped, ...] = ()
+    """What the listing left out (a short approach, a protecting signal)."""
+    no_file: tuple[Skipped, ...] = ()
+    """Selected conflicts listed without a scenario file (a crossing), with the reason; in ``skipped.csv`` too."""
 
 
 @dataclass(frozen=True)
@@ -186,10 +189,10 @@ def write_listing(found, out: Path, net, *, limit: int | None, sumocfg=None, vcl
         }
         for c in found.conflicts
     ]
-    skipped = tuple(found.skipped) + tuple(no_file)
+    skipped = tuple(found.skipped)
     atomic_write_text(out / "conflicts.csv", _csv(CONFLICT_COLUMNS, rows))
-    atomic_write_text(out / "skipped.csv", _csv(SKIPPED_COLUMNS, [asdict(s) for s in skipped]))
-    return Listing(tuple(found.conflicts), tuple(selected), files, skipped)
+    atomic_write_text(out / "skipped.csv", _csv(SKIPPED_COLUMNS, [asdict(s) for s in skipped + tuple(no_file)]))
+    return Listing(tuple(found.conflicts), tuple(selected), files, skipped, tuple(no_file))
 
 
 def check_sumocfg(path: Path) -> None:
