@@ -169,7 +169,7 @@ def _say_listing(found, listing, out, listed_s) -> None:
         f"{len(found.conflicts)} conflicts at {found.junctions_scanned} junctions ({by_kind or 'none'}), "
         f"{len(listing.skipped)} skipped, listed in {listed_s:.1f} s; wrote {out / 'conflicts.csv'}, "
         f"{out / 'skipped.csv'}, {len(listing.files)} scenario files in {out / 'scenarios'}"
-        + (f" ({len(listing.no_file)} crossings have none)" if listing.no_file else "")
+        + (f" ({len(listing.no_file)} conflicts have none, skipped.csv says why)" if listing.no_file else "")
         + f" and {out / 'config.json'}"
     )
 

@@ -339,6 +339,7 @@ def test_the_command_writes_the_tables_the_scenarios_and_its_configuration(nets,
         if r["scenario"]:
             sc = load_scenario(out / r["scenario"])
             assert sc.traffic_routes == (demand.resolve(),)
+            assert (out / r["scenario"]).with_suffix(".sumocfg").is_file()  # sumo-gui -c opens it
     config = json.loads((out / "config.json").read_text())
     assert config["conflicts"] == 8 and config["sumocfg"] == str(cfg)
     assert len(list((out / "scenarios").glob("*.toml"))) == 4
@@ -480,14 +481,16 @@ def test_the_study_calibrates_each_conflict_sweeps_and_ranks_them(studied, nets)
     # sumo loads the marks: the network and a POI per ranked conflict, named by its scenario
     pois = ET.parse(studied / "sumo_gui" / "conflicts.add.xml").getroot().findall("poi")
     assert sorted(p.get("id") for p in pois) == sorted(chosen)
-    done = subprocess.run(
-        [sumo_binary("sumo"), "-c", "conflicts.sumocfg", "--end", "1", "--no-step-log"],
-        cwd=studied / "sumo_gui",
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
-    assert done.returncode == 0 and "Error" not in done.stderr and "Invalid" not in done.stderr, done.stderr
+    first = Path(selected[0]["scenario"])
+    for cwd, cfg in ((studied / "sumo_gui", "conflicts.sumocfg"), (studied / first.parent, f"{first.stem}.sumocfg")):
+        done = subprocess.run(
+            [sumo_binary("sumo"), "-c", cfg, "--end", "1", "--no-step-log"],
+            cwd=cwd,
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
+        assert done.returncode == 0 and "Error" not in done.stderr and "Invalid" not in done.stderr, done.stderr
 
 
 def _wait_until(ready, proc, timeout_s=600) -> None:

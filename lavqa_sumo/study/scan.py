@@ -120,7 +120,8 @@ class Listing:
     skipped: tuple[Skipped, ...] = ()
     """What the listing left out (a short approach, a protecting signal)."""
     no_file: tuple[Skipped, ...] = ()
-    """Selected conflicts listed without a scenario file (a crossing), with the reason; in ``skipped.csv`` too."""
+    """Selected conflicts listed without a scenario file (a crossing, or a file that does not load), with the
+    reason; in ``skipped.csv`` too."""
 
 
 @dataclass(frozen=True)
@@ -169,7 +170,8 @@ def _csv(columns: list[str], rows: list[dict]) -> str:
 
 def write_listing(found, out: Path, net, *, limit: int | None, sumocfg=None, vclass="passenger", lead_s=5.0, gaps=None):
     """Write ``conflicts.csv`` (every conflict found, ``selected`` and its ``scenario`` file),
-    ``skipped.csv`` and ``scenarios/`` (one file per selected conflict; ``gaps``: conflict id -> the
+    ``skipped.csv`` and ``scenarios/`` (one file per selected conflict, with its ``.sumocfg`` for sumo-gui;
+    ``gaps``: conflict id -> the
     calibrated :class:`~lavqa_sumo.core.config.Range` and its note, written in place of the placeholder);
     the :class:`Listing`."""
     from lavqa_sumo.scenario.generate import write_scenarios
@@ -179,7 +181,8 @@ def write_listing(found, out: Path, net, *, limit: int | None, sumocfg=None, vcl
     written, no_file = write_scenarios(
         selected, out / "scenarios", net, sumocfg=sumocfg, vclass=vclass, lead_s=lead_s, gaps=gaps or {}
     )
-    files = {w.conflict.conflict_id: w.path for w in written}
+    files, refused = _gui_files(written)
+    no_file = list(no_file) + refused
     chosen = {c.conflict_id for c in selected}
     rows = [
         {
@@ -227,6 +230,36 @@ def write_scan_config(out: Path, command: str, settings: dict, found, limit, spe
     }
     Path(out).mkdir(parents=True, exist_ok=True)
     atomic_write_text(Path(out) / "config.json", json.dumps(config, indent=2) + "\n")
+
+
+def _gui_files(written) -> tuple[dict, list[Skipped]]:
+    """Load each written scenario file (a file that does not load is removed and the conflict reported
+    with SUMO's or the loader's reason) and write its ``.sumocfg`` and demo route file beside it, so
+    ``sumo-gui -c scenarios/<conflict>.sumocfg`` opens it (as ``python -m lavqa_sumo.build`` does for
+    the built-in scenarios); ``(conflict id -> file, refused)``."""
+    from lavqa_sumo.scenario.load import load_scenario
+    from lavqa_sumo.scenario.sumo_files import demo_routes_text, sumocfg_text
+
+    files, refused = {}, []
+    for w in written:
+        c = w.conflict
+        try:
+            sc = load_scenario(w.path)
+        except InputError as exc:
+            w.path.unlink(missing_ok=True)
+            reason = f"its scenario file does not load: {exc}".replace("\n", " ")
+            refused.append(
+                Skipped(
+                    c.conflict_id, c.kind, c.junction_id, c.ego_from_lane, c.ego_to_lane, c.obstacle_from_lane, reason
+                )
+            )
+            continue
+        demo = w.path.with_suffix(".demo.rou.xml")
+        atomic_write_text(demo, demo_routes_text(sc))
+        cfg = sumocfg_text(sc, w.path.parent, demo, generator="python -m lavqa_sumo.scan")
+        atomic_write_text(w.path.with_suffix(".sumocfg"), cfg)
+        files[c.conflict_id] = w.path
+    return files, refused
 
 
 # --- 1. the arrival gaps ------------------------------------------------------------------------------

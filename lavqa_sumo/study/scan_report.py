@@ -144,7 +144,7 @@ def report_markdown(rank, listing, gaps: dict, spec, command: str, latencies_ms,
         + ").",
         f"- **Selected** for the study: {len(listing.selected)} (spread over the junctions; `--max-conflicts`); "
         f"with a scenario file: {len(listing.files)}"
-        + (f" ({len(listing.no_file)} crossings have none: their obstacle is a pedestrian)" if listing.no_file else "")
+        + (f" ({len(listing.no_file)} have none: a crossing's obstacle is a pedestrian)" if listing.no_file else "")
         + ".",
         f"- **Arrival gaps** calibrated on seed {spec.calibration_seed}, {spec.calibration_trials} `proceed` trials "
         f"per candidate, by the built-in scenarios' criterion (`calibration/`): {len(gaps) - len(uncal)} chosen, "
