@@ -44,7 +44,9 @@ def table(root: Path) -> str:
             hit = g[g["collided"]]
             n = Counter(cause(json.loads(r.question_log), r.collision_time_s) for r in hit.itertuples())
             lines.append(
-                f"| {cell.name} | {scenario} | {len(hit)} (of {len(g)}) | " + " | ".join(str(n[k]) for k in KINDS) + " |"
+                f"| {cell.name} | {scenario} | {len(hit)} (of {len(g)}) | "
+                + " | ".join(str(n[k]) for k in KINDS)
+                + " |"
             )
     return "\n".join(lines)
 
