@@ -1,10 +1,10 @@
 """``python -m lavqa_sumo.scan``: list every conflict of a network and write a scenario file for each.
 
-``python -m lavqa_sumo.scan NET [--sumocfg CFG] --out DIR [--kinds ...] [--junctions ...]
-[--max-conflicts N] [--vclass passenger]`` reads a SUMO network (``.net.xml`` or ``.net.xml.gz``), lists its
-conflict situations for an ego of ``--vclass`` (:func:`lavqa_sumo.sim.conflicts.list_conflicts`: unprotected
-left turns, entries from minor roads, merges, turns across pedestrian crossings; the rules are that module's
-docstring) and writes into ``DIR``:
+``python -m lavqa_sumo.scan NET [--sumocfg CFG [--cut-radius-m 300|off] [--warmup-s 120]] --out DIR
+[--kinds ...] [--junctions ...] [--max-conflicts N] [--vclass passenger]`` reads a SUMO network (``.net.xml``
+or ``.net.xml.gz``), lists its conflict situations for an ego of ``--vclass``
+(:func:`lavqa_sumo.sim.conflicts.list_conflicts`: unprotected left turns, entries from minor roads, merges,
+turns across pedestrian crossings; the rules are that module's docstring) and writes into ``DIR``:
 
 * ``conflicts.csv``: one row per conflict (its id, kind, junction, the ego's and the obstacle's edges and
   lanes, approaches, speed limits, ``signalized``, ``protected``, and ``scenario``: its file, empty for a
@@ -13,6 +13,11 @@ docstring) and writes into ``DIR``:
 * ``scenarios/<slug>.toml``: one scenario file per conflict (:mod:`lavqa_sumo.scenario.generate`), with
   ``scenarios/scan.rou.xml``; each loads and ``python -m lavqa_sumo.describe`` takes it. Its obstacle's
   ``arrival_gap_s`` is a placeholder to calibrate;
+* ``cut/<slug>/``, with ``--sumocfg``: each scenario's network and demand cut to ``--cut-radius-m`` (default
+  300 m) around its junction (:mod:`lavqa_sumo.sim.netcut`: the junction's right of way checked identical
+  to the original's; cutRoutes.py for the demand), which its file names as ``network`` and ``[traffic]
+  routes``, so a trial steps the road users near the conflict, not the district's (``--cut-radius-m off``:
+  the whole network and ``[traffic] sumocfg``); ``[traffic] warmup_s`` is ``--warmup-s`` (default 120 s);
 * ``config.json``: the command line and the effective settings.
 
 ``conflicts.csv`` lists every conflict found; ``--max-conflicts N`` selects N of them for scenario files
@@ -51,6 +56,8 @@ def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
     p.add_argument("net", metavar="NET", help="the network, .net.xml or .net.xml.gz")
     p.add_argument("--sumocfg", help="a .sumocfg whose demand each scenario takes as [traffic]")
+    p.add_argument("--cut-radius-m", default="300", help="with --sumocfg: cut to this radius, or off (default 300)")
+    p.add_argument("--warmup-s", type=float, default=120.0, help="with --sumocfg: [traffic] warmup_s (default 120)")
     p.add_argument("--out", required=True, help="the output folder")
     g = p.add_argument_group("what to list")
     g.add_argument("--kinds", nargs="+", default=list(KINDS), help=f"kinds to list (default all: {' '.join(KINDS)})")
@@ -88,7 +95,7 @@ def _parser() -> argparse.ArgumentParser:
 def _check(args) -> None:
     import sumolib.net.lane
 
-    from lavqa_sumo.study.scan import check_sumocfg
+    from lavqa_sumo.study.scan import check_sumocfg, cut_radius
 
     for k in args.kinds:
         if k not in KINDS:
@@ -103,6 +110,7 @@ def _check(args) -> None:
         raise InputError(f"--max-approach-m: must be > 0, got {args.max_approach_m:g}")
     if args.sumocfg is not None:
         check_sumocfg(Path(args.sumocfg))
+    args.cut_radius_m = cut_radius(args.cut_radius_m, args.warmup_s)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -151,15 +159,19 @@ def main(argv: list[str] | None = None) -> int:
         if spec is None:
             from lavqa_sumo.study.scan import write_listing
 
-            listing = write_listing(
-                found, out, args.net, limit=limit, sumocfg=args.sumocfg, vclass=args.vclass, lead_s=args.min_approach_s
-            )
+            listing = write_listing(found, out, args.net, limit=limit, vclass=args.vclass, **_traffic(args))
             _say_listing(found, listing, out, listed_s)
             return 0
         return _study(args, found, out, spec, limit, command, argv, listed_s)
     except InputError as exc:
         print(f"{PROG}: error: {exc}".replace("\n", " "), file=sys.stderr)
         return 2
+
+
+def _traffic(args) -> dict:
+    return {"sumocfg": args.sumocfg, "lead_s": args.min_approach_s} | {
+        k: getattr(args, k) for k in ("cut_radius_m", "warmup_s")
+    }
 
 
 def _say_listing(found, listing, out, listed_s) -> None:
@@ -171,6 +183,7 @@ def _say_listing(found, listing, out, listed_s) -> None:
         f"{out / 'skipped.csv'}, {len(listing.files)} scenario files in {out / 'scenarios'}"
         + (f" ({len(listing.no_file)} crossings have none)" if listing.no_file else "")
         + f" and {out / 'config.json'}"
+        + listing.cut_summary(out)
     )
 
 
@@ -197,9 +210,8 @@ def _study(args, found, out, spec, limit, command, argv, listed_s) -> int:
             out,
             spec,
             limit=limit,
-            sumocfg=args.sumocfg,
             vclass=args.vclass,
-            lead_s=args.min_approach_s,
+            **_traffic(args),
             executor=args.executor,
             dask_scheduler=args.dask_scheduler,
             fresh=args.fresh,

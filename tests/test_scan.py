@@ -337,8 +337,10 @@ def test_the_command_writes_the_tables_the_scenarios_and_its_configuration(nets,
     assert len(skipped) == 4 and all("pedestrians" in s["reason"] for s in skipped)
     for r in rows:
         if r["scenario"]:
-            sc = load_scenario(out / r["scenario"])
-            assert sc.traffic_routes == (demand.resolve(),)
+            sc = load_scenario(out / r["scenario"])  # the demand cut to the conflict (tests/test_netcut.py)
+            cut = out / "cut" / Path(r["scenario"]).stem
+            assert sc.traffic_routes == ((cut / "demand.rou.xml").resolve(),) and sc.spec.traffic.warmup_s == 120
+            assert sc.network == (cut / "net.net.xml").resolve()
     config = json.loads((out / "config.json").read_text())
     assert config["conflicts"] == 8 and config["sumocfg"] == str(cfg)
     assert len(list((out / "scenarios").glob("*.toml"))) == 4

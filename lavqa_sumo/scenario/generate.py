@@ -20,8 +20,13 @@ Each file (``<slug>.toml``, the slug of the conflict's id) says, with every path
   format's ``turn`` takes (a ``lane_change`` is a change between the lanes of one edge, as Scenario I's
   overtaking, which a junction's merge is not); ``question`` and ``situation`` by kind (``left_turn``,
   ``right_turn``, ``merge``, else ``generic``);
-* ``[traffic] sumocfg``: the engineer's ``.sumocfg`` when one is given (its route and additional files are the
-  background demand).
+* ``[traffic]``, when the engineer's ``.sumocfg`` is given (its route and additional files are the background
+  demand), with ``warmup_s`` (default :data:`WARMUP_S`) simulated before the ego enters: with ``cut_radius_m``
+  (the scan's default :data:`CUT_RADIUS_M`) ``network`` is the network cut to that radius around the
+  conflict and ``[traffic] routes``/``additional`` its cut demand (:func:`lavqa_sumo.sim.netcut.cut_conflict`,
+  written to ``cut_dir/<slug>/``, redone only when its inputs change), so a trial steps the road users near
+  the conflict, not the district's; without it, ``[traffic] sumocfg`` names the ``.sumocfg`` and the whole
+  network. A cut that fails (netconvert's error) falls back to the whole network, and the file says why.
 
 A ``crossing`` conflict gets no file: the format's obstacle is a vehicle on edges, and pedestrians enter
 only as background demand (``[traffic]``); :func:`write_scenarios` returns it as skipped with that reason.
@@ -36,9 +41,19 @@ from pathlib import Path
 
 from lavqa_sumo.core.files import atomic_write_text
 from lavqa_sumo.sim.conflicts import Conflict, Skipped, conflict_slug
+from lavqa_sumo.sim.netcut import NetCut
 from lavqa_sumo.sim.network import network_topology
 
-__all__ = ["ROUTES_FILE", "QUESTIONS", "routes_text", "scenario_text", "write_scenarios", "WrittenScenario"]
+__all__ = [
+    "ROUTES_FILE",
+    "QUESTIONS",
+    "WARMUP_S",
+    "CUT_RADIUS_M",
+    "routes_text",
+    "scenario_text",
+    "write_scenarios",
+    "WrittenScenario",
+]
 
 ROUTES_FILE = "scan.rou.xml"
 """The route file every generated scenario names (the two vTypes)."""
@@ -53,6 +68,15 @@ QUESTIONS = {
 """Kind -> the scenario's ``[maneuver] question`` and ``situation`` (the visual question's template)."""
 
 _DEPART_POS_SPREAD_M = 2.0
+WARMUP_S = 120.0
+"""The default ``[traffic] warmup_s`` of a scenario with the district's demand [s]: the demand starts empty at
+time 0, and its vehicles need their travel time from the district's edge to reach the conflict (a cut's
+vehicles enter the area when they would have reached it); 120 s is the A10KW district's figure
+(benchmarks/scan_demand_cost.py)."""
+CUT_RADIUS_M = 300.0
+"""The scan's default ``--cut-radius-m``: the network kept within this distance of the conflict junction along
+the roads [m]; the ego's and the obstacle's approaches (up to ``--max-approach-m``, 300 m) are kept whole
+besides."""
 
 
 def routes_text(vclass: str = "passenger") -> str:
@@ -117,6 +141,10 @@ def _gap_lines(gap) -> list[str]:
 class WrittenScenario:
     conflict: Conflict
     path: Path
+    cut: NetCut | None = None
+    """The cut network and demand the file names (None: the whole network)."""
+    cut_error: str = ""
+    """Why a cut was asked for and not made (the file names the whole network)."""
 
 
 def _ego_start(conflict: Conflict, lengths: dict, lead_s: float) -> tuple[tuple[str, ...], float, float]:
@@ -145,10 +173,16 @@ def scenario_text(
     speeds: dict,
     lead_s: float = 5.0,
     gap=None,
+    warmup_s: float = WARMUP_S,
+    traffic_routes: tuple[str, ...] = (),
+    traffic_additional: tuple[str, ...] = (),
+    traffic_note: tuple[str, ...] = (),
 ) -> str:
     """The scenario file of one (non-crossing) conflict; ``network``, ``routes`` and ``sumocfg`` relative to
     it, ``lengths`` and ``speeds`` the network's (:func:`lavqa_sumo.sim.network.network_topology`); ``gap``:
-    ``(range, note)``, a calibrated ``arrival_gap_s`` and where it comes from, in place of the placeholder."""
+    ``(range, note)``, a calibrated ``arrival_gap_s`` and where it comes from, in place of the placeholder.
+    ``traffic_routes``/``traffic_additional`` (a cut's demand, relative to the file) replace ``sumocfg``;
+    ``traffic_note``: comment lines above them."""
     question, situation = QUESTIONS[conflict.kind]
     ego_edges, lo, hi = _ego_start(conflict, lengths, lead_s)
     ob_edges = conflict.obstacle_edges
@@ -188,13 +222,15 @@ def scenario_text(
         f"situation = {_q(situation)}",
         "post_maneuver_s = 2.0",
     ]
-    if sumocfg is not None:
-        lines += [
-            "",
-            "[traffic]",
-            f"sumocfg = {_q(sumocfg)}",
-            "# warmup_s = 90.0   # simulated time for the demand to fill the network before the ego enters",
-        ]
+    if sumocfg is not None or traffic_routes:
+        lines += ["", "[traffic]", *(f"# {n}" for n in traffic_note)]
+        if traffic_routes:
+            lines.append("routes = [" + ", ".join(_q(r) for r in traffic_routes) + "]")
+            if traffic_additional:
+                lines.append("additional = [" + ", ".join(_q(a) for a in traffic_additional) + "]")
+        else:
+            lines.append(f"sumocfg = {_q(str(sumocfg))}")
+        lines.append(f"warmup_s = {warmup_s:g}   # simulated for the demand to fill the network before the ego enters")
     return "\n".join(lines) + "\n"
 
 
@@ -207,11 +243,20 @@ def write_scenarios(
     vclass: str = "passenger",
     lead_s: float = 5.0,
     gaps=None,
+    cut_radius_m: float | None = None,
+    cut_dir=None,
+    warmup_s: float = WARMUP_S,
 ) -> tuple[list[WrittenScenario], list[Skipped]]:
     """Write ``out_dir/<slug>.toml`` for each conflict and ``out_dir/scan.rou.xml``; the files written and
     the conflicts that got none (crossings), with the reason. Slugs that collide get ``-2``, ``-3``, ...
-    ``gaps``: conflict id -> ``(range, note)``, the calibrated arrival gaps (:func:`scenario_text`)."""
+    ``gaps``: conflict id -> ``(range, note)``, the calibrated arrival gaps (:func:`scenario_text`).
+    With ``sumocfg`` and ``cut_radius_m``, each file's network and demand are cut to the conflict's
+    surroundings into ``cut_dir`` (default ``out_dir/../cut``; module docstring)."""
+    from lavqa_sumo.sim.netcut import check_radius
+
     gaps = gaps or {}
+    if cut_radius_m is not None:
+        check_radius(cut_radius_m)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     topo = network_topology(net_path)
@@ -242,17 +287,68 @@ def write_scenarios(
             slug, n = f"{base}-{n}", n + 1
         used.add(slug.lower())
         path = out / f"{slug}.toml"
-        text = scenario_text(
-            c,
+        kw: dict = dict(
             name=slug,
-            network=network,
             routes=ROUTES_FILE,
             sumocfg=cfg,
             lengths=topo.edge_lengths_m,
             speeds=topo.edge_speeds_mps,
             lead_s=lead_s,
             gap=gaps.get(c.conflict_id),
+            warmup_s=warmup_s,
         )
+        ego_edges = _ego_start(c, topo.edge_lengths_m, lead_s)[0]
+        cut, error, note = None, "", ()
+        if sumocfg is not None and cut_radius_m is not None:
+            cut_root = Path(cut_dir) if cut_dir is not None else out.parent / "cut"
+            cut, error = _cut(c, net_path, sumocfg, cut_root / slug, cut_radius_m, (ego_edges, c.obstacle_edges))
+            note = _cut_note(cut, error, cut_radius_m, cfg, c.junction_id)
+        if cut is not None:
+            text = scenario_text(
+                c,
+                network=_rel(cut.net, out),
+                traffic_routes=(_rel(cut.demand, out),) if cut.demand is not None else (),
+                traffic_additional=(_rel(cut.additional, out),) if cut.additional is not None else (),
+                traffic_note=note,
+                **kw,
+            )
+        else:
+            text = scenario_text(c, network=network, traffic_note=note, **kw)
         atomic_write_text(path, text)
-        written.append(WrittenScenario(c, path))
+        written.append(WrittenScenario(c, path, cut, error))
     return written, skipped
+
+
+def _cut(conflict: Conflict, net_path, sumocfg, folder: Path, radius_m: float, routes):
+    """The conflict's cut (:func:`lavqa_sumo.sim.netcut.cut_conflict`), or None and why not."""
+    from lavqa_sumo.core.config import InputError
+    from lavqa_sumo.sim.netcut import cut_conflict, sumocfg_files
+
+    route_files, additional = sumocfg_files(Path(sumocfg))
+    try:
+        cut = cut_conflict(
+            net_path,
+            conflict.junction_id,
+            folder,
+            radius_m,
+            routes=routes,
+            route_files=route_files,
+            additional_files=additional,
+        )
+    except InputError as exc:
+        return None, str(exc)
+    return cut, ""
+
+
+def _cut_note(cut: NetCut | None, error: str, radius_m: float, cfg: str | None, junction: str) -> tuple[str, ...]:
+    if cut is None:
+        return (f"Not cut ({error}): the whole network and demand.",)
+    how = "netconvert" if cut.method == "netconvert" else "copied from the original's XML (netconvert changed it)"
+    lines = [
+        f"The demand of {cfg} cut to {radius_m:g} m around junction {junction} (python -m lavqa_sumo.scan",
+        f"--cut-radius-m; {how}): {cut.edges_kept} of {cut.edges_total} edges, {cut.vehicles_kept} of "
+        f"{cut.vehicles_total} vehicles and flows;",
+        f"right of way checked identical at {', '.join(cut.junctions_checked)}.",
+    ]
+    lines += [f"Left out: {d}" for d in cut.dropped]
+    return tuple(lines)

@@ -61,6 +61,7 @@ __all__ = [
     "select_conflicts",
     "write_listing",
     "check_sumocfg",
+    "cut_radius",
     "write_scan_config",
     "calibrate_conflicts",
     "run_scan_study",
@@ -121,6 +122,18 @@ class Listing:
     """What the listing left out (a short approach, a protecting signal)."""
     no_file: tuple[Skipped, ...] = ()
     """Selected conflicts listed without a scenario file (a crossing), with the reason; in ``skipped.csv`` too."""
+    cuts: dict = field(default_factory=dict)
+    """conflict id -> its :class:`~lavqa_sumo.sim.netcut.NetCut` (``--cut-radius-m`` with ``--sumocfg``)."""
+    cut_errors: dict = field(default_factory=dict)
+    """conflict id -> why its cut failed (its file names the whole network)."""
+
+    def cut_summary(self, out: Path) -> str:
+        """The end of the scan's summary line: how many were cut, how many cuts failed and the first reason."""
+        text = f"; {len(self.cuts)} cut in {Path(out) / 'cut'}" if self.cuts else ""
+        if self.cut_errors:
+            first = next(iter(self.cut_errors.values()))
+            text += f"; {len(self.cut_errors)} cuts failed (those files name the whole network), first: {first}"
+        return text
 
 
 @dataclass(frozen=True)
@@ -167,17 +180,39 @@ def _csv(columns: list[str], rows: list[dict]) -> str:
     return buf.getvalue()
 
 
-def write_listing(found, out: Path, net, *, limit: int | None, sumocfg=None, vclass="passenger", lead_s=5.0, gaps=None):
+def write_listing(
+    found,
+    out: Path,
+    net,
+    *,
+    limit: int | None,
+    sumocfg=None,
+    vclass="passenger",
+    lead_s=5.0,
+    gaps=None,
+    cut_radius_m: float | None = None,
+    warmup_s: float | None = None,
+):
     """Write ``conflicts.csv`` (every conflict found, ``selected`` and its ``scenario`` file),
     ``skipped.csv`` and ``scenarios/`` (one file per selected conflict; ``gaps``: conflict id -> the
-    calibrated :class:`~lavqa_sumo.core.config.Range` and its note, written in place of the placeholder);
-    the :class:`Listing`."""
-    from lavqa_sumo.scenario.generate import write_scenarios
+    calibrated :class:`~lavqa_sumo.core.config.Range` and its note, written in place of the placeholder;
+    with ``sumocfg`` and ``cut_radius_m``, each one's cut network and demand in ``cut/<slug>/``,
+    :mod:`lavqa_sumo.scenario.generate`); the :class:`Listing`."""
+    from lavqa_sumo.scenario.generate import WARMUP_S, write_scenarios
 
     out = Path(out)
     selected = select_conflicts(found.conflicts, limit)
     written, no_file = write_scenarios(
-        selected, out / "scenarios", net, sumocfg=sumocfg, vclass=vclass, lead_s=lead_s, gaps=gaps or {}
+        selected,
+        out / "scenarios",
+        net,
+        sumocfg=sumocfg,
+        vclass=vclass,
+        lead_s=lead_s,
+        gaps=gaps or {},
+        cut_radius_m=cut_radius_m,
+        cut_dir=out / "cut",
+        warmup_s=WARMUP_S if warmup_s is None else warmup_s,
     )
     files = {w.conflict.conflict_id: w.path for w in written}
     chosen = {c.conflict_id for c in selected}
@@ -192,7 +227,9 @@ def write_listing(found, out: Path, net, *, limit: int | None, sumocfg=None, vcl
     skipped = tuple(found.skipped)
     atomic_write_text(out / "conflicts.csv", _csv(CONFLICT_COLUMNS, rows))
     atomic_write_text(out / "skipped.csv", _csv(SKIPPED_COLUMNS, [asdict(s) for s in skipped + tuple(no_file)]))
-    return Listing(tuple(found.conflicts), tuple(selected), files, skipped, tuple(no_file))
+    cuts = {w.conflict.conflict_id: w.cut for w in written if w.cut is not None}
+    errors = {w.conflict.conflict_id: w.cut_error for w in written if w.cut_error}
+    return Listing(tuple(found.conflicts), tuple(selected), files, skipped, tuple(no_file), cuts, errors)
 
 
 def check_sumocfg(path: Path) -> None:
@@ -205,6 +242,22 @@ def check_sumocfg(path: Path) -> None:
         ET.parse(path)
     except ET.ParseError as exc:
         raise InputError(f"{path}: not XML: {exc}") from None
+
+
+def cut_radius(text, warmup_s: float = 0.0) -> float | None:
+    """``--cut-radius-m``: a radius > 0 [m], or ``off`` (None); ``--warmup-s`` checked beside it."""
+    from lavqa_sumo.sim.netcut import check_radius
+
+    if not 0 <= warmup_s <= 3600:
+        raise InputError(f"--warmup-s: must be in [0, 3600] s, got {warmup_s:g}")
+    if text is None or str(text).strip().lower() == "off":
+        return None
+    try:
+        radius = float(text)
+    except ValueError:
+        raise InputError(f"--cut-radius-m: a number of metres or off, got {text!r}") from None
+    check_radius(radius)
+    return radius
 
 
 def write_scan_config(out: Path, command: str, settings: dict, found, limit, spec, listed_s: float) -> None:
@@ -351,6 +404,8 @@ def run_scan_study(
     sumocfg=None,
     vclass: str = "passenger",
     lead_s: float = 5.0,
+    cut_radius_m: float | None = None,
+    warmup_s: float | None = None,
     executor: str = "processes",
     dask_scheduler: str | None = None,
     fresh: bool = False,
@@ -370,7 +425,8 @@ def run_scan_study(
         raise InputError(f"--methods: unknown method {unknown[0]!r}")
     out = Path(out)
     say = on_stage or (lambda text: None)
-    listing = write_listing(found, out, net, limit=limit, sumocfg=sumocfg, vclass=vclass, lead_s=lead_s)
+    traffic = {"sumocfg": sumocfg, "cut_radius_m": cut_radius_m, "warmup_s": warmup_s}
+    listing = write_listing(found, out, net, limit=limit, vclass=vclass, lead_s=lead_s, **traffic)
     say(f"calibrating the arrival gaps of {len(listing.files)} conflicts on seed {spec.calibration_seed}")
     if on_start is not None:
         on_start(len(listing.files))
@@ -388,9 +444,9 @@ def run_scan_study(
         out,
         net,
         limit=limit,
-        sumocfg=sumocfg,
         vclass=vclass,
         lead_s=lead_s,
+        **traffic,
         gaps={cid: (g.chosen, gap_note(spec, g.scenario)) for cid, g in calibrated.items()},
     )
     result = ScanStudyResult(gaps, None)
