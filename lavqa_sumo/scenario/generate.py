@@ -73,10 +73,13 @@ WARMUP_S = 120.0
 time 0, and its vehicles need their travel time from the district's edge to reach the conflict (a cut's
 vehicles enter the area when they would have reached it); 120 s is the A10KW district's figure
 (benchmarks/scan_demand_cost.py)."""
-CUT_RADIUS_M = 300.0
+CUT_RADIUS_M = 450.0
 """The scan's default ``--cut-radius-m``: the network kept within this distance of the conflict junction along
-the roads [m]; the ego's and the obstacle's approaches (up to ``--max-approach-m``, 300 m) are kept whole
-besides."""
+the roads [m], besides the ego's and the obstacle's routes whole. Measured on the A10KW district
+(benchmarks/scan_demand_cost.py, docs/networks.md): at 300 m a queue from a junction 300-450 m away was
+missing (the vehicles near the conflict at the ego's insertion: 6 against the district's 16); at 450 m 36-37
+of its 44-45 in the cut area, at 600 m 41 of 45; a trial cost about 3x one without background traffic at
+450 m, 5x at 600 m, 1.7x at 300 m."""
 
 
 def routes_text(vclass: str = "passenger") -> str:
