@@ -285,3 +285,36 @@ def test_a_cut_of_a_radius_of_zero_or_an_unknown_junction_is_an_input_error(dist
         _cut(district, tmp_path / "c", radius_m=0.0)
     with pytest.raises(InputError, match="junction 'nosuch' not in the network"):
         cut_conflict(district / "d.net.xml", "nosuch", tmp_path / "c", 300.0)
+
+
+def test_another_conflict_of_the_same_area_gets_the_cut_checked_for_its_routes(district, tmp_path, monkeypatch):
+    from lavqa_sumo.sim import netcut
+
+    first = _cut(district, tmp_path / "cuts" / "one")
+
+    def no_netconvert(*args):
+        raise AssertionError("the area was cut again")
+
+    monkeypatch.setattr(netcut, "netconvert_cut", no_netconvert)
+    # the north arm's left turn against the south arm: the same area, other routes
+    other = cut_conflict(
+        district / "d.net.xml",
+        "C",
+        tmp_path / "cuts" / "two",
+        300.0,
+        routes=(("NC", "CE"), ("SC", "CN")),
+        route_files=(district / "vehicles.rou.xml", district / "flows.rou.xml"),
+        additional_files=(district / "extra.add.xml",),
+    )
+    assert other.net.read_bytes() == first.net.read_bytes() and other.junctions_checked == ("C",)
+    assert other.vehicles_kept == first.vehicles_kept and not other.cached
+    again = cut_conflict(
+        district / "d.net.xml",
+        "C",
+        tmp_path / "cuts" / "two",
+        300.0,
+        routes=(("NC", "CE"), ("SC", "CN")),
+        route_files=(district / "vehicles.rou.xml", district / "flows.rou.xml"),
+        additional_files=(district / "extra.add.xml",),
+    )
+    assert again.cached

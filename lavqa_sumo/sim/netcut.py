@@ -33,7 +33,8 @@ a trial with a district's demand steps the few hundred road users near the confl
 
 Everything written is deterministic (the tools' generated header comments are removed), and a cut whose
 inputs (files' contents, area, radius, tool versions) have not changed is not redone: ``cut.json`` holds
-their fingerprint and is written last.
+their fingerprint and is written last. A conflict whose area and inputs are those of a cut already beside
+its folder (another conflict of the same junction, mostly) gets that cut's files, checked for its own routes.
 """
 
 from __future__ import annotations
@@ -77,6 +78,7 @@ CUT_FORMAT = 1
 NET_FILE = "net.net.xml"
 DEMAND_FILE = "demand.rou.xml"
 ADDITIONAL_FILE = "additional.add.xml"
+_META = "cut.json"
 
 _OUTPUT_ELEMENTS = frozenset(
     {
@@ -551,6 +553,53 @@ def _differences(before: dict, after: dict) -> list[str]:
     return [j for j in sorted(before) if json.dumps(before[j], sort_keys=True) != json.dumps(after[j], sort_keys=True)]
 
 
+def _area_key(fingerprint: dict) -> dict:
+    """What makes two cuts' files the same: everything but the routes (checked for each)."""
+    return {k: v for k, v in fingerprint.items() if k not in ("routes", "junction")}
+
+
+def _same_area(out: Path, fingerprint: dict) -> Path | None:
+    """A finished cut beside ``out`` (``out``'s parent) of the same area and inputs, if any."""
+    key = _area_key(fingerprint)
+    for meta in sorted(out.parent.glob(f"*/{_META}")):
+        if meta.parent == out:
+            continue
+        try:
+            other = json.loads(meta.read_text())
+        except ValueError:
+            continue
+        if _area_key(other.get("fingerprint", {})) == key and all((meta.parent / n).is_file() for n in other["files"]):
+            return meta.parent
+    return None
+
+
+def _reuse(sibling: Path, out: Path, meta_path: Path, fingerprint: dict, checked: tuple[str, ...]) -> NetCut:
+    """``sibling``'s cut copied into ``out`` with this conflict's fingerprint and checked junctions."""
+    meta = json.loads((sibling / _META).read_text())
+    for name in meta["files"]:
+        atomic_write_text(out / name, (sibling / name).read_text())
+    meta["fingerprint"], meta["result"]["junctions_checked"] = fingerprint, list(checked)
+    atomic_write_text(meta_path, json.dumps(meta, indent=1, sort_keys=True) + "\n")
+    return _from_meta(out, meta["result"], cached=False)
+
+
+def _from_meta(out: Path, r: dict, cached: bool) -> NetCut:
+    return NetCut(
+        net=out / NET_FILE,
+        demand=out / DEMAND_FILE if r["demand"] else None,
+        additional=out / ADDITIONAL_FILE if r["additional"] else None,
+        edges_kept=r["edges_kept"],
+        edges_total=r["edges_total"],
+        vehicles_kept=r["vehicles_kept"],
+        vehicles_total=r["vehicles_total"],
+        dropped=tuple(r["dropped"]),
+        cached=cached,
+        junctions_checked=tuple(r["junctions_checked"]),
+        method=r["method"],
+        netconvert_changed=tuple(r["netconvert_changed"]),
+    )
+
+
 def cut_conflict(
     net_path,
     junction_id: str,
@@ -580,28 +629,14 @@ def cut_conflict(
         "route_files": [[Path(f).name, _sha(Path(f))] for f in route_files],
         "additional_files": [[Path(f).name, _sha(Path(f))] for f in additional_files],
     }
-    meta_path = out / "cut.json"
+    meta_path = out / _META
     if meta_path.is_file():
         try:
             meta: dict = json.loads(meta_path.read_text())
         except ValueError:
             meta = {}
         if meta.get("fingerprint") == fingerprint and all((out / n).is_file() for n in meta.get("files", [])):
-            r: dict = meta["result"]
-            return NetCut(
-                net=out / NET_FILE,
-                demand=out / DEMAND_FILE if r["demand"] else None,
-                additional=out / ADDITIONAL_FILE if r["additional"] else None,
-                edges_kept=r["edges_kept"],
-                edges_total=r["edges_total"],
-                vehicles_kept=r["vehicles_kept"],
-                vehicles_total=r["vehicles_total"],
-                dropped=tuple(r["dropped"]),
-                cached=True,
-                junctions_checked=tuple(r["junctions_checked"]),
-                method=r["method"],
-                netconvert_changed=tuple(r["netconvert_changed"]),
-            )
+            return _from_meta(out, meta["result"], cached=True)
     out.mkdir(parents=True, exist_ok=True)
     meta_path.unlink(missing_ok=True)
     from lavqa_sumo.sim.network import read_net
@@ -615,6 +650,10 @@ def cut_conflict(
         return changed + (["lanes of the routes"] if route_lanes(path, route_edges) != lanes else [])
 
     before, lanes = junction_logic(net_path, checked), route_lanes(net_path, route_edges)
+    sibling = _same_area(out, fingerprint)
+    if sibling is not None and not check(sibling / NET_FILE):
+        # another conflict's cut of the same area (a junction's conflicts): its files, checked for these routes
+        return _reuse(sibling, out, meta_path, fingerprint, tuple(checked))
     method, netconvert_changed = "netconvert", ()
     netconvert_cut(net_path, keep, out / NET_FILE)
     changed = check(out / NET_FILE)
