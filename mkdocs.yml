@@ -24,6 +24,7 @@ nav:
       - Latency as a distribution: latency.md
       - "Surrogate safety: SSM, TTC, ROC": ssm.md
       - "Traffic engineers' networks": networks.md
+      - "A whole network: the scan": scan.md
       - Calibration: calibration.md
   - Using it:
       - Scenarios: scenarios.md
