@@ -1,6 +1,6 @@
 """``python -m lavqa_sumo.scan``: list every conflict of a network and write a scenario file for each.
 
-``python -m lavqa_sumo.scan NET [--sumocfg CFG [--cut-radius-m 450|off] [--warmup-s 120]] --out DIR
+``python -m lavqa_sumo.scan NET [--sumocfg CFG [--warmup-s 120]] [--cut-radius-m 450|off] --out DIR
 [--kinds ...] [--junctions ...] [--max-conflicts N] [--vclass passenger]`` reads a SUMO network (``.net.xml``
 or ``.net.xml.gz``), lists its conflict situations for an ego of ``--vclass``
 (:func:`lavqa_sumo.sim.conflicts.list_conflicts`: unprotected left turns, entries from minor roads, merges,
@@ -13,11 +13,12 @@ turns across pedestrian crossings; the rules are that module's docstring) and wr
 * ``scenarios/<slug>.toml``: one scenario file per conflict (:mod:`lavqa_sumo.scenario.generate`), with
   ``scenarios/scan.rou.xml``; each loads and ``python -m lavqa_sumo.describe`` takes it. Its obstacle's
   ``arrival_gap_s`` is a placeholder to calibrate;
-* ``cut/<slug>/``, with ``--sumocfg``: each scenario's network and demand cut to ``--cut-radius-m`` (default
-  450 m) around its junction (:mod:`lavqa_sumo.sim.netcut`: the junction's right of way checked identical
-  to the original's; cutRoutes.py for the demand), which its file names as ``network`` and ``[traffic]
-  routes``, so a trial steps the road users near the conflict, not the district's (``--cut-radius-m off``:
-  the whole network and ``[traffic] sumocfg``); ``[traffic] warmup_s`` is ``--warmup-s`` (default 120 s);
+* ``cut/<slug>/``: each scenario's network, and with ``--sumocfg`` its demand, cut to ``--cut-radius-m``
+  (default 450 m) around its junction (:mod:`lavqa_sumo.sim.netcut`: the junction's right of way checked
+  identical to the original's; cutRoutes.py for the demand), which its file names as ``network`` and
+  ``[traffic] routes``, so a trial loads the streets and steps the road users near the conflict, not the
+  district's (``--cut-radius-m off``: the whole network, and ``[traffic] sumocfg``); ``[traffic] warmup_s``
+  is ``--warmup-s`` (default 120 s);
 * ``config.json``: the command line and the effective settings.
 
 ``conflicts.csv`` lists every conflict found; ``--max-conflicts N`` selects N of them for scenario files
@@ -56,7 +57,11 @@ def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
     p.add_argument("net", metavar="NET", help="the network, .net.xml or .net.xml.gz")
     p.add_argument("--sumocfg", help="a .sumocfg whose demand each scenario takes as [traffic]")
-    p.add_argument("--cut-radius-m", default="450", help="with --sumocfg: cut to this radius, or off (default 450)")
+    p.add_argument(
+        "--cut-radius-m",
+        default="450",
+        help="cut the network (and demand) to this radius around each conflict, or off (default 450)",
+    )
     p.add_argument("--warmup-s", type=float, default=120.0, help="with --sumocfg: [traffic] warmup_s (default 120)")
     p.add_argument("--out", required=True, help="the output folder")
     g = p.add_argument_group("what to list")

@@ -304,9 +304,25 @@ def test_every_written_scenario_loads(nets, name, tmp_path):
     for w in written:
         sc = load_scenario(w.path)
         assert sc.ego_edges == w.conflict.ego_edges[-len(sc.ego_edges) :]
-        assert sc.obstacle_edges == w.conflict.obstacle_edges
+        assert sc.obstacle_edges == w.conflict.obstacle_edges[-len(sc.obstacle_edges) :]
         assert sc.turn_junction == w.conflict.junction_id
         assert "arrival_gap_s = [-0.5, 0.5]" in w.path.read_text() and "placeholder" in w.path.read_text()
+
+
+def test_the_obstacle_approach_is_trimmed_so_every_calibrated_start_lies_on_its_first_edge(nets):
+    """An approach of short edges (an OSM street split at every driveway) keeps its first edge only while
+    the rest is shorter than the obstacle's latest start: lead 5 s plus 3.5 s at its fastest limit."""
+    from dataclasses import replace
+
+    from lavqa_sumo.scenario.generate import _obstacle_edges
+
+    c = next(c for c in list_conflicts(nets["grid"]).conflicts if c.obstacle_to_edge)
+    c = replace(c, obstacle_approach_edges=("a", "b", "c", "d"))
+    lengths = {"a": 200.0, "b": 60.0, "c": 60.0, "d": 60.0}
+    speeds = dict.fromkeys(lengths, 10.0)  # needs 8.5 s * 10 m/s = 85 m
+    assert _obstacle_edges(c, lengths, speeds, 5.0) == ("c", "d", c.obstacle_to_edge)  # 120 m kept, 60 too few
+    assert _obstacle_edges(c, lengths, dict(speeds, a=20.0), 5.0) == ("b", "c", "d", c.obstacle_to_edge)  # 170 m
+    assert _obstacle_edges(c, dict(lengths, a=10.0, b=10.0, c=10.0), speeds, 5.0)[0] == "a"  # 90 m: none trimmed
 
 
 @pytest.mark.sumo
@@ -524,3 +540,32 @@ def test_the_study_killed_twice_resumes_to_identical_tables(studied, nets, tmp_p
     tables += sorted(p.relative_to(studied).as_posix() for p in (studied / "calibration").glob("*.csv"))
     for name in tables:
         assert (out / name).read_bytes() == (studied / name).read_bytes(), name
+
+
+def test_without_demand_each_scenario_gets_its_network_cut_and_walking_areas_survive_the_extract(nets, tmp_path):
+    """Without ``--sumocfg`` the network alone is cut to ``--cut-radius-m`` (a trial loads the streets near
+    its conflict, not the district's); the verbatim extract keeps the sidewalks' connections into the
+    walking areas, so a junction with a crossing keeps its right of way; ``off`` names the whole network."""
+    from lavqa_sumo.sim.netcut import area_edges, extract_cut, junction_logic
+
+    net = nets["crossing"]
+    keep = area_edges(net, "C", 100.0)
+    extract_cut(net, keep, tmp_path / "x.net.xml")
+    before, after = junction_logic(net, ["C"]), junction_logic(tmp_path / "x.net.xml", ["C"])
+    assert any(c["to"].startswith(":C_w") for c in before["C"]["connections"])  # sidewalks into walking areas
+    assert after == before
+    out = tmp_path / "out"
+    assert scan.main([str(net), "--out", str(out), "--cut-radius-m", "100"]) == 0
+    rows = [r for r in csv.DictReader((out / "conflicts.csv").open()) if r["scenario"]]
+    assert len(rows) == 4
+    for r in rows:
+        sc = load_scenario(out / r["scenario"])
+        assert sc.network == (out / "cut" / Path(r["scenario"]).stem / "net.net.xml").resolve()
+        assert sc.traffic_routes == () and sc.spec.traffic.sumocfg is None
+        text = (out / r["scenario"]).read_text()
+        assert "# The network cut to 100 m around junction C" in text and "[traffic]" not in text
+        assert junction_logic(sc.network, ["C"]) == before
+    whole = tmp_path / "whole"
+    assert scan.main([str(net), "--out", str(whole), "--cut-radius-m", "off"]) == 0
+    files = sorted((whole / "scenarios").glob("*.toml"))
+    assert files and all(load_scenario(f).network == Path(net).resolve() for f in files)

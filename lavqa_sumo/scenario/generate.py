@@ -10,11 +10,12 @@ Each file (``<slug>.toml``, the slug of the conflict's id) says, with every path
   (else SUMO's ``best``); it starts ``lead_s`` (default 5 s, the paper's time before the maneuver)
   at its from-lane's speed limit before the junction, give or take 2 m, at 0.9-1.0 of its first edge's
   speed limit;
-* ``[obstacle]``: ``edges``: its approach and to-edge; ``arrival_gap_s = [-0.5, 0.5]``, a placeholder (the
-  file says so) that a calibration (``python -m lavqa_sumo.calibrate_gaps`` or the later ``--study``)
-  replaces; a start speed of 0.9-1.0 of its first edge's limit; ``depart_lane`` as the ego's. The
-  obstacle's approach must be long enough for the gap: one the route cannot give fails the trial, and
-  ``describe`` shows it;
+* ``[obstacle]``: ``edges``: its approach (trimmed at the front so that its start, which must lie on its
+  first edge, does for every gap a calibration tries: :func:`_obstacle_edges`) and to-edge;
+  ``arrival_gap_s = [-0.5, 0.5]``, a placeholder (the file says so) that a calibration
+  (``python -m lavqa_sumo.calibrate_gaps`` or the later ``--study``) replaces; a start speed of 0.9-1.0 of
+  its first edge's limit; ``depart_lane`` as the ego's. The obstacle's approach must be long enough for the
+  gap: one the route cannot give fails the trial, and ``describe`` shows it;
 * ``[maneuver]``: ``kind = "turn"`` with ``junction`` the conflict's junction, for every kind: a merge at an
   on-ramp, a lane drop or a zipper node is the ego's time on that junction's internal lanes, which the
   format's ``turn`` takes (a ``lane_change`` is a change between the lanes of one edge, as Scenario I's
@@ -26,7 +27,10 @@ Each file (``<slug>.toml``, the slug of the conflict's id) says, with every path
   conflict and ``[traffic] routes``/``additional`` its cut demand (:func:`lavqa_sumo.sim.netcut.cut_conflict`,
   written to ``cut_dir/<slug>/``, redone only when its inputs change), so a trial steps the road users near
   the conflict, not the district's; without it, ``[traffic] sumocfg`` names the ``.sumocfg`` and the whole
-  network. A cut that fails (netconvert's error) falls back to the whole network, and the file says why.
+  network. Without a ``.sumocfg``, ``cut_radius_m`` still cuts the network (no demand), so a trial loads the
+  streets near the conflict instead of the district's (the comment above ``network`` says so). A cut that
+  fails (netconvert's error, or a right of way that changed) falls back to the whole network, and the
+  file says why.
 
 A ``crossing`` conflict gets no file: the format's obstacle is a vehicle on edges, and pedestrians enter
 only as background demand (``[traffic]``); :func:`write_scenarios` returns it as skipped with that reason.
@@ -165,6 +169,28 @@ def _ego_start(conflict: Conflict, lengths: dict, lead_s: float) -> tuple[tuple[
     return (*edges, conflict.ego_to_edge), round(lo, 2), round(max(hi, 0.0), 2)
 
 
+_OBSTACLE_LEAD_EXTRA_S = 3.5
+"""How much longer than ``lead_s`` the obstacle's kept approach lasts at its fastest limit [s]: the ego's time
+from the junction's edge to the contact point (up to about 2 s) plus the latest arrival gap a calibration
+tries (1.5 s, :data:`lavqa_sumo.study.gap_calibration.CENTRES_S` and ``HALF_WIDTHS_S``)."""
+
+
+def _obstacle_edges(conflict: Conflict, lengths: dict, speeds: dict, lead_s: float) -> tuple[str, ...]:
+    """The obstacle's edges: its approach trimmed at the front, as the ego's, to what its latest start needs.
+    Its depart position must lie on its first edge (:func:`lavqa_sumo.study.arrival.arrival_start`), and a
+    start that lies before the route's start only delays its departure, so the approach keeps its first
+    edge only while the rest is shorter than ``lead_s`` plus :data:`_OBSTACLE_LEAD_EXTRA_S` at its limit."""
+    edges = list(conflict.obstacle_approach_edges)
+    if not conflict.obstacle_to_edge:
+        return ()
+    v = max(speeds[e] for e in edges)
+    dist = (lead_s + _OBSTACLE_LEAD_EXTRA_S) * v
+    total = sum(lengths[e] for e in edges)
+    while len(edges) > 1 and total - lengths[edges[0]] >= dist:
+        total -= lengths[edges.pop(0)]
+    return (*edges, conflict.obstacle_to_edge)
+
+
 def scenario_text(
     conflict: Conflict,
     *,
@@ -180,15 +206,16 @@ def scenario_text(
     traffic_routes: tuple[str, ...] = (),
     traffic_additional: tuple[str, ...] = (),
     traffic_note: tuple[str, ...] = (),
+    network_note: tuple[str, ...] = (),
 ) -> str:
     """The scenario file of one (non-crossing) conflict; ``network``, ``routes`` and ``sumocfg`` relative to
     it, ``lengths`` and ``speeds`` the network's (:func:`lavqa_sumo.sim.network.network_topology`); ``gap``:
     ``(range, note)``, a calibrated ``arrival_gap_s`` and where it comes from, in place of the placeholder.
     ``traffic_routes``/``traffic_additional`` (a cut's demand, relative to the file) replace ``sumocfg``;
-    ``traffic_note``: comment lines above them."""
+    ``traffic_note``: comment lines above them; ``network_note``: comment lines above ``network``."""
     question, situation = QUESTIONS[conflict.kind]
     ego_edges, lo, hi = _ego_start(conflict, lengths, lead_s)
-    ob_edges = conflict.obstacle_edges
+    ob_edges = _obstacle_edges(conflict, lengths, speeds, lead_s)
     c = conflict
     lines = [
         f"# Written by python -m lavqa_sumo.scan: conflict {c.conflict_id}",
@@ -199,6 +226,7 @@ def scenario_text(
         + ("; protected by the signal" if c.protected else ""),
         f"name = {_q(name)}",
         f"description = {_q(f'{c.kind} at junction {c.junction_id}: {c.ego_from_edge} > {c.ego_to_edge} against {c.obstacle_from_edge} > {c.obstacle_to_edge}')}",  # noqa: E501
+        *(f"# {n}" for n in network_note),
         f"network = {_q(network)}",
         f"routes = {_q(routes)}",
         "",
@@ -302,21 +330,24 @@ def write_scenarios(
         )
         ego_edges = _ego_start(c, topo.edge_lengths_m, lead_s)[0]
         cut, error, note = None, "", ()
-        if sumocfg is not None and cut_radius_m is not None:
+        if cut_radius_m is not None:
             cut_root = Path(cut_dir) if cut_dir is not None else out.parent / "cut"
-            cut, error = _cut(c, net_path, sumocfg, cut_root / slug, cut_radius_m, (ego_edges, c.obstacle_edges))
+            ob_edges = _obstacle_edges(c, topo.edge_lengths_m, topo.edge_speeds_mps, lead_s)
+            cut, error = _cut(c, net_path, sumocfg, cut_root / slug, cut_radius_m, (ego_edges, ob_edges))
             note = _cut_note(cut, error, cut_radius_m, cfg, c.junction_id)
+        traffic_note, network_note = (note, ()) if sumocfg is not None else ((), note)
         if cut is not None:
             text = scenario_text(
                 c,
                 network=_rel(cut.net, out),
                 traffic_routes=(_rel(cut.demand, out),) if cut.demand is not None else (),
                 traffic_additional=(_rel(cut.additional, out),) if cut.additional is not None else (),
-                traffic_note=note,
+                traffic_note=traffic_note,
+                network_note=network_note,
                 **kw,
             )
         else:
-            text = scenario_text(c, network=network, traffic_note=note, **kw)
+            text = scenario_text(c, network=network, traffic_note=traffic_note, network_note=network_note, **kw)
         atomic_write_text(path, text)
         written.append(WrittenScenario(c, path, cut, error))
     return written, skipped
@@ -327,7 +358,7 @@ def _cut(conflict: Conflict, net_path, sumocfg, folder: Path, radius_m: float, r
     from lavqa_sumo.core.config import InputError
     from lavqa_sumo.sim.netcut import cut_conflict, sumocfg_files
 
-    route_files, additional = sumocfg_files(Path(sumocfg))
+    route_files, additional = sumocfg_files(Path(sumocfg)) if sumocfg is not None else ((), ())
     try:
         cut = cut_conflict(
             net_path,
@@ -345,12 +376,13 @@ def _cut(conflict: Conflict, net_path, sumocfg, folder: Path, radius_m: float, r
 
 def _cut_note(cut: NetCut | None, error: str, radius_m: float, cfg: str | None, junction: str) -> tuple[str, ...]:
     if cut is None:
-        return (f"Not cut ({error}): the whole network and demand.",)
+        return (f"Not cut ({error}): the whole network" + (" and demand." if cfg is not None else "."),)
     how = "netconvert" if cut.method == "netconvert" else "copied from the original's XML (netconvert changed it)"
+    what = f"The demand of {cfg}" if cfg is not None else "The network"
+    demand = f", {cut.vehicles_kept} of {cut.vehicles_total} vehicles and flows" if cfg is not None else ""
     lines = [
-        f"The demand of {cfg} cut to {radius_m:g} m around junction {junction} (python -m lavqa_sumo.scan",
-        f"--cut-radius-m; {how}): {cut.edges_kept} of {cut.edges_total} edges, {cut.vehicles_kept} of "
-        f"{cut.vehicles_total} vehicles and flows;",
+        f"{what} cut to {radius_m:g} m around junction {junction} (python -m lavqa_sumo.scan",
+        f"--cut-radius-m; {how}): {cut.edges_kept} of {cut.edges_total} edges{demand};",
         f"right of way checked identical at {', '.join(cut.junctions_checked)}.",
     ]
     lines += [f"Left out: {d}" for d in cut.dropped]

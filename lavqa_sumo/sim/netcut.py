@@ -39,8 +39,10 @@ its folder (another conflict of the same junction, mostly) gets that cut's files
 
 from __future__ import annotations
 
+import gzip
 import hashlib
 import heapq
+import io
 import json
 import os
 import re
@@ -226,7 +228,7 @@ def junction_logic(net_path, junction_ids) -> dict[str, dict]:
     edge_to: dict[str, str] = {}
     tls: dict[str, dict] = {}
     conns: list[dict] = []
-    for _, elem in ET.iterparse(str(net_path)):
+    for _, elem in ET.iterparse(_xml(net_path)):
         tag = elem.tag
         if tag == "edge":
             fn = elem.get("function")
@@ -267,12 +269,17 @@ def route_lanes(net_path, edges) -> dict[str, dict]:
     """The lanes of ``edges`` (id -> their attributes: length, shape, speed, ...), from the file's XML."""
     wanted = set(edges)
     out = {}
-    for _, elem in ET.iterparse(str(net_path)):
+    for _, elem in ET.iterparse(_xml(net_path)):
         if elem.tag == "edge":
             if elem.get("id") in wanted:
                 out.update({lane.get("id", ""): dict(lane.attrib) for lane in elem.iter("lane")})
             elem.clear()
     return out
+
+
+def _xml(path):
+    """A network file to parse: ``.net.xml.gz`` unpacked as it is read."""
+    return io.BytesIO(gzip.decompress(Path(path).read_bytes())) if str(path).endswith(".gz") else str(path)
 
 
 def _strip_header(text: str) -> str:
@@ -319,7 +326,7 @@ def extract_cut(net_path, keep_edges, out_path) -> None:
     and a junction at the cut's edge as a ``dead_end`` with its kept incoming lanes. Used where netconvert's
     re-computation would change a junction (:func:`cut_conflict`)."""
     keep = set(keep_edges)
-    root = ET.parse(str(net_path)).getroot()
+    root = ET.parse(_xml(net_path)).getroot()
     incident: dict[str, set[str]] = {}
     for e in root.iter("edge"):
         if e.get("function") in (None, "normal", "connector"):
@@ -356,7 +363,9 @@ def extract_cut(net_path, keep_edges, out_path) -> None:
         elif tag == "connection":
             src = elem.get("from", "")
             j = _junction_of(src) if src.startswith(":") else edge_to.get(src, "")
-            if j in interior and (src.startswith(":") or (src in keep and elem.get("to") in keep)):
+            to = elem.get("to", "")
+            to_kept = to in keep or (to.startswith(":") and _junction_of(to) in interior)  # a walking area
+            if j in interior and (src.startswith(":") or (src in keep and to_kept)):
                 out.append(elem)
                 if elem.get("tl") is not None:
                     signals.add(elem.get("tl", ""))

@@ -197,7 +197,7 @@ def write_listing(
     """Write ``conflicts.csv`` (every conflict found, ``selected`` and its ``scenario`` file),
     ``skipped.csv`` and ``scenarios/`` (one file per selected conflict, with its ``.sumocfg`` for sumo-gui;
     ``gaps``: conflict id -> the calibrated :class:`~lavqa_sumo.core.config.Range` and its note, written in
-    place of the placeholder; with ``sumocfg`` and ``cut_radius_m``, each one's cut network and demand in
+    place of the placeholder; with ``cut_radius_m``, each one's cut network (and with ``sumocfg`` demand) in
     ``cut/<slug>/``, :mod:`lavqa_sumo.scenario.generate`); the :class:`Listing`."""
     from lavqa_sumo.scenario.generate import WARMUP_S, write_scenarios
 
