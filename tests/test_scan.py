@@ -311,18 +311,19 @@ def test_every_written_scenario_loads(nets, name, tmp_path):
 
 def test_the_obstacle_approach_is_trimmed_so_every_calibrated_start_lies_on_its_first_edge(nets):
     """An approach of short edges (an OSM street split at every driveway) keeps its first edge only while
-    the rest is shorter than the obstacle's latest start: lead 5 s plus 3.5 s at its fastest limit."""
+    the rest is longer than the obstacle's earliest start needs: lead 5 s less 2.5 s at 0.9 of its slowest
+    limit (the most negative gap a calibration tries, -1.5 s, with margins)."""
     from dataclasses import replace
 
     from lavqa_sumo.scenario.generate import _obstacle_edges
 
     c = next(c for c in list_conflicts(nets["grid"]).conflicts if c.obstacle_to_edge)
     c = replace(c, obstacle_approach_edges=("a", "b", "c", "d"))
-    lengths = {"a": 200.0, "b": 60.0, "c": 60.0, "d": 60.0}
-    speeds = dict.fromkeys(lengths, 10.0)  # needs 8.5 s * 10 m/s = 85 m
-    assert _obstacle_edges(c, lengths, speeds, 5.0) == ("c", "d", c.obstacle_to_edge)  # 120 m kept, 60 too few
-    assert _obstacle_edges(c, lengths, dict(speeds, a=20.0), 5.0) == ("b", "c", "d", c.obstacle_to_edge)  # 170 m
-    assert _obstacle_edges(c, dict(lengths, a=10.0, b=10.0, c=10.0), speeds, 5.0)[0] == "a"  # 90 m: none trimmed
+    lengths = {"a": 200.0, "b": 10.0, "c": 10.0, "d": 30.0}
+    speeds = dict.fromkeys(lengths, 20.0)  # 0.9 * 20 m/s * 2.5 s = 45 m
+    assert _obstacle_edges(c, lengths, speeds, 5.0) == ("b", "c", "d", c.obstacle_to_edge)  # 40 m after b
+    assert _obstacle_edges(c, lengths, dict(speeds, d=10.0), 5.0) == ("d", c.obstacle_to_edge)  # 22.5 m < 30 m
+    assert _obstacle_edges(c, dict(lengths, a=10.0), speeds, 7.0)[0] == "a"  # 81 m: none trimmed
 
 
 @pytest.mark.sumo

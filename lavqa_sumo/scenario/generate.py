@@ -169,24 +169,25 @@ def _ego_start(conflict: Conflict, lengths: dict, lead_s: float) -> tuple[tuple[
     return (*edges, conflict.ego_to_edge), round(lo, 2), round(max(hi, 0.0), 2)
 
 
-_OBSTACLE_LEAD_EXTRA_S = 3.5
-"""How much longer than ``lead_s`` the obstacle's kept approach lasts at its fastest limit [s]: the ego's time
-from the junction's edge to the contact point (up to about 2 s) plus the latest arrival gap a calibration
-tries (1.5 s, :data:`lavqa_sumo.study.gap_calibration.CENTRES_S` and ``HALF_WIDTHS_S``)."""
+_OBSTACLE_MARGIN_S = 2.5
+"""How much less than ``lead_s`` the obstacle's kept approach (without its first edge) may last [s]: the most
+negative arrival gap a calibration tries (-1.5 s, :data:`lavqa_sumo.study.gap_calibration.CENTRES_S` and
+``HALF_WIDTHS_S``), the ego's start spread and a second for the obstacle's internal lanes to the contact."""
 
 
 def _obstacle_edges(conflict: Conflict, lengths: dict, speeds: dict, lead_s: float) -> tuple[str, ...]:
-    """The obstacle's edges: its approach trimmed at the front, as the ego's, to what its latest start needs.
-    Its depart position must lie on its first edge (:func:`lavqa_sumo.study.arrival.arrival_start`), and a
-    start that lies before the route's start only delays its departure, so the approach keeps its first
-    edge only while the rest is shorter than ``lead_s`` plus :data:`_OBSTACLE_LEAD_EXTRA_S` at its limit."""
+    """The obstacle's edges: its approach trimmed at the front to what its earliest start needs.
+    Its depart position must lie on its first edge (:func:`lavqa_sumo.study.arrival.arrival_start`); a
+    start before the route's start only delays its departure. So the approach after its first edge must
+    be at most what the obstacle covers, at 0.9 of its slowest limit, in ``lead_s`` less
+    :data:`_OBSTACLE_MARGIN_S`: then every gap a calibration tries starts it on its first edge or, for a
+    late gap on a short route, at the route's start later."""
     edges = list(conflict.obstacle_approach_edges)
     if not conflict.obstacle_to_edge:
         return ()
-    v = max(speeds[e] for e in edges)
-    dist = (lead_s + _OBSTACLE_LEAD_EXTRA_S) * v
+    dist = 0.9 * min(speeds[e] for e in edges) * max(lead_s - _OBSTACLE_MARGIN_S, 0.0)
     total = sum(lengths[e] for e in edges)
-    while len(edges) > 1 and total - lengths[edges[0]] >= dist:
+    while len(edges) > 1 and total - lengths[edges[0]] > dist:
         total -= lengths[edges.pop(0)]
     return (*edges, conflict.obstacle_to_edge)
 
