@@ -1,7 +1,8 @@
 """When the operators of the signalized study saw the pedestrians they hit: per method and latency, in
 the trials whose first contact is a pedestrian, the first question after the ego's last release (its
 last go answer) whose perceived risk reached lambda, and how long before the contact it was asked and
-took effect.
+took effect; and, over every collision, whether the last answer before it was a go, how long after that
+go took effect the contact came, whom the ego hit, and how many trials ended standing (deadlocked).
 
     python benchmarks/signalized_pedestrians.py [--trials results/signalized/trials.csv] [--out FILE]
 
@@ -50,6 +51,26 @@ def table(trials) -> str:
     return "\n".join(lines)
 
 
+def after_go_table(trials) -> str:
+    """The Markdown table of every collision's last answer in ``trials`` (a pandas DataFrame)."""
+    lines = [
+        "| method | tau [ms] | collisions | last answer before it a go | go took effect to contact [s], median "
+        "(range) | first contact not the obstacle | deadlocked |",
+        "|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    for (method, ms), g in trials.groupby(["method", "latency_ms"]):
+        hit = g[g["collided"].astype(bool)]
+        after: list[float] = []
+        for _, r in hit.iterrows():
+            log = [e for e in json.loads(r["question_log"]) if e["asked_s"] <= r["collision_time_s"]]
+            if log and log[-1]["answer"] == "Go":
+                after.append(r["collision_time_s"] - log[-1]["effect_s"])
+        other = int((hit["collision_with"].astype(str) != "obstacle").sum())
+        stood = int((~g["collided"].astype(bool) & ~g["completed"].astype(bool)).sum())
+        lines.append(f"| {method} | {ms:g} | {len(hit)} | {len(after)} | {_median_range(after)} | {other} | {stood} |")
+    return "\n".join(lines)
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--trials", default="results/signalized/trials.csv")
@@ -58,7 +79,8 @@ def main(argv=None) -> int:
     import pandas as pd
 
     trials = pd.read_csv(args.trials)
-    text = table(trials[trials["method"] != "proceed"])
+    operators = trials[trials["method"] != "proceed"]
+    text = table(operators) + "\n\n" + after_go_table(operators)
     print(text)
     if args.out:
         cmd = " ".join(["python benchmarks/signalized_pedestrians.py", *(sys.argv[1:] if argv is None else argv)])
