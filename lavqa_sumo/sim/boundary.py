@@ -200,6 +200,10 @@ class TrialSetup:
     """Equip the ego with SUMO's SSM device (:class:`SSMSettings`); its conflicts are
     :meth:`Simulation.ssm` after :meth:`Simulation.close`."""
     ssm_settings: SSMSettings = SSMSettings()
+    warmup_cache: Path | None = None
+    """A folder of saved warm-up states (SUMO's ``--load-state``), one per warm-up (its files, seed,
+    step, options and SUMO's version): with ``warmup_s > 0`` the first run of a warm-up steps it and saves
+    the state if the state is exact, later runs start from it. None: every run steps its warm-up."""
 
 
 class VehicleState(NamedTuple):

@@ -7,6 +7,7 @@ own message (read back from its error log), so they can cross process boundaries
 
 from __future__ import annotations
 
+import hashlib
 import math
 import os
 import shutil
@@ -29,7 +30,17 @@ from lavqa_sumo.sim.boundary import (
     World,
 )
 
-__all__ = ["SumoSimulator", "SumoSimulation", "sumo_options", "process_simulator", "raw_replay", "parse_ssm"]
+__all__ = [
+    "SumoSimulator",
+    "SumoSimulation",
+    "sumo_options",
+    "process_simulator",
+    "raw_replay",
+    "parse_ssm",
+    "warmup_state_key",
+    "make_warmup_state",
+    "WARMUP_SAVE_OPTIONS",
+]
 
 # speedMode 32: all of SUMO's safety checks off, so the vehicle holds the commanded speed regardless of
 # other vehicles, junction right of way or red lights (../shared/notes/sumo.md, "Forcing a real conflict").
@@ -108,6 +119,102 @@ def parse_ssm(path: str | Path, ego_id: str = EGO_ID, time_offset_s: float = 0.0
     return SSMResult(tuple(out))
 
 
+# Saving a warm-up's state (issue 25, item 5; benchmarks/warmup_state.py): the random number generators
+# too, and 30 decimals, so vehicles' positions and speeds are read back bit for bit (the default, 2
+# decimals, moves them). Only given to the run that saves; they change nothing else.
+WARMUP_SAVE_OPTIONS = (
+    "--save-state.rng",
+    "true",
+    "--save-state.transportables",
+    "true",
+    "--save-state.precision",
+    "30",
+)
+_FILE_DIGESTS: dict[tuple[str, int, int], str] = {}
+
+
+def _file_digest(path: Path) -> str:
+    """sha256 of a file's contents, once per process per (path, size, mtime)."""
+    st = os.stat(path)
+    key = (str(Path(path).resolve()), st.st_size, st.st_mtime_ns)
+    digest = _FILE_DIGESTS.get(key)
+    if digest is None:
+        h = hashlib.sha256()
+        with open(path, "rb") as fh:
+            for chunk in iter(lambda: fh.read(1 << 20), b""):
+                h.update(chunk)
+        digest = _FILE_DIGESTS[key] = h.hexdigest()
+    return digest
+
+
+def warmup_state_key(setup: TrialSetup, options: list[str]) -> str:
+    """The name of a warm-up's saved state: a hash of everything that determines it (SUMO's version, the
+    network, route and additional files' paths and contents, the warm-up's length and ``options``, the
+    command line without its per-run files: seed, step, lane changes)."""
+    h = hashlib.sha256()
+    h.update(str(_libsumo().getVersion()).encode())
+    for f in (setup.network, setup.routes, *setup.extra_routes, *setup.additional):
+        h.update(f"{Path(f).resolve()}\0{_file_digest(Path(f))}\0".encode())
+    h.update(repr((float(setup.warmup_s), list(options))).encode())
+    return h.hexdigest()[:40]
+
+
+def _inexact_state(ls) -> str:
+    """Why SUMO's saved state would not restart this simulation exactly ("" if it would), measured in
+    benchmarks/warmup_state.py: a person's position is written to 6 significant digits, and a vehicle in
+    the middle of a lane change (``--lanechange.duration``) loses the manoeuvre (it is put back on its
+    lane's centre)."""
+    walking = len(ls.person.getIDList())  # getIDCount() also counts the loaded ones yet to depart
+    if walking:
+        return f"{walking} persons walking"
+    changing = [v for v in ls.vehicle.getIDList() if ls.vehicle.getLateralLanePosition(v) != 0.0]
+    if changing:
+        return f"{len(changing)} vehicles changing lanes"
+    return ""
+
+
+def make_warmup_state(args: list[str], warmup_s: float, path: Path) -> None:
+    """Step a warm-up in a fresh process (``python -m lavqa_sumo.sim.sumo``) and save its state as
+    ``path``, or, if SUMO's state would not restore it exactly (:func:`_inexact_state`), write the reason
+    as ``<key>.inexact`` beside it. A fresh process because libsumo's saved random number generator
+    states are right only in a process's first simulation (measured: a state saved in a later one
+    restarts the flows' draws elsewhere). Written under a temporary name and renamed into place: a
+    reader never sees half a file, and two processes making the same state both leave a usable one."""
+    import subprocess
+    import sys
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    cmd = [sys.executable, "-m", "lavqa_sumo.sim.sumo", f"{warmup_s!r}", str(path), "--", *args]
+    done = subprocess.run(cmd, capture_output=True, text=True)
+    if done.returncode != 0:
+        lines = [ln for ln in (done.stderr or "").splitlines() if ln.strip()]
+        raise SimulationError(f"SUMO: the warm-up's state was not made: {lines[-1] if lines else done.returncode}")
+
+
+def _make_warmup_state_here(args: list[str], warmup_s: float, path: Path) -> None:
+    """:func:`make_warmup_state`'s process: the first (and only) simulation of this process."""
+    ls = _libsumo()
+    stem = path.name.removesuffix(".xml.gz")
+    ls.start([*args, *WARMUP_SAVE_OPTIONS])
+    try:
+        ls.simulationStep(float(warmup_s))
+        why = _inexact_state(ls)
+        fd, tmp = tempfile.mkstemp(prefix=f".{stem}.", suffix=".tmp" if why else ".xml.gz", dir=path.parent)
+        os.close(fd)
+        try:
+            if why:
+                Path(tmp).write_text(why + "\n", encoding="utf-8")
+                os.replace(tmp, path.parent / f"{stem}.inexact")
+            else:
+                ls.simulation.saveState(tmp)
+                os.replace(tmp, path)
+        finally:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+    finally:
+        ls.close()
+
+
 _arctan2 = np.arctan2
 
 
@@ -164,8 +271,7 @@ class SumoSimulation:
         self._ssm_dir: str | None = tempfile.mkdtemp(prefix="lavqa_sumo_ssm_") if setup.ssm else None
         self._ssm_result = SSMResult()
         self._t0_s = 0.0
-        args = [
-            "sumo",
+        options = [
             "-n",
             str(setup.network),
             "-r",
@@ -174,6 +280,29 @@ class SumoSimulation:
             *sumo_options(setup.step_s, setup.seed, setup.lane_change_duration_s),
             "--no-warnings",
             "true",
+        ]
+        self.warmup_state = ""
+        """How the warm-up was made with a cache: ``loaded`` (from its saved state), ``saved`` (made by
+        :func:`make_warmup_state` for this run, then loaded), ``inexact: <why>`` (stepped here, no state:
+        :func:`_inexact_state`); "" without a cache."""
+        state_file = None
+        if setup.warmup_s > 0 and setup.warmup_cache is not None:
+            cache = Path(setup.warmup_cache)
+            key = warmup_state_key(setup, options)
+            state_file, inexact_mark = cache / f"{key}.xml.gz", cache / f"{key}.inexact"
+            made = ""
+            if not state_file.is_file() and not inexact_mark.is_file():
+                made = "saved"
+                make_warmup_state(["sumo", *options], float(setup.warmup_s), state_file)
+            if state_file.is_file():
+                self.warmup_state = made or "loaded"
+            else:
+                self.warmup_state = "inexact: " + inexact_mark.read_text(encoding="utf-8").strip()
+                state_file = None
+        args = [
+            "sumo",
+            *options,
+            *(["--load-state", str(state_file)] if state_file is not None else []),
             "--error-log",
             self._error_log,
             *(setup.ssm_settings.options(EGO_ID, self._ssm_file) if self._ssm_dir is not None else []),
@@ -183,7 +312,9 @@ class SumoSimulation:
         self._ours = {setup.ego.vehicle_id, *(o.vehicle_id for o in setup.obstacles)}
         try:
             t0 = 0.0
-            if setup.warmup_s > 0:  # the demand fills the network first; step 0 is the ego's insertion
+            if state_file is not None:  # the warm-up's saved state, loaded by --load-state
+                t0 = float(self._ls.simulation.getTime())
+            elif setup.warmup_s > 0:  # the demand fills the network first; step 0 is the ego's insertion
                 self._guard(self._ls.simulationStep, float(setup.warmup_s))
                 t0 = float(self._ls.simulation.getTime())
             for lane, speed in setup.lane_speeds_mps:
@@ -439,3 +570,9 @@ def raw_replay(setup: TrialSetup, ego_commands) -> tuple[int, float]:
     finally:
         sim.close()
     return len(ego_commands), elapsed
+
+
+if __name__ == "__main__":  # make_warmup_state's process: WARMUP_S PATH -- SUMO ARGS...
+    import sys
+
+    _make_warmup_state_here(sys.argv[4:], float(sys.argv[1]), Path(sys.argv[2]))

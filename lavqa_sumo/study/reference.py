@@ -50,12 +50,18 @@ def turn_lane_speeds(scenario: Scenario) -> tuple[tuple[str, float], ...]:
 
 
 def record_reference(
-    simulator: Simulator, scenario: Scenario, ego_depart_pos_m: float, ego_depart_speed_mps: float, step_s: float
+    simulator: Simulator,
+    scenario: Scenario,
+    ego_depart_pos_m: float,
+    ego_depart_speed_mps: float,
+    step_s: float,
+    warmup_cache: Path | None = None,
 ) -> ReferenceTrajectory:
     """Run ``scenario`` without its obstacle and record the ego's trajectory.
 
     The recording ends ``maneuver.post_maneuver_s`` after the maneuver ends (or when the ego leaves the
-    network, if that is earlier and the maneuver has ended).
+    network, if that is earlier and the maneuver has ended). ``warmup_cache``: a folder of saved warm-up
+    states (``TrialSetup.warmup_cache``; the reference's warm-up has signals only, seed 0).
     """
     m = scenario.spec.maneuver
     setup = TrialSetup(
@@ -76,6 +82,7 @@ def record_reference(
         # the signals run as in the trial (the engineer's programs, the same warm-up), the demand does not
         additional=tuple(scenario.traffic_additional),
         warmup_s=scenario.spec.traffic.warmup_s,
+        warmup_cache=warmup_cache,
         ego_autopilot=True,
         lane_speeds_mps=turn_lane_speeds(scenario),
         lane_change_duration_s=m.duration_s,
@@ -142,12 +149,14 @@ def reference_for(
     ego_depart_pos_m: float,
     ego_depart_speed_mps: float,
     step_s: float = STEP_S,
+    warmup_cache: Path | None = None,
 ) -> ReferenceTrajectory:
-    """The reference for a scenario and ego start condition, recorded once per process and cached."""
+    """The reference for a scenario and ego start condition, recorded once per process and cached
+    (``warmup_cache`` is not part of the key: a saved warm-up gives the same recording)."""
     key = (str(scenario.source), scenario.spec, ego_depart_pos_m, ego_depart_speed_mps, step_s)
     ref = _REFERENCE_CACHE.get(key)
     if ref is None:
-        ref = record_reference(simulator, scenario, ego_depart_pos_m, ego_depart_speed_mps, step_s)
+        ref = record_reference(simulator, scenario, ego_depart_pos_m, ego_depart_speed_mps, step_s, warmup_cache)
         _REFERENCE_CACHE[key] = ref
         while len(_REFERENCE_CACHE) > _REFERENCE_CACHE_SIZE:
             _REFERENCE_CACHE.popitem(last=False)

@@ -11,6 +11,7 @@ import os
 import signal
 import time
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Iterator
 
 from lavqa_sumo.decision.methods import REGISTRY, OperatorSpec
@@ -50,6 +51,9 @@ class Task:
     latency: LatencySpec | None = None
     ssm: bool = False
     """Equip the ego with SUMO's SSM device (``TrialConfig.ssm``, docs/ssm.md)."""
+    warmup_cache: Path | None = None
+    """A folder of saved warm-up states (``TrialConfig.warmup_cache``); None (the default, and what
+    :func:`iter_tasks` gives today): every run steps its warm-up."""
 
     @property
     def trial_config(self) -> TrialConfig:
@@ -63,6 +67,7 @@ class Task:
             operator=self.operator,
             latency=self.latency.model(self.latency_ms) if self.latency is not None else None,
             ssm=self.ssm,
+            warmup_cache=self.warmup_cache,
         )
 
     @property

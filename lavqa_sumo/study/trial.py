@@ -19,6 +19,7 @@ duration plus ``trial.extra_time_s``).
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from pathlib import Path
 from typing import Any, Callable, NamedTuple
 
 import numpy as np
@@ -99,9 +100,11 @@ def trial_setup(
     with_obstacle: bool = True,
     step_s: float = STEP_S,
     n_steps: int = 0,
+    warmup_cache: Path | None = None,
 ) -> TrialSetup:
     """What the simulator is asked to start for a trial (also used to replay a trial's commands);
-    ``n_steps``: the trial's length, for the obstacle's speed profile (0: none, it keeps its speed)."""
+    ``n_steps``: the trial's length, for the obstacle's speed profile (0: none, it keeps its speed);
+    ``warmup_cache``: a folder of saved warm-up states (``TrialSetup.warmup_cache``)."""
     et = scenario.ego_type
     obstacles = ()
     if with_obstacle:
@@ -124,6 +127,7 @@ def trial_setup(
         extra_routes=tuple(scenario.traffic_routes),
         additional=tuple(scenario.traffic_additional),
         warmup_s=scenario.spec.traffic.warmup_s,
+        warmup_cache=warmup_cache,
         seed=seed,
         step_s=step_s,
         ego=VehicleSpawn(
@@ -182,6 +186,10 @@ class TrialConfig:
     ssm: bool = False
     """Equip the ego with SUMO's SSM device (``TrialSetup.ssm``) and add its ``ssm_*`` columns to the row
     (docs/ssm.md)."""
+    warmup_cache: Path | None = None
+    """A folder of saved warm-up states (``TrialSetup.warmup_cache``): the scenario's warm-up is stepped
+    once per seed and later runs of the seed start from its state (when SUMO's state is exact); None:
+    every run steps it."""
     on_step: Callable[["StepView"], None] | None = None
     """Called every step, after the world is read and before the method plans (the console's real-time
     pacing and its frames); it must not change anything it is handed."""
@@ -216,7 +224,9 @@ def run_trial(simulator: Simulator, scenario: Scenario, config: TrialConfig) -> 
     step_s, spec = config.step_s, scenario.spec
     rng = np.random.default_rng(config.seed)
     start = draw_start_conditions(scenario, rng)
-    ref = reference_for(simulator, scenario, start.ego_depart_pos_m, start.ego_depart_speed_mps, step_s)
+    ref = reference_for(
+        simulator, scenario, start.ego_depart_pos_m, start.ego_depart_speed_mps, step_s, config.warmup_cache
+    )
     start = arrival_start(scenario, ref, start)  # an obstacle timed by its arrival gap
     decide = Decide.build(config, scenario, ref, rng)
     et = scenario.ego_type
@@ -246,7 +256,8 @@ def run_trial(simulator: Simulator, scenario: Scenario, config: TrialConfig) -> 
     judge = Judge((et.length_m, et.width_m), scenario.obstacle_type.vclass)
     record = Record(track, taus_s, config.record_others)
     max_steps = ref.n_steps - 1 + int(round(spec.trial.extra_time_s / step_s))
-    setup = trial_setup(scenario, start, config.seed, config.with_obstacle, step_s, trial_steps(scenario, ref, step_s))
+    n_steps = trial_steps(scenario, ref, step_s)
+    setup = trial_setup(scenario, start, config.seed, config.with_obstacle, step_s, n_steps, config.warmup_cache)
     sim = simulator.start(replace(setup, ssm=True) if config.ssm else setup)
     act = Act(sim, ref, limits, step_s)
     state, plan = EgoState(float(ref.s_m[0]), float(ref.speed_mps[0])), EgoPlan.CONTINUE
