@@ -13,6 +13,10 @@ in this process, one SUMO at a time. Per run: the wall time of the whole trial (
 the reference, the warm-up, the trial), the trial's own steps (from the ego's insertion to the end), the
 vehicles SUMO steps at the ego's insertion and at most during the trial (``libsumo.vehicle.getIDCount``),
 and the ratios against "none" (the issue's target: "after" within 3x of "none") and "before"/"after".
+"after + state": the cut with both levers, each seed's warm-up saved as SUMO state (``TrialConfig.
+warmup_cache``, made by an untimed first pass of the same trials, as a study's later runs of a seed would
+find it) and the timed runs started from it; a state SUMO would not restore exactly is refused and
+stepped, and the output says how many were kept.
 "In the cut area": the vehicles on the cut network's edges, counted every 0.1 s (in "before" too: how many of
 the district's vehicles near the conflict the cut demand reproduces). An untimed trial runs first (the
 process's one-off costs). The machine's load (other studies) enters every figure alike; medians are printed.
@@ -34,7 +38,7 @@ CONFLICTS = (
     "left_turn-2840903166-279915154-0_0--279915146_0--279915154-1_0",
 )
 """Two of the district's conflicts its demand drives through (most of its junctions see none of it)."""
-VARIANTS = ("before", "after", "none")
+VARIANTS = ("before", "after", "after + state", "none")
 
 
 def _tools() -> Path:
@@ -68,7 +72,7 @@ def _area(net: Path) -> frozenset[str]:
     return frozenset(e.get("id", "") for e in ET.parse(net).getroot().iter("edge"))
 
 
-def run(scenario_file: Path, trials: int, seed: int, area: frozenset[str]) -> list[dict]:
+def run(scenario_file: Path, trials: int, seed: int, area: frozenset[str], warmup_cache=None) -> list[dict]:
     """The ``proceed`` trials of one scenario file: per run its costs and vehicle counts (all of them, and
     those on the edges of ``area``)."""
     import libsumo
@@ -94,7 +98,12 @@ def run(scenario_file: Path, trials: int, seed: int, area: frozenset[str]) -> li
             seen["peak"] = max(seen["peak"], n)
 
         config = TrialConfig(
-            method="proceed", latency_ms=0.0, trial=i, seed=trial_seed(seed, sc.name, i), on_step=on_step
+            method="proceed",
+            latency_ms=0.0,
+            trial=i,
+            seed=trial_seed(seed, sc.name, i),
+            on_step=on_step,
+            warmup_cache=warmup_cache,
         )
         t = time.perf_counter()
         result = run_trial(sim, sc, config)
@@ -156,6 +165,7 @@ def main(argv=None) -> int:
         "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     first = True
+    states: list[str] = []
     for slug in args.conflicts:
         files = {
             "before": out / "whole" / "scenarios" / f"{slug}.toml",
@@ -172,6 +182,17 @@ def main(argv=None) -> int:
         for v in ("none", "after", "before"):
             print(f"{slug} {v}: {args.trials} trials ...", file=sys.stderr, flush=True)
             res[v] = run(files[v], args.trials, args.seed, area)
+        # the first lever on top of the cut: each seed's warm-up state made by an untimed first pass, then
+        # the timed runs start from it (as every run of a seed after the first would in a study)
+        cache = out / "warmup_states" / slug
+        print(f"{slug} after + state: {args.trials} trials, twice ...", file=sys.stderr, flush=True)
+        run(files["after"], args.trials, args.seed, area, cache)
+        res["after + state"] = run(files["after"], args.trials, args.seed, area, cache)
+        kept, refused = (len(list(cache.glob(f"*.{ext}"))) for ext in ("xml.gz", "inexact"))
+        states.append(
+            f"{slug[:40]}: {kept} warm-up states kept, {refused} refused as inexact (the trials' and the "
+            f"reference's) in {cache}"
+        )
         none_run, none_trial = _med(res["none"], "run_s"), _med(res["none"], "trial_s")
         for v in VARIANTS:
             r = res[v]
@@ -181,12 +202,14 @@ def main(argv=None) -> int:
                 f"{_med(r, 'area_peak'):.0f} | {sum(x['collided'] for x in r)}/{len(r)} | "
                 f"{_med(r, 'run_s') / none_run:.1f}x | {_med(r, 'trial_s') / none_trial:.1f}x |"
             )
-        b, a = res["before"], res["after"]
-        lines.append(
-            f"| | before / after | {_med(b, 'run_s') / _med(a, 'run_s'):.1f}x | "
-            f"{_med(b, 'trial_s') / _med(a, 'trial_s'):.1f}x | | | | | | | | |"
-        )
-    print("\n".join(lines))
+        b = res["before"]
+        for v in ("after", "after + state"):
+            a = res[v]
+            lines.append(
+                f"| | before / {v} | {_med(b, 'run_s') / _med(a, 'run_s'):.1f}x | "
+                f"{_med(b, 'trial_s') / _med(a, 'trial_s'):.1f}x | | | | | | | | |"
+            )
+    print("\n".join(lines + [""] + states))
     return 0
 
 
