@@ -14,11 +14,12 @@ turns across pedestrian crossings; the rules are that module's docstring) and wr
   ``scenarios/scan.rou.xml``; each loads and ``python -m lavqa_sumo.describe`` takes it. Its obstacle's
   ``arrival_gap_s`` is a placeholder to calibrate;
 * ``cut/<slug>/``: each scenario's network, and with ``--sumocfg`` its demand, cut to ``--cut-radius-m``
-  (default 450 m) around its junction (:mod:`lavqa_sumo.sim.netcut`: the junction's right of way checked
-  identical to the original's; cutRoutes.py for the demand), which its file names as ``network`` and
-  ``[traffic] routes``, so a trial loads the streets and steps the road users near the conflict, not the
-  district's (``--cut-radius-m off``: the whole network, and ``[traffic] sumocfg``); ``[traffic] warmup_s``
-  is ``--warmup-s`` (default 120 s);
+  around its junction (default 450 m with ``--sumocfg`` or ``--study``, where trials run; a listing alone
+  names the whole network unless it is given, so that it takes seconds; :mod:`lavqa_sumo.sim.netcut`: the
+  junction's right of way checked identical to the original's; cutRoutes.py for the demand), which its
+  file names as ``network`` and ``[traffic] routes``, so a trial loads the streets and steps the road
+  users near the conflict, not the district's (``--cut-radius-m off``: the whole network, and ``[traffic]
+  sumocfg``); ``[traffic] warmup_s`` is ``--warmup-s`` (default 120 s);
 * ``config.json``: the command line and the effective settings.
 
 ``conflicts.csv`` lists every conflict found; ``--max-conflicts N`` selects N of them for scenario files
@@ -59,8 +60,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--sumocfg", help="a .sumocfg whose demand each scenario takes as [traffic]")
     p.add_argument(
         "--cut-radius-m",
-        default="450",
-        help="cut the network (and demand) to this radius around each conflict, or off (default 450)",
+        default=None,
+        help="cut the network (and demand) to this radius around each conflict, or off (default: 450 with "
+        "--sumocfg or --study, else off)",
     )
     p.add_argument("--warmup-s", type=float, default=120.0, help="with --sumocfg: [traffic] warmup_s (default 120)")
     p.add_argument("--out", required=True, help="the output folder")
@@ -115,6 +117,10 @@ def _check(args) -> None:
         raise InputError(f"--max-approach-m: must be > 0, got {args.max_approach_m:g}")
     if args.sumocfg is not None:
         check_sumocfg(Path(args.sumocfg))
+    if args.cut_radius_m is None:  # trials will run: cut; a listing alone: files on the whole network, in seconds
+        from lavqa_sumo.scenario.generate import CUT_RADIUS_M
+
+        args.cut_radius_m = str(CUT_RADIUS_M) if (args.sumocfg is not None or args.study) else "off"
     args.cut_radius_m = cut_radius(args.cut_radius_m, args.warmup_s)
 
 

@@ -545,7 +545,7 @@ def test_the_study_killed_twice_resumes_to_identical_tables(studied, nets, tmp_p
 
 def test_without_demand_each_scenario_gets_its_network_cut_and_walking_areas_survive_the_extract(nets, tmp_path):
     """Without ``--sumocfg`` the network alone is cut to ``--cut-radius-m`` (a trial loads the streets near
-    its conflict, not the district's); the verbatim extract keeps the sidewalks' connections into the
+    its conflict, not the district's; by default only with ``--study``, where trials run); the verbatim extract keeps the sidewalks' connections into the
     walking areas, so a junction with a crossing keeps its right of way; ``off`` names the whole network."""
     from lavqa_sumo.sim.netcut import area_edges, extract_cut, junction_logic
 
@@ -566,7 +566,9 @@ def test_without_demand_each_scenario_gets_its_network_cut_and_walking_areas_sur
         text = (out / r["scenario"]).read_text()
         assert "# The network cut to 100 m around junction C" in text and "[traffic]" not in text
         assert junction_logic(sc.network, ["C"]) == before
-    whole = tmp_path / "whole"
-    assert scan.main([str(net), "--out", str(whole), "--cut-radius-m", "off"]) == 0
-    files = sorted((whole / "scenarios").glob("*.toml"))
-    assert files and all(load_scenario(f).network == Path(net).resolve() for f in files)
+    for flags in (["--cut-radius-m", "off"], []):  # a listing alone, by default: the whole network
+        whole = tmp_path / f"whole{len(flags)}"
+        assert scan.main([str(net), "--out", str(whole), *flags]) == 0
+        files = sorted((whole / "scenarios").glob("*.toml"))
+        assert files and all(load_scenario(f).network == Path(net).resolve() for f in files)
+        assert not (whole / "cut").exists()
