@@ -71,7 +71,7 @@ def main(argv=None) -> int:
     p.add_argument("--seed", type=int, default=2026)
     a = p.parse_args(argv)
     from lavqa_sumo.scenario.load import draw_start_conditions, load_scenario
-    from lavqa_sumo.sim.sumo import WARMUP_SAVE_OPTIONS, sumo_options
+    from lavqa_sumo.sim.sumo import WARMUP_SAVE_OPTIONS, setup_options
     from lavqa_sumo.study.trial import trial_seed, trial_setup
 
     sc = load_scenario(a.scenario)
@@ -89,17 +89,7 @@ def main(argv=None) -> int:
 
     with tempfile.TemporaryDirectory(prefix="warmup_state_") as d:
         state = Path(d) / "state.xml.gz"
-        args = [
-            "sumo",
-            "-n",
-            str(setup.network),
-            "-r",
-            ",".join(str(r) for r in (setup.routes, *setup.extra_routes)),
-            *(["-a", ",".join(str(x) for x in setup.additional)] if setup.additional else []),
-            *sumo_options(setup.step_s, setup.seed, setup.lane_change_duration_s),
-            "--no-warnings",
-            "true",
-        ]
+        args = ["sumo", *setup_options(setup)]
         code = (
             "import sys, libsumo as ls; ls.start(sys.argv[3:]); ls.simulationStep(float(sys.argv[1]));"
             "ids = ls.vehicle.getIDList();"

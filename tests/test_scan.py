@@ -545,8 +545,9 @@ def test_the_study_killed_twice_resumes_to_identical_tables(studied, nets, tmp_p
 
 def test_without_demand_each_scenario_gets_its_network_cut_and_walking_areas_survive_the_extract(nets, tmp_path):
     """Without ``--sumocfg`` the network alone is cut to ``--cut-radius-m`` (a trial loads the streets near
-    its conflict, not the district's; by default only with ``--study``, where trials run); the verbatim extract keeps the sidewalks' connections into the
-    walking areas, so a junction with a crossing keeps its right of way; ``off`` names the whole network."""
+    its conflict, not the district's; by default only with ``--study``, where trials run); the verbatim
+    extract keeps the sidewalks' connections into the walking areas, so a junction with a crossing keeps
+    its right of way; ``off``, and a listing by default, name the whole network."""
     from lavqa_sumo.sim.netcut import area_edges, extract_cut, junction_logic
 
     net = nets["crossing"]

@@ -34,6 +34,7 @@ __all__ = [
     "SumoSimulator",
     "SumoSimulation",
     "sumo_options",
+    "setup_options",
     "process_simulator",
     "raw_replay",
     "parse_ssm",
@@ -74,6 +75,21 @@ def sumo_options(step_s: float, seed: int, lane_change_duration_s: float) -> lis
         "--time-to-teleport",
         "-1",
         "--no-step-log",
+        "true",
+    ]
+
+
+def setup_options(setup: TrialSetup) -> list[str]:
+    """SUMO's options for a trial's network, routes, additional files and the settings of
+    :func:`sumo_options` (no output or state options)."""
+    return [
+        "-n",
+        str(setup.network),
+        "-r",
+        ",".join(str(r) for r in (setup.routes, *setup.extra_routes)),
+        *(["-a", ",".join(str(a) for a in setup.additional)] if setup.additional else []),
+        *sumo_options(setup.step_s, setup.seed, setup.lane_change_duration_s),
+        "--no-warnings",
         "true",
     ]
 
@@ -271,16 +287,7 @@ class SumoSimulation:
         self._ssm_dir: str | None = tempfile.mkdtemp(prefix="lavqa_sumo_ssm_") if setup.ssm else None
         self._ssm_result = SSMResult()
         self._t0_s = 0.0
-        options = [
-            "-n",
-            str(setup.network),
-            "-r",
-            ",".join(str(r) for r in (setup.routes, *setup.extra_routes)),
-            *(["-a", ",".join(str(a) for a in setup.additional)] if setup.additional else []),
-            *sumo_options(setup.step_s, setup.seed, setup.lane_change_duration_s),
-            "--no-warnings",
-            "true",
-        ]
+        options = setup_options(setup)
         self.warmup_state = ""
         """How the warm-up was made with a cache: ``loaded`` (from its saved state), ``saved`` (made by
         :func:`make_warmup_state` for this run, then loaded), ``inexact: <why>`` (stepped here, no state:
