@@ -573,3 +573,25 @@ def test_without_demand_each_scenario_gets_its_network_cut_and_walking_areas_sur
         files = sorted((whole / "scenarios").glob("*.toml"))
         assert files and all(load_scenario(f).network == Path(net).resolve() for f in files)
         assert not (whole / "cut").exists()
+
+
+@pytest.mark.sumo
+def test_every_file_the_scan_writes_runs_through_the_sweep(nets, tmp_path):
+    """Issue 25: each scenario file the command writes, for every built network, runs a ``proceed`` trial
+    in ``python -m lavqa_sumo.sweep --scenario FILE ...`` (its own process) without a failed trial."""
+    files = []
+    for name in ("grid", "merge", "crossing"):
+        out = tmp_path / name
+        assert scan.main([str(nets[name]), "--out", str(out)]) == 0
+        files += sorted((out / "scenarios").glob("*.toml"))
+    assert len(files) >= 10
+    sweep = tmp_path / "sweep"
+    argv = ["--scenario", *map(str, files), "--methods", "proceed", "--trials", "1", "--latency-ms", "200"]
+    argv += ["--workers", "2", "--out", str(sweep), "--quiet", "--no-figures"]
+    done = subprocess.run(
+        [sys.executable, "-m", "lavqa_sumo.sweep", *argv], capture_output=True, text=True, timeout=900
+    )
+    assert done.returncode == 0, done.stderr
+    rows = _rows(sweep / "trials.csv")
+    assert {r["scenario"] for r in rows} == {load_scenario(f).name for f in files}
+    assert [r["scenario"] for r in rows if r["error"]] == []
