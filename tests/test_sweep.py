@@ -2,6 +2,7 @@
 
 import dataclasses
 import json
+import re
 import subprocess
 import sys
 
@@ -269,6 +270,9 @@ def test_bench_prints_its_figures(capsys):
     assert bench(["--scenario", "left_turn", "--trials", "1", "--methods", "proceed", "lavqa"]) == 0
     out = capsys.readouterr().out
     assert "bare SUMO / trial" in out and "evaluations/s" in out
+    line = next(x for x in out.splitlines() if x.startswith("the boundary's stepping loop"))
+    per_step, ratio = re.search(r": ([0-9.]+) us per step, ([0-9.]+)x libsumo", line).groups()
+    assert float(per_step) > 0 and float(ratio) > 0
     assert bench(["--methods", "teleport"]) == 2
 
 

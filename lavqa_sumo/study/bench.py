@@ -207,6 +207,7 @@ def method_benchmark(sim, scenarios, methods, trials: int, base_seed: int, laten
     bare: dict[str, list[float]] = {m: [] for m in methods}
     steps: dict[str, list[int]] = {m: [] for m in methods}
     raw_steps, raw_s = 0, 0.0
+    loop_s: list[float] = []  # the boundary's stepping loops on the same trials as raw_s
     for sc in scenarios:
         for i in range(trials):
             seed = trial_seed(base_seed, sc.name, i)
@@ -219,7 +220,8 @@ def method_benchmark(sim, scenarios, methods, trials: int, base_seed: int, laten
                 )
                 wall[m].append(time.perf_counter() - t0)
                 t0 = time.perf_counter()
-                steps[m].append(replay_commands(sim, sc, r, seed) + 1)  # the same trial's ego commands, bare SUMO
+                loops = loop_s if m == methods[0] else None
+                steps[m].append(replay_commands(sim, sc, r, seed, loop_s=loops) + 1)  # the same ego commands
                 bare[m].append(time.perf_counter() - t0)
                 if m == methods[0]:
                     n_raw, t_raw = raw_libsumo_replay(sc, r, seed)
@@ -238,6 +240,11 @@ def method_benchmark(sim, scenarios, methods, trials: int, base_seed: int, laten
     print(
         f"bare SUMO's floor, libsumo called directly (the same commands, step and reads, no start/close): "
         f"{1e6 * raw_s / max(raw_steps, 1):.1f} us per step ({methods[0]}'s trials)"
+    )
+    boundary_us, raw_us = 1e6 * sum(loop_s) / max(raw_steps, 1), 1e6 * raw_s / max(raw_steps, 1)
+    print(
+        f"the boundary's stepping loop on the same trials (command_ego + step through sim.sumo, no start/close): "
+        f"{boundary_us:.1f} us per step, {boundary_us / max(raw_us, 1e-9):.2f}x libsumo's own calls (target 1.2x)"
     )
     eps, us = risk_throughput(int(round(operator.horizon_s / STEP_S)))
     print(

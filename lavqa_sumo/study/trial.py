@@ -18,6 +18,7 @@ duration plus ``trial.extra_time_s``).
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Callable, NamedTuple
@@ -352,10 +353,12 @@ def replay_commands(
     seed: int,
     with_obstacle: bool = True,
     step_s: float = STEP_S,
+    loop_s: list[float] | None = None,
 ) -> int:
     """Bare SUMO: the same trial's ego commands replayed, stepping and reading the world, nothing else.
 
     The cost floor of a trial (what any method pays for the simulator itself); returns the steps run.
+    ``loop_s``: the stepping loop's seconds (without the start and the close) are appended to it.
     """
     commands = result.ego_commands
     if commands is None:
@@ -367,9 +370,12 @@ def replay_commands(
     )
     try:
         sim.world()
+        t0 = time.perf_counter()
         for x, y, h, v in commands:
             sim.command_ego(PlaceEgo(float(x), float(y), float(h), float(v)))
             sim.step()
+        if loop_s is not None:
+            loop_s.append(time.perf_counter() - t0)
     finally:
         sim.close()
     return len(commands)
