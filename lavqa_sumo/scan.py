@@ -94,6 +94,11 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--executor", choices=("processes", "dask"), default="processes")
     s.add_argument("--dask-scheduler", help="run the trials on this Dask scheduler (tcp://HOST:PORT)")
     s.add_argument("--trial-timeout-s", type=float, default=d.trial_timeout_s)
+    s.add_argument(
+        "--trigger",
+        default=d.trigger,
+        help=f"when the ego asks: {d.trigger} (default, the paper's VQA instance), cadence or rising_risk",
+    )
     s.add_argument("--fresh", action="store_true", help="discard calibrations and trials already in --out")
     s.add_argument("--quiet", action="store_true", help="no progress")
     return p
@@ -146,6 +151,7 @@ def main(argv: list[str] | None = None) -> int:
                 methods=tuple(args.methods),
                 workers=args.workers,
                 trial_timeout_s=args.trial_timeout_s,
+                trigger=args.trigger,
             )
         t0 = time.monotonic()
         try:

@@ -389,6 +389,10 @@ def test_the_command_writes_the_tables_the_scenarios_and_its_configuration(nets,
         (["{net}", "--junctions", "nosuch"], "--junctions: 'nosuch': no such junction in {net}"),
         (["{net}", "--sumocfg", "{missing}"], "{missing}: sumocfg file not found"),
         (["{net}", "--vclass", "hovercraft"], "--vclass: unknown vehicle class 'hovercraft'"),
+        (
+            ["{net}", "--study", "--trigger", "sometimes"],
+            "--trigger: must be one of cadence, rising_risk, instance, got 'sometimes'",
+        ),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(nets, tmp_path, capsys, argv, message):
@@ -595,3 +599,16 @@ def test_every_file_the_scan_writes_runs_through_the_sweep(nets, tmp_path):
     rows = _rows(sweep / "trials.csv")
     assert {r["scenario"] for r in rows} == {load_scenario(f).name for f in files}
     assert [r["scenario"] for r in rows if r["error"]] == []
+
+
+def test_the_studys_trigger_reaches_the_sweeps_operator(tmp_path):
+    """``--trigger``: the sweep's operators ask as the study says (the default the paper's VQA instance);
+    everything else of their mechanics stays the default."""
+    from lavqa_sumo.decision.methods import OperatorSpec
+    from lavqa_sumo.study.scan import ScanStudySpec, sweep_config
+
+    default = sweep_config(ScanStudySpec(), ["a.toml"], tmp_path)
+    assert default.operator == OperatorSpec() and default.operator.trigger == "instance"
+    cadence = sweep_config(ScanStudySpec(trigger="cadence", trials=7), ["a.toml"], tmp_path)
+    assert cadence.operator == OperatorSpec(trigger="cadence") and cadence.trials == 7
+    assert cadence.scenarios == ("a.toml",) and cadence.out == str(tmp_path)

@@ -62,6 +62,7 @@ __all__ = [
     "write_listing",
     "check_sumocfg",
     "cut_radius",
+    "sweep_config",
     "write_scan_config",
     "calibrate_conflicts",
     "run_scan_study",
@@ -92,6 +93,10 @@ class ScanStudySpec:
     methods: tuple[str, ...] = ("proceed", "baseline", "lavqa", "zero_latency")
     workers: int = 2
     trial_timeout_s: float = 600.0
+    trigger: str = "instance"
+    """When the ego asks (``OperatorSpec.trigger``): the default ``instance`` (the paper's VQA instance), or
+    the variants ``cadence`` and ``rising_risk`` (docs/study.md); the rest of the operators' mechanics are
+    the defaults."""
 
     def __post_init__(self):
         if evaluation_seed_refused(self.calibration_seed):
@@ -108,6 +113,10 @@ class ScanStudySpec:
             raise InputError("--methods: the ranking compares baseline and lavqa; both must be among them")
         if self.workers < 0:
             raise InputError(f"--workers: must be >= 0, got {self.workers}")
+        from lavqa_sumo.decision.methods import TRIGGERS
+
+        if self.trigger not in TRIGGERS:
+            raise InputError(f"--trigger: must be one of {', '.join(TRIGGERS)}, got {self.trigger!r}")
 
 
 @dataclass(frozen=True)
@@ -426,6 +435,26 @@ def gap_note(spec: ScanStudySpec, name: str) -> str:
     )
 
 
+def sweep_config(spec: ScanStudySpec, files, out: Path):
+    """The latency sweep's :class:`~lavqa_sumo.study.sweep.SweepConfig` over the calibrated scenario
+    ``files``, into ``out``: the study's trials, seed, latencies, methods, workers and time limit, and the
+    operators' default mechanics with the study's ``trigger``."""
+    from lavqa_sumo.decision.methods import OperatorSpec
+    from lavqa_sumo.study.sweep import SweepConfig
+
+    return SweepConfig(
+        scenarios=tuple(files),
+        latency_ms=tuple(spec.latency_ms),
+        methods=tuple(spec.methods),
+        trials=spec.trials,
+        seed=spec.seed,
+        workers=spec.workers,
+        out=str(out),
+        trial_timeout_s=spec.trial_timeout_s,
+        operator=OperatorSpec(trigger=spec.trigger),
+    )
+
+
 def run_scan_study(
     found,
     net,
@@ -450,7 +479,7 @@ def run_scan_study(
     """The study over the scan ``found`` of network ``net`` (module docstring), into ``out``."""
     from lavqa_sumo.decision.methods import method_names
     from lavqa_sumo.study.scan_report import write_report
-    from lavqa_sumo.study.sweep import FigureOptions, SweepConfig, run_sweep
+    from lavqa_sumo.study.sweep import FigureOptions, run_sweep
 
     unknown = sorted(set(spec.methods) - set(method_names()))
     if unknown:
@@ -484,16 +513,7 @@ def run_scan_study(
     result = ScanStudyResult(gaps, None)
     if calibrated:
         files = [str(listing.files[cid].resolve()) for cid in sorted(calibrated)]
-        config = SweepConfig(
-            scenarios=tuple(files),
-            latency_ms=tuple(spec.latency_ms),
-            methods=tuple(spec.methods),
-            trials=spec.trials,
-            seed=spec.seed,
-            workers=spec.workers,
-            out=str(out / "study"),
-            trial_timeout_s=spec.trial_timeout_s,
-        )
+        config = sweep_config(spec, files, out / "study")
         say(f"the latency sweep over {len(files)} calibrated conflicts")
         result.sweep = run_sweep(
             config,

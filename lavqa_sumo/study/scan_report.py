@@ -158,7 +158,8 @@ def report_markdown(rank, listing, gaps: dict, spec, command: str, latencies_ms,
         + ".",
         f"- **Studied** on seed {spec.seed}: {len(rank)} conflicts, {spec.trials} trials each per latency and method, "
         f"tau {', '.join(f'{v:g}' for v in latencies_ms)} ms, methods {', '.join(spec.methods)}, the operators' "
-        "default mechanics (docs/study.md). The sweep's own tables: `study/summary.md`, `study/trials.csv`."
+        + ("default mechanics" if spec.trigger == "instance" else f"default mechanics but `trigger = {spec.trigger}`")
+        + " (docs/study.md). The sweep's own tables: `study/summary.md`, `study/trials.csv`."
         + (f" {failed_note}" if failed_note else ""),
         "",
         "The measure: baseline minus LAVQA collision rate, points of 100 trials, mean over the latencies (per "
