@@ -1,9 +1,11 @@
 """``python -m lavqa_sumo.bench``: what a trial costs, per method, against bare SUMO on the same trials.
 
 Per method the mean wall time per trial, the mean bare-SUMO time of the same trial's ego commands
-replayed with nothing else, and their ratio (the figure to compare across machines), and the batched
-collision probability's throughput. ``--profile`` instead prints where a trial's time goes, by
-component; ``--study`` the default study's wall time beside its bare-SUMO floor; ``--licom`` the
+replayed with nothing else, and their ratio (the figure to compare across machines), the boundary's
+stepping loop against libsumo's own calls, the batched collision probability's throughput and the
+operator's cost per LICP evaluation in the loop at 0.4, 2 and 3 s. ``--profile`` instead prints where a
+trial's time goes, by component; ``--study`` the default study's wall time beside its bare-SUMO floor;
+``--targets`` all that issue 26's targets need and each target's verdict; ``--licom`` the
 LICOM's time on a 200 x 200 grid, fast path against exact; ``--road-users`` the scaling with parked
 road users. The benchmarks are :mod:`lavqa_sumo.study.bench`.
 
@@ -22,11 +24,13 @@ from lavqa_sumo.decision.methods import OperatorSpec, method_names
 from lavqa_sumo.scenario.load import load_scenario
 from lavqa_sumo.study.bench import (
     licom_benchmark,
+    licp_question_benchmark,
     method_benchmark,
     parked_users_routes,
     profile_trials,
     road_users_benchmark,
     study_benchmark,
+    target_summary,
 )
 
 __all__ = ["main"]
@@ -40,6 +44,12 @@ def _parser():
     p.add_argument("--methods", nargs="+", default=list(method_names()), metavar="METHOD")
     p.add_argument("--horizon-s", type=float, default=OperatorSpec().horizon_s)
     p.add_argument("--seed", type=int, default=2026)
+    p.add_argument(
+        "--targets",
+        action="store_true",
+        help="everything issue 26's targets need, then each target with its figure and whether it is met: the "
+        "per-method table, the LICP per evaluation, --road-users 1 50 on left_turn and --study (about 10 minutes)",
+    )
     p.add_argument(
         "--study",
         action="store_true",
@@ -113,7 +123,14 @@ def main(argv: list[str] | None = None) -> int:
             return 2
         profile_trials(sim, scenarios, args.trials, args.seed, args.latency_ms, operator, args.profile)
         return 0
-    method_benchmark(sim, scenarios, args.methods, args.trials, args.seed, args.latency_ms, operator)
+    methods = method_benchmark(sim, scenarios, args.methods, args.trials, args.seed, args.latency_ms, operator)
+    licp = licp_question_benchmark(sim, scenarios, args.trials, args.seed, args.latency_ms, operator)
+    users = study = None
+    if args.targets:
+        left_turn = load_scenario("left_turn")
+        users = road_users_benchmark(sim, left_turn, [0, 49], args.trials, args.seed, args.latency_ms, operator)
+        study = study_benchmark(workers=2, base_seed=args.seed)
+        print("\n".join(target_summary(methods, licp, users, study)))
     return 0
 
 

@@ -455,3 +455,26 @@ def test_the_baseline_judges_the_scene_tau_old_when_its_view_is_stale_and_lavqa_
     assert operator("baseline", 0.3, spec=OperatorSpec())[0].stale_view_steps == 30  # the default's
     with pytest.raises(ValueError, match="must be one of fresh, stale"):
         OperatorSpec(baseline_view="old")
+
+
+class _Untouchable:
+    """A scene that fails when read: a step that cannot ask must not look at it."""
+
+    def __getattr__(self, name):
+        raise AssertionError(f"the scene was read ({name}) on a step that cannot ask")
+
+
+def test_a_step_that_cannot_ask_returns_the_current_plan_without_reading_the_scene():
+    """The operator's short way out (issue 26): before the question window, and once a go answer took
+    effect (the instance is over), nothing is in flight and nothing can be asked; the plan is the current
+    one and the scene is not read."""
+    op, ref = operator("lavqa", 0.3, spec=dataclasses.replace(VARIANT, trigger="instance"))
+    start = op.trigger.window_start_s_m
+    before = EgoState(start - 5.0, 10.0)
+    assert op.plan(0, before, _Untouchable()) is op.executor.current
+    # the risk rises now (a question) but not at t + tau (the answer is "go")
+    script = RiskScript(lambda k, tau: 0.5 if tau == 0.0 and k >= 250 else 0.0)
+    drive(op, ref, script, 900)
+    assert op.trigger.done and not op.pending and op.log
+    inside = EgoState(start + 1.0, 10.0)
+    assert op.plan(901, inside, _Untouchable()) is op.executor.current

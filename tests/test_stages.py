@@ -329,3 +329,46 @@ def test_run_trial_s_loop_body_stays_one_screen_of_stage_calls():
     calls = [n.func for n in ast.walk(loop) if isinstance(n, ast.Call) and isinstance(n.func, ast.Attribute)]
     called = {f.value.id for f in calls if isinstance(f.value, ast.Name)}
     assert {"sense", "judge", "tracker", "assess", "record", "decide", "act", "sim"} <= called
+
+
+def test_assess_scene_makes_its_sd_and_functions_when_first_read_and_the_same_as_at_once(monkeypatch):
+    """The scene of a step is lazy (issue 26): nothing but the road user's id is made until a method reads
+    more, and what it reads is what the eager scene held (the sd by the same formula, the risk of the same step)."""
+    import lavqa_sumo.study.stages.assess as assess_module
+
+    ref, _, assess = _assess()
+    seen, tracks = _oncoming_tracks()
+    state = EgoState(0.0, 10.0)
+    made = []
+    real = assess_module.Assess._functions
+    monkeypatch.setattr(assess_module.Assess, "_functions", lambda self, *a: made.append(1) or real(self, *a))
+    scene = assess.scene(seen, tracks, state)
+    assert isinstance(scene, assess_module.Scene) and scene.obstacle_ids == (OBSTACLE_ID,) and made == []
+    a, b, c = tracks.cov5[0, 0], tracks.cov5[0, 1], tracks.cov5[1, 1]
+    assert scene.position_sd_m == (float(np.sqrt(0.5 * (a + c) + np.hypot(0.5 * (a - c), b))),) and made == []
+    eager = assess_module.risk_function(
+        ref, state, LIMITS, seen.ego.size, tracks.users(seen.ego, state.v_mps), assess.operator_licp, PredictionSpec()
+    )
+    assert scene.risk(0.3, EgoPlan.CONTINUE) == eager(0.3, EgoPlan.CONTINUE) and made == [1]
+    scene.ttc(0.0, EgoPlan.CONTINUE), scene.stale_risk(0, EgoPlan.CONTINUE)
+    assert made == [1]  # made once for all three
+
+
+def test_the_stale_view_remembers_tracks_unmatched_and_matches_them_when_asked():
+    """The baseline's stale view keeps each step's tracks and map-matches only those a question looks back
+    to (issue 26): the same LICP as matching every step."""
+    ref = straight_reference()
+    assess = Assess(ref, LIMITS, PredictionSpec(), (), 1, LICPSpec(step_s=DT), LICPSpec(horizon_steps=40), DT, 3)
+    state = EgoState(0.0, 10.0)
+    scenes, seens = [], []
+    for k in range(5):
+        seen, tracks = _oncoming_tracks(k=k, x=8.0 - 0.1 * k)
+        scenes.append(assess.scene(seen, tracks, state))
+        seens.append((seen, tracks))
+    assert all(u._tracked is None for step in assess._past for u in step)  # nothing matched yet
+    seen3, tracks3 = seens[-4]
+    expected = latency_induced_collision_probability(
+        0.0, ref, state, EgoPlan.CONTINUE, LIMITS, seen3.ego.size, [tracks3.obstacle.get()],
+        assess.operator_licp, PredictionSpec(),
+    ).value  # fmt: skip
+    assert scenes[-1].stale_risk(3, EgoPlan.CONTINUE) == expected > 0

@@ -271,9 +271,55 @@ def test_bench_prints_its_figures(capsys):
     out = capsys.readouterr().out
     assert "bare SUMO / trial" in out and "evaluations/s" in out
     line = next(x for x in out.splitlines() if x.startswith("the boundary's stepping loop"))
-    per_step, ratio = re.search(r": ([0-9.]+) us per step, ([0-9.]+)x libsumo", line).groups()
-    assert float(per_step) > 0 and float(ratio) > 0
+    per_step, ratio, api = re.search(
+        r": ([0-9.]+) us per step, ([0-9.]+)x libsumo.*, ([0-9.]+)x its public", line
+    ).groups()
+    assert float(per_step) > 0 and float(ratio) > 0 and float(api) > 0
+    floor = next(x for x in out.splitlines() if x.startswith("bare SUMO's floor"))
+    compiled, public = re.search(
+        r"([0-9.]+) us per step by its compiled functions, ([0-9.]+) us by its public", floor
+    ).groups()
+    # the boundary's per-step time over each floor is its printed ratio (to the printed rounding)
+    assert (
+        abs(float(per_step) / float(compiled) - float(ratio)) < 0.02
+        and abs(float(per_step) / float(public) - float(api)) < 0.02
+    )
+    licp = [x.split() for x in out.splitlines() if x.startswith(("exhaustive", "branch and bound"))]
+    assert [(x[0], x[-7]) for x in licp] == [("exhaustive", "0.4"), ("exhaustive", "2"), ("branch", "2")] + [
+        ("exhaustive", "3"),
+        ("branch", "3"),
+    ]
+    assert all(int(x[-5]) > 0 and float(x[-4]) > 0 for x in licp)  # evaluations, and their mean cost
     assert bench(["--methods", "teleport"]) == 2
+
+
+def test_bench_profile_files_every_sample_and_breaks_down_the_licp_and_the_rest(capsys):
+    from lavqa_sumo.bench import main as bench
+
+    assert bench(["--scenario", "left_turn", "--trials", "2", "--profile", "lavqa"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    cpu = float(re.search(r"; ([0-9.]+) ms CPU per trial", lines[0]).group(1))
+    i = lines.index("the LICP by the package's innermost function (ms / trial):")
+    rows = {line[:62].strip(): float(line[62:73]) for line in lines[2:i]}
+    assert "tracking: observation noise and EKF" in rows and rows["SUMO: step"] > 0
+    assert abs(sum(rows.values()) - cpu) < 0.01 * cpu + 0.5  # the components share out the CPU time
+    assert rows["tracking: observation noise and EKF"] > 0  # the EKF's kernel is the tracker's, not "the rest"
+    assert "risk/" in lines[i + 1]
+    assert lines[i + 2] == "the trial loop's rest by the package's innermost function (ms / trial):"
+
+
+def test_the_target_summary_says_which_targets_are_met():
+    from lavqa_sumo.study.bench import target_summary
+
+    methods = {"ratios": {"proceed": 1.1, "lavqa": 1.25, "ttc": 1.4}, "boundary": 1.19, "boundary_api": 0.9}
+    licp = {(0.4, False): 2e-4, (2.0, False): 3e-4, (2.0, True): 1.9e-4, (3.0, False): 4e-4, (3.0, True): 2e-4}
+    lines = target_summary(methods, licp, {1: 1.2, 50: 1.6}, {"wall_s": 119.0})
+    verdicts = {line.split()[0]: line.rsplit(": ", 1)[1] for line in lines[1:]}
+    assert verdicts == {"operator": "not met", "boundary": "met", "default": "met", "50-road-user": "not met"} | {
+        "LICP": "met"
+    }
+    assert "proceed" not in lines[1] and "ttc 1.40x" in lines[1] and "3 s 0.200 ms" in lines[-1]
+    assert "1.19x compiled functions (0.90x its public API)" in lines[2]
 
 
 def test_latency_free_methods_run_once_and_equal_a_run_at_each_latency(tmp_path, simulator, scenarios):

@@ -36,3 +36,11 @@ def njit(fn):
     if _NUMBA is None:
         return fn
     return _NUMBA.njit(cache=True, nogil=True)(fn)
+
+
+def njit_inline(fn):
+    """:func:`njit`, inlined into the compiled functions that call it (numba's ``inline="always"``): for a
+    small helper of a kernel's inner loop, whose call and tuple of results would cost more than its work."""
+    if _NUMBA is None:
+        return fn
+    return _NUMBA.njit(cache=True, nogil=True, inline="always")(fn)

@@ -421,6 +421,11 @@ class RemoteOperator:
         return self.executor.current
 
     def plan(self, step: int, ego_state: EgoState, scene: Scene) -> EgoPlan:
+        trigger = self.trigger
+        if not self.pending and (
+            trigger.done or not (trigger.window_start_s_m <= ego_state.s_m < trigger.window_end_s_m)
+        ):
+            return self.executor.current  # nothing in flight, nothing to ask (QuestionTrigger.reason's first test)
         self._deliver(step, ego_state)  # answers due now, so the next question can follow at once
         pending_obstacle = self.pending[-1].question.obstacle_id if self.pending else None
         reason = self.trigger.reason(step, ego_state, scene, pending_obstacle, self.executor.current)

@@ -17,11 +17,13 @@ import math
 import numpy as np
 from scipy.special import ndtr, ndtri, owens_t
 
-from lavqa_sumo.core.jit import JIT, njit
+from lavqa_sumo.core.jit import JIT, njit, njit_inline
 
 __all__ = [
     "collision_probability",
     "collision_probability_batch",
+    "mixture_probabilities",
+    "mixture_bounds",
     "mixture_collision_probability",
     "combine_obstacles",
     "minkowski_octagon",
@@ -46,6 +48,10 @@ _JITTER_M2 = 1e-10
 _OWENS_T_RANGE = 8.7
 """Whitened distance beyond which an edge's Owen's T terms are below 1e-17 and skipped."""
 _FAR_SD = 9.0
+_ZERO_SD = 9.0
+"""An element whose every node's conditional mean is this many whitened sd from its octagon has an integral of
+exactly 0 (beyond ``_OWENS_T_RANGE`` every edge is skipped): :func:`_element` returns 0 without it
+(:func:`_whitened_gap`)."""
 """An obstacle whose mean is this many position sd beyond touching range has P < 1e-18, taken as 0."""
 _HALF_PI = 0.5 * np.pi
 _TWO_PI = 2.0 * np.pi
@@ -310,9 +316,59 @@ def _batch(ego_pose, ego_size, obstacle_mean, obstacle_cov, obstacle_size, compi
         float(MIN_PIECE_WIDTH_SD),
         float(_OWENS_T_RANGE),
         float(_FAR_SD),
+        float(_ZERO_SD),
         p,
     )
     return p.reshape(shape)
+
+
+def _mixture_args(ego_poses, ego_size, means, covs, obstacle_size):
+    """The arguments the mixture kernels share, checked: ``(ep, le, we, m, c9, lo, wo)``."""
+    ep = np.ascontiguousarray(ego_poses, dtype=float)
+    m = np.ascontiguousarray(means, dtype=float)
+    c = np.ascontiguousarray(covs, dtype=float)
+    n_modes, n_steps = m.shape[0], m.shape[1]
+    if ep.shape != (n_steps, 3) or c.shape != (n_modes, n_steps, 3, 3):
+        raise ValueError(f"ego poses {ep.shape}, means {m.shape} and covariances {c.shape} do not match")
+    le, we = (float(v) for v in ego_size)
+    lo, wo = (float(v) for v in obstacle_size)
+    return ep, le, we, m, c.reshape(n_modes, n_steps, 9), lo, wo
+
+
+def mixture_probabilities(ego_poses, ego_size, means, covs, obstacle_size, steps=None, out=None) -> np.ndarray:
+    """:func:`collision_probability_batch` of one obstacle's mixture at the ego's poses, the LICP's case:
+    ``ego_poses`` (H, 3), ``means`` (J, H, 3), ``covs`` (J, H, 3, 3); (J, H). ``steps`` (H,) bool: only
+    those steps (the others 0, or as they are in ``out``). Compiled: one kernel over the steps and modes,
+    nothing broadcast or copied (the same bits as the batch's kernel, a test checks it); else the batch."""
+    if not JIT:
+        p = collision_probability_batch(np.asarray(ego_poses)[None], ego_size, means, covs, obstacle_size)
+        if steps is not None:
+            p = np.where(np.asarray(steps, dtype=bool)[None, :], p, 0.0 if out is None else out)
+        if out is not None:
+            out[...] = p
+            return out
+        return p
+    ep, le, we, m, c9, lo, wo = _mixture_args(ego_poses, ego_size, means, covs, obstacle_size)
+    if out is None:
+        out = np.zeros(m.shape[:2]) if steps is not None else np.empty(m.shape[:2])
+    todo = np.ones(ep.shape[0], dtype=np.bool_) if steps is None else np.asarray(steps, dtype=np.bool_)
+    _mixture_kernel(
+        ep, le, we, m, c9, lo, wo, _GL_X, _GL_W, float(HEADING_SPAN_SD), float(PIECE_WIDTH_PER_SCALE),
+        float(MIN_PIECE_WIDTH_SD), float(_OWENS_T_RANGE), float(_FAR_SD), float(_ZERO_SD), todo, out,
+    )  # fmt: skip
+    return out
+
+
+def mixture_bounds(ego_poses, ego_size, means, covs, obstacle_size) -> np.ndarray:
+    """Upper bounds (J, H) on :func:`mixture_probabilities`' elements (compiled only), from the whitened
+    distance of each element's conditional means to the octagons (:func:`_mixture_bound_kernel`): what
+    the LICP's pruning (:func:`lavqa_sumo.risk.licp.licp_from_poses`) skips steps by."""
+    ep, le, we, m, c9, lo, wo = _mixture_args(ego_poses, ego_size, means, covs, obstacle_size)
+    out = np.empty(m.shape[:2])
+    _mixture_bound_kernel(
+        ep, le, we, m, c9, lo, wo, float(HEADING_SPAN_SD), float(_OWENS_T_RANGE), float(_FAR_SD), float(_ZERO_SD), out
+    )
+    return out
 
 
 def _flat(a, shape, tail):
@@ -773,105 +829,212 @@ def _octagon_mass(vx, vy, mx, my, cxx, cxy, cyy, h_range, wx, wy):
 
 
 @njit
-def _batch_kernel(ep, es, m, c, osz, gl_x, gl_w, span, width_per_scale, min_width, h_range, far_sd, out):
+def _batch_kernel(ep, es, m, c, osz, gl_x, gl_w, span, width_per_scale, min_width, h_range, far_sd, zero_sd, out):
     """:func:`collision_probability_batch` on flat float64 arrays ep (B, 3), es (B, 2), m (B, 3), c (B, 9), osz
-    (B, 2), into out (B,): per element, :func:`_ego_frame`, :func:`_condition`, the far cut and :func:`_integrate`
-    (pieces, nodes and their order as there)."""
-    vx = np.empty(8)
-    vy = np.empty(8)
-    wx = np.empty(8)
-    wy = np.empty(8)
-    hard = np.empty(8)
+    (B, 2), into out (B,): per element, :func:`_element` (pieces, nodes and their order as in ``_integrate``)."""
+    work = _work(gl_x.shape[0])
+    for b in range(ep.shape[0]):
+        eh = ep[b, 2]
+        out[b] = _element(
+            ep[b, 0], ep[b, 1], eh, math.cos(eh), math.sin(eh), es[b, 0], es[b, 1], osz[b, 0], osz[b, 1],
+            m[b], c[b], gl_x, gl_w, span, width_per_scale, min_width, h_range, far_sd, zero_sd, work,
+        )  # fmt: skip
+
+
+@njit
+def _mixture_kernel(ep, le, we, m, c, lo, wo, gl_x, gl_w, span, width_per_scale, min_width, h_range, far_sd, zero_sd,
+                    steps, out):  # fmt: skip
+    """The collision probability of one obstacle's mixture at the ego's poses (:func:`mixture_probabilities`):
+    ep (H, 3), m (J, H, 3), c (J, H, 9), at the steps ``h`` where ``steps[h]``, into out (J, H) (the other
+    steps are left as they are); each element by :func:`_element`, as :func:`_batch_kernel` computes it
+    (the same bits), the ego pose's cosine and sine once per step."""
+    work = _work(gl_x.shape[0])
+    for h in range(ep.shape[0]):
+        if not steps[h]:
+            continue
+        ex, ey, eh = ep[h, 0], ep[h, 1], ep[h, 2]
+        ch, sh = math.cos(eh), math.sin(eh)
+        for j in range(m.shape[0]):
+            out[j, h] = _element(
+                ex, ey, eh, ch, sh, le, we, lo, wo, m[j, h], c[j, h], gl_x, gl_w, span, width_per_scale, min_width,
+                h_range, far_sd, zero_sd, work,
+            )  # fmt: skip
+
+
+@njit
+def _mixture_bound_kernel(ep, le, we, m, c, lo, wo, span, h_range, far_sd, zero_sd, out):
+    """An upper bound on each element of :func:`_mixture_kernel` (the same arguments), into out (J, H): 0
+    where the element is exactly 0 (the far cut; :func:`_whitened_gap` beyond ``zero_sd``), else
+    ``Phi(-gap)`` with room for the integral's rounding (its nodes' weights sum to 1, each node's mass is at
+    most ``Phi(-gap)`` plus the skipped edges' < 1.8e-17 each and rounding), 1 without a gap."""
+    for h in range(ep.shape[0]):
+        ex, ey, eh = ep[h, 0], ep[h, 1], ep[h, 2]
+        ch, sh = math.cos(eh), math.sin(eh)
+        for j in range(m.shape[0]):
+            far, mx, my, kx, ky, cxx, cxy, cyy, sd, mu, reach = _frame(
+                ex, ey, eh, ch, sh, le, we, lo, wo, m[j, h], c[j, h], far_sd
+            )
+            if far:
+                out[j, h] = 0.0
+                continue
+            reach_off = 0.0 if sd < _MIN_HEADING_SD else span * sd
+            gap = _whitened_gap(mx, my, kx, ky, cxx, cxy, cyy, reach_off, le, we, lo, wo, reach)
+            if min(h_range, _OWENS_T_RANGE) * (1.0 + 1e-6) < zero_sd and gap > zero_sd:
+                out[j, h] = 0.0
+            elif gap > 0.0:
+                out[j, h] = min(1.0, _ndtr(-gap) * (1.0 + 1e-9) + 1e-14)
+            else:
+                out[j, h] = 1.0
+
+
+@njit
+def _work(n_gl):
+    """Scratch of :func:`_element` (octagons, the kink list) and its cache of heading pieces: the last four
+    pieces' ``(za, zb)``, weight and the inverse-Phi of their nodes, with ``counts[0]`` pieces used and
+    ``counts[1]`` the next slot (a piece's weight and nodes depend on ``(za, zb)`` alone, and elements
+    repeat pieces)."""
+    return (
+        np.empty(8), np.empty(8), np.empty(8), np.empty(8), np.empty(64),
+        np.empty((4, 2)), np.empty(4), np.empty((4, n_gl)), np.zeros(2, dtype=np.int64),
+    )  # fmt: skip
+
+
+@njit_inline
+def _frame(ex, ey, eh, ch, sh, le, we, lo, wo, mb, cb, far_sd):
+    """:func:`_ego_frame`, the far cut and :func:`_condition`'s gain and conditional covariance of one
+    element (``ch, sh``: the cosine and sine of the ego's heading ``eh``): ``(far, mx, my, kx, ky, cxx, cxy,
+    cyy, sd, mu, reach)``."""
+    dx, dy = mb[0] - ex, mb[1] - ey
+    sxx, sxy, sxh, syy, syh, var_h = cb[0], cb[1], cb[2], cb[4], cb[5], cb[8]
+    mx, my = ch * dx + sh * dy, -sh * dx + ch * dy
+    rxx = ch * ch * sxx + 2 * ch * sh * sxy + sh * sh * syy
+    ryy = sh * sh * sxx - 2 * ch * sh * sxy + ch * ch * syy
+    rxy = (ch * ch - sh * sh) * sxy + ch * sh * (syy - sxx)
+    gx, gy = ch * sxh + sh * syh, -sh * sxh + ch * syh
+    mu = mb[2] - eh
+    reach = 0.5 * (math.hypot(le, we) + math.hypot(lo, wo))
+    tr, det = rxx + ryy, rxx * ryy - rxy * rxy
+    sd_max = math.sqrt(max(0.5 * tr + math.sqrt(max(0.25 * tr * tr - det, 0.0)), _JITTER_M2))
+    if not math.hypot(mx, my) - reach <= far_sd * sd_max:
+        return True, mx, my, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, mu, reach
+    if var_h > 0:
+        kx, ky = gx / var_h, gy / var_h
+    else:
+        kx, ky = 0.0, 0.0
+    cxx, cxy, cyy = rxx - kx * gx, rxy - kx * gy, ryy - ky * gy
+    sd = math.sqrt(max(var_h, 0.0))
+    return False, mx, my, kx, ky, cxx, cxy, cyy, sd, mu, reach
+
+
+@njit_inline
+def _whitened_gap(mx, my, kx, ky, cxx, cxy, cyy, reach_off, le, we, lo, wo, reach):
+    """A lower bound on the whitened distance (in the metric :func:`_octagon_mass` whitens with) from every
+    node's conditional mean ``(mx + kx d, my + ky d)``, ``|d| < reach_off``, to every heading's octagon
+    (negative or NaN: none). Every octagon lies in the box ``|x| <= le / 2 + r``, ``|y| <= we / 2 + r``
+    (``r`` the obstacle's half diagonal) and in the disc of radius ``reach``; a direction ``u`` bounds the
+    distance from below by ``(u . m - support(u)) / sqrt(u' S u)`` (Cauchy-Schwarz, ``S`` the whitening's
+    covariance), taken for the box's axes and the mean's direction, each at its least over the nodes'
+    range of ``d``. So each node's mass is at most ``Phi(-gap)`` (the half-plane beyond the nearest point),
+    and beyond ``_OWENS_T_RANGE`` (with room for rounding) exactly 0: the mean is outside and every edge is
+    skipped."""
+    l11 = math.sqrt(cxx + _JITTER_M2)
+    l21 = cxy / l11
+    l22 = math.sqrt(max(cyy + _JITTER_M2 - l21 * l21, _JITTER_M2))
+    s_xx, s_xy, s_yy = l11 * l11, l11 * l21, l21 * l21 + l22 * l22  # L L^T
+    r_o = 0.5 * math.hypot(lo, wo)
+    ax, ay = 0.5 * le + r_o, 0.5 * we + r_o
+    gap = (max(0.0, abs(mx) - abs(kx) * reach_off) - ax) / math.sqrt(s_xx)
+    gap = max(gap, (max(0.0, abs(my) - abs(ky) * reach_off) - ay) / math.sqrt(s_yy))
+    r0 = math.hypot(mx, my)
+    if r0 > 0.0:
+        ux, uy = mx / r0, my / r0
+        s_u = math.sqrt(max(ux * ux * s_xx + 2.0 * ux * uy * s_xy + uy * uy * s_yy, 1e-300))
+        support = min(reach, abs(ux) * ax + abs(uy) * ay)
+        gap = max(gap, (r0 - abs(ux * kx + uy * ky) * reach_off - support) / s_u)
+    return gap
+
+
+@njit
+def _element(ex, ey, eh, ch, sh, le, we, lo, wo, mb, cb, gl_x, gl_w, span, width_per_scale, min_width, h_range,
+             far_sd, zero_sd, work):  # fmt: skip
+    """One element of :func:`collision_probability_batch`: the ego at ``(ex, ey, eh)`` (``ch, sh``: the
+    cosine and sine of ``eh``), sizes ``(le, we)`` and ``(lo, wo)``, the obstacle's mean ``mb`` (3,) and
+    covariance ``cb`` (9,); ``work``: :func:`_work`. :func:`_frame` (the far cut), the exact-zero test
+    (:func:`_whitened_gap` beyond ``zero_sd``; ``inf`` turns it off) and :func:`_integrate` (pieces, nodes
+    and their order as there)."""
+    vx, vy, wx, wy, hard, cache_z, cache_du, cache_node, counts = work
+    far, mx, my, kx, ky, cxx, cxy, cyy, sd, mu, reach = _frame(ex, ey, eh, ch, sh, le, we, lo, wo, mb, cb, far_sd)
+    if far:
+        return 0.0
+    exact = sd < _MIN_HEADING_SD
+    piece_test = min(h_range, _OWENS_T_RANGE) * (1.0 + 1e-6) < zero_sd
+    if piece_test:
+        reach_off = 0.0 if exact else span * sd
+        if _whitened_gap(mx, my, kx, ky, cxx, cxy, cyy, reach_off, le, we, lo, wo, reach) > zero_sd:
+            return 0.0
     n_gl = gl_x.shape[0]
     norm = _ndtr(span) - _ndtr(-span)
-    cache_z = np.empty((4, 2))  # the last pieces' (za, zb), their weight and Phi^-1 of their nodes
-    cache_du = np.empty(4)
-    cache_node = np.empty((4, n_gl))
-    n_cache = 0
-    cache_next = 0
-    for b in range(ep.shape[0]):
-        le, we, lo, wo = es[b, 0], es[b, 1], osz[b, 0], osz[b, 1]
-        eh = ep[b, 2]
-        ch, sh = math.cos(eh), math.sin(eh)
-        dx, dy = m[b, 0] - ep[b, 0], m[b, 1] - ep[b, 1]
-        sxx, sxy, sxh, syy, syh, var_h = c[b, 0], c[b, 1], c[b, 2], c[b, 4], c[b, 5], c[b, 8]
-        mx, my = ch * dx + sh * dy, -sh * dx + ch * dy
-        rxx = ch * ch * sxx + 2 * ch * sh * sxy + sh * sh * syy
-        ryy = sh * sh * sxx - 2 * ch * sh * sxy + ch * ch * syy
-        rxy = (ch * ch - sh * sh) * sxy + ch * sh * (syy - sxx)
-        gx, gy = ch * sxh + sh * syh, -sh * sxh + ch * syh
-        mu = m[b, 2] - eh
-        # the far cut
-        reach = 0.5 * (math.hypot(le, we) + math.hypot(lo, wo))
-        tr, det = rxx + ryy, rxx * ryy - rxy * rxy
-        sd_max = math.sqrt(max(0.5 * tr + math.sqrt(max(0.25 * tr * tr - det, 0.0)), _JITTER_M2))
-        if not math.hypot(mx, my) - reach <= far_sd * sd_max:
-            out[b] = 0.0
+    tr, det = cxx + cyy, cxx * cyy - cxy * cxy
+    sd_min = math.sqrt(max(0.5 * tr - math.sqrt(max(0.25 * tr * tr - det, 0.0)), _JITTER_M2))
+    motion = sd * (math.hypot(kx, ky) + 0.5 * math.hypot(lo, wo))
+    scale = sd_min / max(motion, 1e-300)
+    # the heading integral: hard breakpoints (ends and kinks), equal pieces, Gauss-Legendre nodes in Phi(z)
+    sd1 = 1.0 if exact else sd
+    width = 2 * span if exact else min(max(width_per_scale * scale, min_width), 2 * span)
+    j_lo = math.ceil((mu - span * sd1) / _HALF_PI)
+    j_hi = math.floor((mu + span * sd1) / _HALF_PI)
+    n_kink = 0 if exact else max(int(j_hi - j_lo + 1), 0)
+    if n_kink + 2 > hard.shape[0]:
+        hard = np.empty(2 * (n_kink + 2))
+    hard[0] = -span
+    for i in range(n_kink):
+        hard[i + 1] = min(max(((j_lo + i) * _HALF_PI - mu) / sd1, -span), span)
+    hard[n_kink + 1] = span
+    total = 0.0
+    for s in range(n_kink + 1):
+        sa, sb = hard[s], hard[s + 1]
+        pieces = int(math.ceil((sb - sa) / width))
+        if pieces <= 0:
             continue
-        # position given heading
-        if var_h > 0:
-            kx, ky = gx / var_h, gy / var_h
-        else:
-            kx, ky = 0.0, 0.0
-        cxx, cxy, cyy = rxx - kx * gx, rxy - kx * gy, ryy - ky * gy
-        sd = math.sqrt(max(var_h, 0.0))
-        tr, det = cxx + cyy, cxx * cyy - cxy * cxy
-        sd_min = math.sqrt(max(0.5 * tr - math.sqrt(max(0.25 * tr * tr - det, 0.0)), _JITTER_M2))
-        motion = sd * (math.hypot(kx, ky) + 0.5 * math.hypot(lo, wo))
-        scale = sd_min / max(motion, 1e-300)
-        # the heading integral: hard breakpoints (ends and kinks), equal pieces, Gauss-Legendre nodes in Phi(z)
-        exact = sd < _MIN_HEADING_SD
-        sd1 = 1.0 if exact else sd
-        width = 2 * span if exact else min(max(width_per_scale * scale, min_width), 2 * span)
-        j_lo = math.ceil((mu - span * sd1) / _HALF_PI)
-        j_hi = math.floor((mu + span * sd1) / _HALF_PI)
-        n_kink = 0 if exact else max(int(j_hi - j_lo + 1), 0)
-        if n_kink + 2 > hard.shape[0]:
-            hard = np.empty(2 * (n_kink + 2))
-        hard[0] = -span
-        for i in range(n_kink):
-            hard[i + 1] = min(max(((j_lo + i) * _HALF_PI - mu) / sd1, -span), span)
-        hard[n_kink + 1] = span
-        total = 0.0
-        for s in range(n_kink + 1):
-            sa, sb = hard[s], hard[s + 1]
-            pieces = int(math.ceil((sb - sa) / width))
-            if pieces <= 0:
+        step = (sb - sa) / pieces
+        for i in range(pieces):
+            za, zb = sa + i * step, sa + (i + 1) * step
+            if not zb > za:
                 continue
-            step = (sb - sa) / pieces
-            for i in range(pieces):
-                za, zb = sa + i * step, sa + (i + 1) * step
-                if not zb > za:
-                    continue
-                # a piece's weight and nodes depend on (za, zb) alone, and elements repeat pieces (no kink in
-                # range: [-span, span]; a kink at the mean: [-span, 0], [0, span]): looked up, else computed
-                slot = -1
-                for q in range(n_cache):
-                    if cache_z[q, 0] == za and cache_z[q, 1] == zb:
-                        slot = q
-                        break
-                if slot < 0:
-                    slot = cache_next
-                    cache_next = (cache_next + 1) % cache_z.shape[0]
-                    n_cache = max(n_cache, slot + 1)
-                    ua, ub = _ndtr(za), _ndtr(zb)
-                    cache_z[slot, 0], cache_z[slot, 1] = za, zb
-                    cache_du[slot] = (ub - ua) / norm
-                    for g in range(n_gl):
-                        cache_node[slot, g] = _ndtri(ua + (ub - ua) * (0.5 * (gl_x[g] + 1.0)))
-                du = cache_du[slot]
-                if exact:  # every node at the mean heading: one octagon
-                    _octagon_into(mu, le, we, lo, wo, vx, vy)
-                    mass = _octagon_mass(vx, vy, mx, my, cxx, cxy, cyy, h_range, wx, wy)
-                    for g in range(n_gl):
-                        total += du * (0.5 * gl_w[g]) * mass
-                    continue
+            # a piece's weight and nodes depend on (za, zb) alone, and elements repeat pieces (no kink in
+            # range: [-span, span]; a kink at the mean: [-span, 0], [0, span]): looked up, else computed
+            slot = -1
+            for q in range(counts[0]):
+                if cache_z[q, 0] == za and cache_z[q, 1] == zb:
+                    slot = q
+                    break
+            if slot < 0:
+                slot = counts[1]
+                counts[1] = (slot + 1) % cache_z.shape[0]
+                counts[0] = max(counts[0], slot + 1)
+                ua, ub = _ndtr(za), _ndtr(zb)
+                cache_z[slot, 0], cache_z[slot, 1] = za, zb
+                cache_du[slot] = (ub - ua) / norm
                 for g in range(n_gl):
-                    off = sd1 * cache_node[slot, g]
-                    _octagon_into(mu + off, le, we, lo, wo, vx, vy)
-                    mass = _octagon_mass(vx, vy, mx + kx * off, my + ky * off, cxx, cxy, cyy, h_range, wx, wy)
+                    cache_node[slot, g] = _ndtri(ua + (ub - ua) * (0.5 * (gl_x[g] + 1.0)))
+            du = cache_du[slot]
+            if piece_test and not exact:  # a piece whose nodes' means are all beyond every octagon adds exactly 0
+                d_mid, d_half = 0.5 * sd1 * (za + zb), 0.5 * sd1 * (zb - za)
+                mx_p, my_p = mx + kx * d_mid, my + ky * d_mid
+                if _whitened_gap(mx_p, my_p, kx, ky, cxx, cxy, cyy, d_half, le, we, lo, wo, reach) > zero_sd:
+                    continue
+            if exact:  # every node at the mean heading: one octagon
+                _octagon_into(mu, le, we, lo, wo, vx, vy)
+                mass = _octagon_mass(vx, vy, mx, my, cxx, cxy, cyy, h_range, wx, wy)
+                for g in range(n_gl):
                     total += du * (0.5 * gl_w[g]) * mass
-        out[b] = min(max(total, 0.0), 1.0)
+                continue
+            for g in range(n_gl):
+                off = sd1 * cache_node[slot, g]
+                _octagon_into(mu + off, le, we, lo, wo, vx, vy)
+                mass = _octagon_mass(vx, vy, mx + kx * off, my + ky * off, cxx, cxy, cyy, h_range, wx, wy)
+                total += du * (0.5 * gl_w[g]) * mass
+    return min(max(total, 0.0), 1.0)
 
 
 @njit

@@ -17,7 +17,7 @@ import numpy as np
 from lavqa_sumo.core.config import check
 from lavqa_sumo.core.jit import JIT, njit
 from lavqa_sumo.ego.control import EgoPlan, EgoState, longitudinal_step
-from lavqa_sumo.risk.collision import collision_probability_batch, combine_obstacles
+from lavqa_sumo.risk.collision import combine_obstacles, mixture_bounds, mixture_probabilities
 from lavqa_sumo.risk.prediction import PredictionSpec, predict_mixture
 
 __all__ = [
@@ -40,6 +40,9 @@ class LICPSpec:
     """The simulation step [s] (``lavqa_sumo.sim.boundary.STEP_S``)."""
     closest_only: bool = False
     """Only the obstacle closest to the ego now (the paper's choice); default: any obstacle."""
+    prune_steps: bool = False
+    """Skip the steps that provably cannot hold the maximum (:func:`licp_from_poses`): the same value, bit for
+    bit, with ``per_step`` NaN at the steps not evaluated; default: every step (the exhaustive evaluation)."""
 
     def __post_init__(self):
         check(1 <= self.horizon_steps <= 10_000, "horizon_steps", "must be in [1, 10000]")
@@ -232,21 +235,73 @@ def licp_from_poses(
     spec: LICPSpec = LICPSpec(),
     prediction: PredictionSpec = PredictionSpec(),
 ) -> LICPResult:
-    """LICP for given ego poses at ``t0_s, t0_s + dt, ...`` after the tracker's time (``t0_s = tau``)."""
+    """LICP for given ego poses at ``t0_s, t0_s + dt, ...`` after the tracker's time (``t0_s = tau``).
+
+    With ``spec.prune_steps`` (compiled kernels only) the steps that cannot hold the maximum are skipped
+    (:func:`_pruned`): the same LICP, bit for bit (a test checks it against the exhaustive evaluation)."""
     ego_poses = np.asarray(ego_poses, dtype=float)
     h = ego_poses.shape[0]
     t = t0_s + np.arange(h) * spec.step_s
     if spec.closest_only and len(obstacles) > 1:
         d = [np.hypot(o.mean5[0] - ego_poses[0, 0], o.mean5[1] - ego_poses[0, 1]) for o in obstacles]
         obstacles = [obstacles[int(np.argmin(d))]]
-
-    def per_obstacle(o):
-        mix = predict_mixture(o.mean5, o.cov5, o.paths, t, prediction)
-        p = collision_probability_batch(ego_poses[None], ego_size, mix.means, mix.covs, o.size)  # (J, H)
-        return mix.weights @ p
-
-    per_step = np.broadcast_to(combine_obstacles(per_obstacle(o) for o in obstacles), (h,))
+    mixes = [predict_mixture(o.mean5, o.cov5, o.paths, t, prediction) for o in obstacles]
+    sizes = [o.size for o in obstacles]
+    if spec.prune_steps and JIT and h > PRUNE_FIRST_STEPS and obstacles:
+        pruned = _pruned(ego_poses, ego_size, mixes, sizes)
+        if pruned is not None:
+            return pruned
+    probs = [mixture_probabilities(ego_poses, ego_size, mix.means, mix.covs, size) for mix, size in zip(mixes, sizes)]
+    per_step = _combined(mixes, probs, h)
     return LICPResult(float(per_step.max()) if h else 0.0, per_step, ego_poses)
+
+
+PRUNE_FIRST_STEPS = 4
+""":func:`_pruned` evaluates the steps of the largest bounds first, this many, for its threshold."""
+
+
+def _combined(mixes, probs, h: int) -> np.ndarray:
+    """The per-step LICP (H,) of the obstacles' mixtures from their elements' probabilities (J, H) each."""
+    return np.broadcast_to(combine_obstacles(mix.weights @ p for mix, p in zip(mixes, probs)), (h,))
+
+
+def _pruned(ego_poses, ego_size, mixes, sizes) -> LICPResult | None:
+    """LICP by branch and bound over the horizon's steps (the paper's soft truncation, l.374-380, made exact):
+
+    1. every element's upper bound (:func:`~lavqa_sumo.risk.collision.mixture_bounds`: from the whitened
+       distance of its conditional means to the footprints), combined per step as the probabilities are
+       (mixture weights, then ``1 - prod(1 - p)``), with room for rounding: ``ub`` (H,);
+    2. the ``PRUNE_FIRST_STEPS`` steps of the largest ``ub`` evaluated: their largest LICP ``lower``;
+    3. every step with ``ub >= lower`` evaluated; the others cannot hold the maximum (it is at least
+       ``lower``, and theirs at most ``ub``).
+
+    The evaluated steps' elements are those of the exhaustive evaluation (the same kernel, each element
+    on its own) and are combined in arrays of its shape, the others 0: the steps' values, and so the
+    maximum, are its bits (measured: a column of ``weights @ p`` does not depend on the other columns or
+    the arrays' alignment). ``per_step`` is NaN where not evaluated. None (evaluate every step) where a
+    bound is not finite."""
+    h = ego_poses.shape[0]
+    ub_each = []
+    for mix, size in zip(mixes, sizes):
+        bound = mix.weights @ mixture_bounds(ego_poses, ego_size, mix.means, mix.covs, size)
+        ub_each.append(np.minimum(1.0, bound * (1 + 1e-9) + 1e-14))
+    ub = np.broadcast_to(combine_obstacles(ub_each), (h,)) * (1 + 1e-9) + 1e-14
+    if not np.all(np.isfinite(ub)):
+        return None
+    done = np.zeros(h, dtype=bool)
+    done[np.argsort(-ub, kind="stable")[:PRUNE_FIRST_STEPS]] = True
+    probs = [mixture_probabilities(ego_poses, ego_size, m.means, m.covs, size, done) for m, size in zip(mixes, sizes)]
+    per = _combined(mixes, probs, h)
+    lower = float(per[done].max())
+    if not math.isfinite(lower):
+        return None
+    more = (ub >= lower * (1 - 1e-9)) & ~done
+    if more.any():
+        for mix, size, p in zip(mixes, sizes, probs):
+            mixture_probabilities(ego_poses, ego_size, mix.means, mix.covs, size, more, out=p)
+        per = _combined(mixes, probs, h)
+        done |= more
+    return LICPResult(float(per[done].max()), np.where(done, per, np.nan), ego_poses)
 
 
 def latency_induced_collision_probability(

@@ -154,6 +154,40 @@ def path_mode(
     """:func:`_path_mode_numpy` in loops for numba: the obstacle's projection on the path (closest point
     of its segments, the first of equals), its mode's mean and covariance at times ``t``, and the path's
     largest vertex curvature within ``ahead_m`` of the projection."""
+    mean = np.empty((t.shape[0], 3))
+    cov = np.zeros((t.shape[0], 3, 3))
+    k_max = _path_mode_into(
+        points, s_path, heading, curvature, x, y, v, cov5, t, accel_var, lateral_rate, heading_rate, ahead_m, mean, cov
+    )
+    return mean, cov, k_max
+
+
+@njit
+def _modes_kernel(
+    points, s_path, heading, curvature, starts, x, y, v, cov5, t, accel_var, lateral_rate, heading_rate, ahead_m
+):  # pragma: no cover - compiled
+    """:func:`path_mode` of every path of a packed set (:func:`_packed`: path ``j``'s vertices are rows
+    ``starts[j]:starts[j + 1]`` of ``points``, ``s_path`` and ``curvature``, its segments the same rows of
+    ``heading`` but the last) in one call: the modes' means (J, T, 3), covariances (J, T, 3, 3) and tightest
+    curves (J,), the same bits as one call per path."""
+    n_paths, n_t = starts.shape[0] - 1, t.shape[0]
+    means = np.empty((n_paths, n_t, 3))
+    covs = np.zeros((n_paths, n_t, 3, 3))
+    k_max = np.empty(n_paths)
+    for j in range(n_paths):
+        a, b = starts[j], starts[j + 1]
+        k_max[j] = _path_mode_into(
+            points[a:b], s_path[a:b], heading[a : b - 1], curvature[a:b], x, y, v, cov5, t, accel_var,
+            lateral_rate, heading_rate, ahead_m, means[j], covs[j],
+        )  # fmt: skip
+    return means, covs, k_max
+
+
+@njit
+def _path_mode_into(
+    points, s_path, heading, curvature, x, y, v, cov5, t, accel_var, lateral_rate, heading_rate, ahead_m, mean, cov
+):  # pragma: no cover - compiled
+    """:func:`path_mode` into ``mean`` (T, 3) and ``cov`` (T, 3, 3, zeros); returns the tightest curve."""
     n_seg = points.shape[0] - 1
     best, best_i, best_t = np.inf, 0, 0.0
     for i in range(n_seg):
@@ -179,8 +213,6 @@ def path_mode(
     c_sv = ch * cov5[0, 3] + sh * cov5[1, 3]
     n_t = t.shape[0]
     n_pts = s_path.shape[0]
-    mean = np.empty((n_t, 3))
-    cov = np.zeros((n_t, 3, 3))
     for k in range(n_t):
         tk = t[k]
         var_s = p00 + 2 * tk * c_sv + tk * tk * cov5[3, 3] + accel_var[k]
@@ -216,7 +248,32 @@ def path_mode(
     for m in range(n_pts):
         if s_path[m] >= s0 and s_path[m] <= s0 + ahead_m and curvature[m] > k_max:
             k_max = curvature[m]
-    return mean, cov, k_max
+    return k_max
+
+
+_PACKED: dict[int, tuple] = {}
+"""``id(paths)`` -> ``(paths, packed arrays)``: a road graph hands out the same tuple of paths for a lane every
+time (:meth:`~lavqa_sumo.sim.network.RoadGraph.paths`), so each is packed once (kept with it, so its id is
+not reused while it is here)."""
+
+
+def _packed(paths) -> tuple:
+    """The paths' arrays concatenated for :func:`_modes_kernel`: ``(points, s_m, heading_rad, curvature_1pm,
+    starts)``, headings padded by one row per path so the rows line up."""
+    key = id(paths)
+    hit = _PACKED.get(key)
+    if hit is not None and hit[0] is paths:
+        return hit[1]
+    pts = np.ascontiguousarray(np.concatenate([p.points for p in paths]), dtype=float)
+    s_m = np.ascontiguousarray(np.concatenate([p.s_m for p in paths]), dtype=float)
+    heading = np.ascontiguousarray(np.concatenate([np.append(p.heading_rad, 0.0) for p in paths]), dtype=float)
+    curvature = np.ascontiguousarray(np.concatenate([p.curvature_1pm for p in paths]), dtype=float)
+    starts = np.cumsum([0] + [len(p.s_m) for p in paths]).astype(np.int64)
+    packed = (pts, s_m, heading, curvature, starts)
+    if len(_PACKED) >= 4096:
+        _PACKED.clear()
+    _PACKED[key] = (paths, packed)
+    return packed
 
 
 _use_kernel = JIT
@@ -237,31 +294,34 @@ def predict_mixture(mean5, cov5, paths, t_s, spec: PredictionSpec = PredictionSp
         return Mixture(t, np.ones(1), m[None], c[None], ())
     x, y, _, v = mean5[:4]
     v = max(float(v), 0.0)
-    means, covs, logw = [], [], []
     accel_var = _ou_position_variance_cached(t.tobytes(), float(spec.accel_sd_mps2), float(spec.accel_time_constant_s))
-    for path in paths:
-        if _use_kernel:
-            mean, cov, k_max = path_mode(
-                path.points,
-                path.s_m,
-                path.heading_rad,
-                path.curvature_1pm,
-                float(x),
-                float(y),
-                v,
-                cov5,
-                t,
-                accel_var,
-                float(spec.lateral_sd_rate_mps),
-                float(spec.heading_sd_rate_radps),
-                v * spec.lookahead_s + 10.0,
-            )
-        else:
-            mean, cov, k_max = _path_mode_numpy(path, x, y, v, cov5, t, accel_var, spec)
-        means.append(mean)
-        covs.append(cov)
+    if _use_kernel:
+        pts, s_m, heading, curvature, starts = _packed(paths)
+        means_a, covs_a, k_maxes = _modes_kernel(
+            pts,
+            s_m,
+            heading,
+            curvature,
+            starts,
+            float(x),
+            float(y),
+            v,
+            np.ascontiguousarray(cov5),
+            t,
+            accel_var,
+            float(spec.lateral_sd_rate_mps),
+            float(spec.heading_sd_rate_radps),
+            v * spec.lookahead_s + 10.0,
+        )
+        k_list = k_maxes.tolist()
+    else:
+        modes = [_path_mode_numpy(path, x, y, v, cov5, t, accel_var, spec) for path in paths]
+        means_a, covs_a = np.stack([m[0] for m in modes]), np.stack([m[1] for m in modes])
+        k_list = [m[2] for m in modes]
+    logw = []
+    for k_max in k_list:
         excess = max(0.0, v * v * k_max - spec.comfort_lateral_accel_mps2) / spec.lateral_accel_sd_mps2
         logw.append(-0.5 * excess * excess)
     logw = np.array(logw)
     w = np.exp(logw - logw.max())
-    return Mixture(t, w / w.sum(), np.stack(means), np.stack(covs), tuple(paths))
+    return Mixture(t, w / w.sum(), means_a, covs_a, tuple(paths))

@@ -39,11 +39,14 @@ __all__ = [
     "PerceptionSpec",
     "TrackingSpec",
     "observe",
+    "observe_with",
+    "NormalStream",
     "ctrv_transition",
     "ctrv_jacobian",
     "ctrv_process_noise",
     "wrap_angle",
     "ctrv_ekf_step",
+    "ctrv_ekf_batch",
 ]
 
 _EPS_YAW = 1e-6
@@ -95,6 +98,11 @@ _TWO_PI = 2 * math.pi
 def observe(x_m, y_m, heading_rad, speed_mps, spec: PerceptionSpec, rng) -> np.ndarray:
     """One noisy observation ``(x, y, heading, speed)`` of a true state; draws 4 normals from ``rng``."""
     n0, n1, n2, n3 = rng.standard_normal(4).tolist()
+    return observe_with(x_m, y_m, heading_rad, speed_mps, spec, n0, n1, n2, n3)
+
+
+def observe_with(x_m, y_m, heading_rad, speed_mps, spec: PerceptionSpec, n0, n1, n2, n3) -> np.ndarray:
+    """:func:`observe` with its 4 standard normals given (:class:`NormalStream`)."""
     return np.array(
         [
             x_m + spec.position_sd_m * n0,
@@ -103,6 +111,30 @@ def observe(x_m, y_m, heading_rad, speed_mps, spec: PerceptionSpec, rng) -> np.n
             speed_mps + spec.speed_sd_mps * n3,
         ]
     )
+
+
+class NormalStream:
+    """A generator's standard normals, drawn ``block`` at a time and handed out four at a time: the same
+    numbers, in the same order, as ``rng.standard_normal(4)`` called again and again (numpy fills an
+    array from the stream one normal after another; a test checks it), at a fraction of the cost of a
+    call into the generator every step (the trial's loop calls it for every observed road user every step,
+    with its caches cold from SUMO's step). The generator is the stream's alone."""
+
+    __slots__ = ("_rng", "_block", "_buf", "_i")
+
+    def __init__(self, rng: np.random.Generator, block: int = 1024):
+        self._rng, self._block = rng, int(block) - int(block) % 4 or 4
+        self._buf: list[float] = []
+        self._i = 0
+
+    def next4(self) -> tuple[float, float, float, float]:
+        """The next four standard normals."""
+        i = self._i
+        if i >= len(self._buf):
+            self._buf, i = self._rng.standard_normal(self._block).tolist(), 0
+        self._i = i + 4
+        b = self._buf
+        return b[i], b[i + 1], b[i + 2], b[i + 3]
 
 
 def ctrv_transition(x, dt_s):
@@ -166,6 +198,28 @@ def ctrv_ekf_step(x, P, z, dt_s, r_diag, accel_var, yaw_accel_var):  # pragma: n
     :meth:`~lavqa_sumo.risk.ekf.CTRVTracker.predict_dt` and :meth:`~lavqa_sumo.risk.ekf.CTRVTracker.correct`.
     ``x`` (5,), ``P`` (5, 5), ``z`` (4,), ``r_diag`` (4,) the measurement
     variances; returns the new ``(x, P)`` (fresh arrays)."""
+    xn = np.empty(5)
+    Pn = np.empty((5, 5))
+    _ekf_into(x, P, z, dt_s, r_diag, accel_var, yaw_accel_var, xn, Pn)
+    return xn, Pn
+
+
+@njit
+def ctrv_ekf_batch(X, PP, Z, dt_s, r_diag, accel_var, yaw_accel_var):  # pragma: no cover - compiled
+    """:func:`ctrv_ekf_step` of N trackers in one call (``X`` (N, 5), ``PP`` (N, 5, 5), ``Z`` (N, 4), the
+    same settings): the new states (N, 5) and covariances (N, 5, 5), fresh arrays, each row the bits of
+    its own :func:`ctrv_ekf_step` (the same arithmetic)."""
+    n = X.shape[0]
+    Xn = np.empty((n, 5))
+    Pn = np.empty((n, 5, 5))
+    for i in range(n):
+        _ekf_into(X[i], PP[i], Z[i], dt_s, r_diag, accel_var, yaw_accel_var, Xn[i], Pn[i])
+    return Xn, Pn
+
+
+@njit
+def _ekf_into(x, P, z, dt_s, r_diag, accel_var, yaw_accel_var, xn, Pn):  # pragma: no cover - compiled
+    """:func:`ctrv_ekf_step` into ``xn`` (5,) and ``Pn`` (5, 5)."""
     px, py, th, v, w = x[0], x[1], x[2], x[3], x[4]
     F = np.eye(5)
     xp = np.empty(5)
@@ -227,7 +281,6 @@ def ctrv_ekf_step(x, P, z, dt_s, r_diag, accel_var, yaw_accel_var):  # pragma: n
     for i in range(4):
         y[i] = z[i] - xp[i]
     y[2] = (y[2] + math.pi) % (2 * math.pi) - math.pi
-    xn = np.empty(5)
     for i in range(5):
         acc = 0.0
         for k in range(4):
@@ -245,7 +298,6 @@ def ctrv_ekf_step(x, P, z, dt_s, r_diag, accel_var, yaw_accel_var):  # pragma: n
             for k in range(5):
                 acc += A[i, k] * Pp[k, j]
             AP[i, j] = acc
-    Pn = np.empty((5, 5))
     for i in range(5):
         for j in range(5):
             acc = 0.0
@@ -255,4 +307,3 @@ def ctrv_ekf_step(x, P, z, dt_s, r_diag, accel_var, yaw_accel_var):  # pragma: n
             for k in range(4):
                 kr += K[i, k] * r_diag[k] * K[j, k]
             Pn[i, j] = acc + kr
-    return xn, Pn

@@ -13,6 +13,7 @@ uses the tracker's estimate, never SUMO's truth.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cached_property, lru_cache
 from pathlib import Path as FsPath
@@ -20,6 +21,7 @@ from pathlib import Path as FsPath
 import numpy as np
 
 from lavqa_sumo.core.config import InputError
+from lavqa_sumo.core.jit import JIT, njit
 
 __all__ = [
     "Path",
@@ -39,6 +41,32 @@ __all__ = [
 MIN_PATH_LENGTH_M = 200.0
 """Paths are extended along the network to at least this length [m] (then straight on)."""
 _MAX_HEADING_MISMATCH_RAD = np.radians(60.0)
+_GRID_CELL_M = 20.0
+""":meth:`RoadGraph.match`'s cells, and how near a segment must be to be found among its cell's."""
+
+
+@njit
+def _nearest_kernel(seg_a, seg_d, seg_l2, seg_heading, idx, x, y, heading, max_mismatch, within2):  # pragma: no cover
+    """:meth:`RoadGraph._nearest` compiled: over the segments ``idx`` (ascending), the first of the least
+    squared distance among those whose heading is within ``max_mismatch``, if that is below ``within2``
+    (else -1); the arithmetic of :func:`_closest_on_segments` and the numpy path, element by element."""
+    best, best_i = math.inf, -1
+    two_pi = 2 * np.pi
+    for q in range(idx.shape[0]):
+        i = idx[q]
+        mismatch = abs((heading - seg_heading[i] + np.pi) % two_pi - np.pi)
+        if not mismatch <= max_mismatch:
+            continue
+        ax, ay, dx, dy = seg_a[i, 0], seg_a[i, 1], seg_d[i, 0], seg_d[i, 1]
+        t = ((x - ax) * dx + (y - ay) * dy) / seg_l2[i]
+        t = min(max(t, 0.0), 1.0)
+        ex, ey = x - ax - t * dx, y - ay - t * dy
+        d2 = ex * ex + ey * ey
+        if d2 < best:
+            best, best_i = d2, i
+    if best_i < 0 or not best < within2:
+        return -1
+    return best_i
 
 
 def _closest_on_segments(a, d, x, y):
@@ -120,12 +148,69 @@ class RoadGraph:
     paths_from: dict
 
     def match(self, x: float, y: float, heading_rad: float) -> str | None:
-        """The lane an estimated pose is on: nearest lane with a direction within 60 degrees."""
-        _, dist2 = _closest_on_segments(self.seg_a, self.seg_d, x, y)
-        mismatch = np.abs((heading_rad - self.seg_heading + np.pi) % (2 * np.pi) - np.pi)
+        """The lane an estimated pose is on: nearest lane with a direction within 60 degrees.
+
+        First among the segments near the pose (:attr:`_grid`): when the nearest of them that fits is within
+        ``_GRID_CELL_M`` it is the nearest of all (every other segment is farther), and the same one (the
+        same arithmetic elementwise, the first of equals); else, and off the grid, all segments."""
+        finite = math.isfinite(x) and math.isfinite(y)
+        cell = self._grid.get((math.floor(x / _GRID_CELL_M), math.floor(y / _GRID_CELL_M))) if finite else None
+        if cell is not None:
+            i = self._nearest(cell, x, y, heading_rad)
+            if i >= 0:
+                return self.lane_ids[self.seg_lane[i]]
+        i = self._nearest(None, x, y, heading_rad)
+        return None if i < 0 else self.lane_ids[self.seg_lane[i]]
+
+    def _nearest(self, idx, x: float, y: float, heading_rad: float) -> int:
+        """The nearest fitting segment among ``idx`` (ascending; None: all), or -1: none fits, or (among
+        ``idx``) the nearest is not provably within the grid's reach."""
+        if JIT and math.isfinite(heading_rad) and math.isfinite(x) and math.isfinite(y):
+            every = idx is None
+            k = _nearest_kernel(
+                self.seg_a, self.seg_d, self._seg_l2, self.seg_heading, self._all if every else idx,
+                float(x), float(y), float(heading_rad), float(_MAX_HEADING_MISMATCH_RAD),
+                math.inf if every else _GRID_CELL_M * _GRID_CELL_M * (1 - 1e-9),
+            )  # fmt: skip
+            return int(k)
+        a, d, h = (self.seg_a, self.seg_d, self.seg_heading) if idx is None else self._grid_arrays(idx)
+        l2 = self._seg_l2 if idx is None else self._seg_l2[idx]
+        t = np.clip(((x - a[:, 0]) * d[:, 0] + (y - a[:, 1]) * d[:, 1]) / l2, 0.0, 1.0)
+        dist2 = (x - a[:, 0] - t * d[:, 0]) ** 2 + (y - a[:, 1] - t * d[:, 1]) ** 2
+        mismatch = np.abs((heading_rad - h + np.pi) % (2 * np.pi) - np.pi)
         dist2 = np.where(mismatch <= _MAX_HEADING_MISMATCH_RAD, dist2, np.inf)
-        i = int(np.argmin(dist2))
-        return None if not np.isfinite(dist2[i]) else self.lane_ids[self.seg_lane[i]]
+        k = int(np.argmin(dist2))
+        if not np.isfinite(dist2[k]):
+            return -1
+        if idx is None:
+            return k
+        return int(idx[k]) if dist2[k] < _GRID_CELL_M * _GRID_CELL_M * (1 - 1e-9) else -1
+
+    def _grid_arrays(self, idx):
+        return self.seg_a[idx], self.seg_d[idx], self.seg_heading[idx]
+
+    @cached_property
+    def _all(self) -> np.ndarray:
+        return np.arange(len(self.seg_a), dtype=np.int64)
+
+    @cached_property
+    def _seg_l2(self) -> np.ndarray:
+        """Each segment's squared length (floored), as :func:`_closest_on_segments` computes it."""
+        return np.maximum(np.einsum("ij,ij->i", self.seg_d, self.seg_d), 1e-24)
+
+    @cached_property
+    def _grid(self) -> dict:
+        """Square cells of ``_GRID_CELL_M`` -> the ascending indices of the segments whose bounding box
+        meets the cell grown by ``_GRID_CELL_M``: every segment within that of a point in the cell."""
+        lo = np.minimum(self.seg_a, self.seg_a + self.seg_d) - _GRID_CELL_M
+        hi = np.maximum(self.seg_a, self.seg_a + self.seg_d) + _GRID_CELL_M
+        c0, c1 = np.floor(lo / _GRID_CELL_M).astype(np.int64), np.floor(hi / _GRID_CELL_M).astype(np.int64)
+        cells: dict[tuple[int, int], list[int]] = {}
+        for i, (x0, y0, x1, y1) in enumerate(np.column_stack([c0, c1]).tolist()):
+            for cx in range(x0, x1 + 1):
+                for cy in range(y0, y1 + 1):
+                    cells.setdefault((cx, cy), []).append(i)
+        return {k: np.asarray(v, dtype=np.int64) for k, v in cells.items()}
 
     def paths(self, lane_id: str) -> tuple[Path, ...]:
         return self.paths_from.get(lane_id, ())

@@ -231,30 +231,46 @@ def _make_warmup_state_here(args: list[str], warmup_s: float, path: Path) -> Non
         ls.close()
 
 
-_arctan2 = np.arctan2
+def _pick_atan2():
+    """``math.atan2`` where it gives numpy's ``arctan2`` bits on a seeded probe of the headings the boundary
+    converts (a build whose numpy calls the C library's ``atan2``: a tenth of the cost of numpy's ufunc on
+    two floats), else numpy's own (a build with its own vectorised ``arctan2``, which can differ in the
+    last bit): the boundary's poses are then bit for bit :mod:`lavqa_sumo.risk.geometry`'s either way."""
+    h = np.radians(90.0 - np.random.default_rng(20261222).uniform(-360.0, 720.0, 4096))
+    s, c = np.sin(h), np.cos(h)
+    ref = np.arctan2(s, c)
+    if all(math.atan2(a, b) == r for a, b, r in zip(s.tolist(), c.tolist(), ref.tolist())):
+        return math.atan2
+    return lambda y, x: float(np.arctan2(y, x))
+
+
+_arctan2 = _pick_atan2()
+_radians, _sin, _cos = math.radians, math.sin, math.cos
+_tuple_new = tuple.__new__
 
 
 def _centre_pose(x_front_m: float, y_front_m: float, angle_deg: float, length_m: float) -> tuple[float, float, float]:
     """``(heading_rad, x_m, y_m)`` of the rectangle centre from SUMO's front bumper and compass angle:
     :func:`~lavqa_sumo.risk.geometry.compass_to_heading` then
     :func:`~lavqa_sumo.risk.geometry.front_to_centre` in scalar arithmetic, bit for bit the same (a test
-    checks it; numpy's ``arctan2`` is kept, since ``math.atan2`` differs from it in the last bit), at a
-    fifth of the cost of numpy's 0-d arrays. This runs for every road user every step."""
-    h = math.radians(90.0 - angle_deg)
-    heading = float(_arctan2(math.sin(h), math.cos(h)))
+    checks it; :func:`_pick_atan2` keeps numpy's ``arctan2`` bits), at a fifth of the cost of numpy's 0-d
+    arrays. :meth:`SumoSimulation._advance` inlines it, for every road user every step."""
+    h = _radians(90.0 - angle_deg)
+    heading = _arctan2(_sin(h), _cos(h))
     half = 0.5 * length_m
-    return heading, x_front_m - half * math.cos(heading), y_front_m - half * math.sin(heading)
+    return heading, x_front_m - half * _cos(heading), y_front_m - half * _sin(heading)
 
 
 def _front_pose(x_m: float, y_m: float, heading_rad: float, length_m: float) -> tuple[float, float, float]:
     """``(x_front_m, y_front_m, angle_deg)`` for SUMO from a centre pose: the inverse of
     :func:`_centre_pose` (:func:`~lavqa_sumo.risk.geometry.centre_to_front` and
-    :func:`~lavqa_sumo.risk.geometry.heading_to_compass` in scalar arithmetic, bit for bit the same)."""
+    :func:`~lavqa_sumo.risk.geometry.heading_to_compass` in scalar arithmetic, bit for bit the same:
+    Python's float ``%`` is numpy's ``mod``, the C library's ``fmod`` with the divisor's sign)."""
     half = 0.5 * length_m
     return (
-        x_m + half * math.cos(heading_rad),
-        y_m + half * math.sin(heading_rad),
-        float(np.mod(90.0 - math.degrees(heading_rad), 360.0)),
+        x_m + half * _cos(heading_rad),
+        y_m + half * _sin(heading_rad),
+        (90.0 - math.degrees(heading_rad)) % 360.0,
     )
 
 
@@ -278,10 +294,11 @@ class SumoSimulation:
         self._ls = _libsumo()
         self._setup = setup
         self._step = 0
-        self._sizes: dict[str, tuple[float, float]] = {}
+        self._C = self._ls._libsumo  # the compiled functions under libsumo's Python wrappers
+        self._const: dict[str, tuple[float, float, float, str]] = {}
+        """Vehicle id -> ``(length_m, width_m, half_length_m, vclass)``."""
         self._pending_obstacles = {o.vehicle_id: o for o in setup.obstacles}
         self._profiles: dict[str, tuple[tuple[float, ...], int]] = {}
-        self._classes: dict[str, str] = {}
         fd, self._error_log = tempfile.mkstemp(prefix="lavqa_sumo_", suffix=".log")
         os.close(fd)
         self._ssm_dir: str | None = tempfile.mkdtemp(prefix="lavqa_sumo_ssm_") if setup.ssm else None
@@ -401,40 +418,92 @@ class SumoSimulation:
             )
         return tuple(out)
 
+    def _constants(self, vid: str) -> tuple[float, float, float, str]:
+        """``(length_m, width_m, half_length_m, vclass)`` of a vehicle, read from SUMO once (its type's)."""
+        c = self._const.get(vid)
+        if c is None:  # departed during the warm-up
+            v = self._ls.vehicle
+            length = v.getLength(vid)
+            c = self._const[vid] = (length, v.getWidth(vid), 0.5 * length, v.getVehicleClass(vid))
+        return c
+
     def _state(self, vid: str) -> VehicleState:
-        v = self._ls.vehicle
-        size = self._sizes.get(vid)
-        if size is None:  # departed during the warm-up
-            size = self._sizes[vid] = (v.getLength(vid), v.getWidth(vid))
-            self._classes[vid] = v.getVehicleClass(vid)
-        length, width = size
-        xf, yf = v.getPosition(vid)
-        heading, x, y = _centre_pose(xf, yf, v.getAngle(vid), length)
-        return VehicleState(
-            vid,
-            x,
-            y,
-            heading,
-            v.getSpeed(vid),
-            length,
-            width,
-            v.getRoadID(vid),
-            v.getLanePosition(vid),
-            v.getDistance(vid),
-            self._classes.get(vid, "passenger"),
-        )
+        """One vehicle's :class:`VehicleState` (:meth:`_advance` inlines the same reads and arithmetic)."""
+        return self._states((vid,))[0]
+
+    def _states(self, ids) -> list[VehicleState]:
+        """The :class:`VehicleState` of each of ``ids``: libsumo's compiled getters called directly (not
+        through its Python wrappers), the pose of :func:`_centre_pose` inlined, the named tuple made by
+        ``tuple.__new__`` (the same tuple as its constructor's, without the Python frame). This runs for
+        every road user every step."""
+        C = self._C
+        get_pos, get_angle, get_speed = C.vehicle_getPosition, C.vehicle_getAngle, C.vehicle_getSpeed
+        get_road, get_lane_pos, get_dist = C.vehicle_getRoadID, C.vehicle_getLanePosition, C.vehicle_getDistance
+        const, constants, new = self._const, self._constants, _tuple_new
+        atan2, radians, sin, cos = _arctan2, _radians, _sin, _cos
+        out = []
+        for vid in ids:
+            c = const.get(vid) or constants(vid)
+            xf, yf = get_pos(vid, False)
+            h = radians(90.0 - get_angle(vid))
+            heading = atan2(sin(h), cos(h))
+            half = c[2]
+            out.append(
+                new(
+                    VehicleState,
+                    (
+                        vid,
+                        xf - half * cos(heading),
+                        yf - half * sin(heading),
+                        heading,
+                        get_speed(vid),
+                        c[0],
+                        c[1],
+                        get_road(vid),
+                        get_lane_pos(vid),
+                        get_dist(vid),
+                        c[3],
+                    ),
+                )
+            )
+        return out
 
     def _advance(self, first: bool = False) -> World:
-        ls = self._ls
+        ls, C = self._ls, self._C
         try:
-            ls.simulationStep()
+            C.simulation_step(0.0)  # libsumo's simulationStep without traci's step listeners (none here)
         except (ls.TraCIException, ls.FatalTraCIError) as exc:
             raise self._error(exc) from None
         if not first:
             self._step += 1
-        for vid in ls.simulation.getDepartedIDList():
-            self._sizes[vid] = (ls.vehicle.getLength(vid), ls.vehicle.getWidth(vid))
-            self._classes[vid] = ls.vehicle.getVehicleClass(vid)
+        departed = C.simulation_getDepartedIDList()
+        if departed:
+            self._departed(departed)
+        if self._profiles:
+            self._follow_profiles()
+        ids = C.vehicle_getIDList()
+        if EGO_ID in ids:
+            states = self._states(ids)
+            i = ids.index(EGO_ID)
+            ego = states.pop(i)
+        else:
+            ego, states = None, self._states(ids)
+        obstacles = tuple(states)
+        if C.person_getIDCount():
+            obstacles += self._persons()
+        hits = C.simulation_getCollisions()
+        collisions = (
+            tuple(SumoCollision(self._step, c.collider, c.victim, c.type, c.lane) for c in hits) if hits else ()
+        )
+        return _tuple_new(World, (self._step, ego, obstacles, collisions))
+
+    def _departed(self, departed) -> None:
+        """The vehicles that departed this step: their sizes and classes kept; the ego's and the designated
+        obstacles' speed and lane-change modes, and an obstacle's speed profile, set."""
+        ls = self._ls
+        for vid in departed:
+            length = ls.vehicle.getLength(vid)
+            self._const[vid] = (length, ls.vehicle.getWidth(vid), 0.5 * length, ls.vehicle.getVehicleClass(vid))
             if vid not in self._ours:
                 continue  # background demand drives by SUMO's own models
             spawn = self._pending_obstacles.pop(vid, None)
@@ -451,23 +520,16 @@ class SumoSimulation:
                 ls.vehicle.setSpeed(vid, spawn.depart_speed_mps)
                 if spawn.speed_profile_mps:
                     self._profiles[vid] = (spawn.speed_profile_mps, self._step)
+
+    def _follow_profiles(self) -> None:
+        """Each profiled obstacle's speed after the next step (its driver model's)."""
+        set_speed = self._C.vehicle_setSpeed
         for vid, (profile, inserted) in list(self._profiles.items()):
             i = self._step - inserted + 1  # the speed it is to have after the next step
             try:
-                ls.vehicle.setSpeed(vid, float(profile[min(i, len(profile) - 1)]))
+                set_speed(vid, float(profile[min(i, len(profile) - 1)]))
             except Exception:  # it has left the network
                 del self._profiles[vid]
-        ids = ls.vehicle.getIDList()
-        state = self._state
-        ego = state(EGO_ID) if EGO_ID in ids else None
-        obstacles = tuple([state(vid) for vid in ids if vid != EGO_ID])
-        if ls.person.getIDCount():
-            obstacles += self._persons()
-        hits = ls.simulation.getCollisions()
-        collisions = (
-            tuple(SumoCollision(self._step, c.collider, c.victim, c.type, c.lane) for c in hits) if hits else ()
-        )
-        return World(self._step, ego, obstacles, collisions)
 
     # -- the boundary ----------------------------------------------------------------------------
 
@@ -475,12 +537,31 @@ class SumoSimulation:
         return self._world
 
     def command_ego(self, command: EgoCommand) -> None:
+        if type(command) is PlaceEgo and not self._setup.ego_autopilot:  # every step of a trial: the short way
+            x, y, heading, speed = command
+            heading = float(heading)
+            half = self._const[EGO_ID][2]
+            C = self._C
+            try:
+                C.vehicle_moveToXY(
+                    EGO_ID,
+                    "",
+                    -1,
+                    float(x) + half * _cos(heading),
+                    float(y) + half * _sin(heading),
+                    (90.0 - math.degrees(heading)) % 360.0,  # _front_pose, inlined
+                    KEEP_ROUTE_EXACT,
+                )
+                C.vehicle_setSpeed(EGO_ID, max(0.0, float(speed)))
+            except (self._ls.TraCIException, self._ls.FatalTraCIError) as exc:
+                raise self._error(exc) from None
+            return
         v = self._ls.vehicle
         if isinstance(command, PlaceEgo):
             if self._setup.ego_autopilot:
                 raise SimulationError("PlaceEgo is for a commanded ego, not the autopilot")
             xf, yf, angle = _front_pose(
-                float(command.x_m), float(command.y_m), float(command.heading_rad), self._sizes[EGO_ID][0]
+                float(command.x_m), float(command.y_m), float(command.heading_rad), self._const[EGO_ID][0]
             )
             try:
                 v.moveToXY(EGO_ID, "", -1, xf, yf, angle, KEEP_ROUTE_EXACT)
@@ -547,32 +628,54 @@ def process_simulator() -> SumoSimulator:
     return _PROCESS_SIMULATOR
 
 
-def raw_replay(setup: TrialSetup, ego_commands) -> tuple[int, float]:
+def raw_replay(setup: TrialSetup, ego_commands, compiled: bool = True) -> tuple[int, float]:
     """The floor under the boundary, for the benchmark: a trial's ``PlaceEgo`` commands (K, 4) replayed
-    by calling libsumo directly, the same ``moveToXY``, ``setSpeed``, step and per-vehicle reads as
-    :class:`SumoSimulation` makes each step, without its Python around them (the trial started and closed
-    as usual, outside the timing). Returns ``(steps, seconds of the stepping loop)``."""
+    by calling libsumo directly, the same ``moveToXY``, ``setSpeed``, step, departures, per-vehicle reads,
+    persons' count and collisions as :class:`SumoSimulation` makes each step, without its Python around
+    them (the trial started and closed as usual, outside the timing). ``compiled``: libsumo's compiled
+    functions (``libsumo._libsumo``, the fastest way into SUMO from Python, which the boundary calls);
+    else its public Python API (``libsumo.vehicle.moveToXY``, ..., each a Python wrapper around the
+    compiled function). Returns ``(steps, seconds of the stepping loop)``."""
     import time
 
     sim = process_simulator().start(setup)
-    ls = sim._ls
-    v = ls.vehicle
-    length = sim._sizes[EGO_ID][0]
+    C = sim._C
+    if compiled:
+        move, set_speed, step = C.vehicle_moveToXY, C.vehicle_setSpeed, C.simulation_step
+        departed, ids, persons, collisions = (
+            C.simulation_getDepartedIDList,
+            C.vehicle_getIDList,
+            C.person_getIDCount,
+            C.simulation_getCollisions,
+        )
+        position, angle_of, speed_of = C.vehicle_getPosition, C.vehicle_getAngle, C.vehicle_getSpeed
+        road, lane_pos, distance = C.vehicle_getRoadID, C.vehicle_getLanePosition, C.vehicle_getDistance
+    else:
+        ls = sim._ls
+        v = ls.vehicle
+        move, set_speed, step = v.moveToXY, v.setSpeed, ls.simulation.step
+        departed, ids = ls.simulation.getDepartedIDList, v.getIDList
+        persons, collisions = ls.person.getIDCount, ls.simulation.getCollisions
+        position, angle_of, speed_of = v.getPosition, v.getAngle, v.getSpeed
+        road, lane_pos, distance = v.getRoadID, v.getLanePosition, v.getDistance
+    length = sim._const[EGO_ID][0]
     profiles = list(sim._profiles.items())
     try:
         t0 = time.perf_counter()
         for k, (x, y, h, speed) in enumerate(ego_commands.tolist()):
             xf, yf, angle = _front_pose(x, y, h, length)
-            v.moveToXY(EGO_ID, "", -1, xf, yf, angle, KEEP_ROUTE_EXACT)
-            v.setSpeed(EGO_ID, max(0.0, speed))
-            ls.simulationStep()
+            move(EGO_ID, "", -1, xf, yf, angle, KEEP_ROUTE_EXACT)
+            set_speed(EGO_ID, max(0.0, speed))
+            step(0.0)
+            departed()
             for vid, (profile, inserted) in profiles:  # the obstacle's driver model, as the boundary sets it
-                if vid in v.getIDList():
-                    v.setSpeed(vid, profile[min(k + 2 - inserted, len(profile) - 1)])
-            for vid in v.getIDList():
-                v.getPosition(vid), v.getAngle(vid), v.getSpeed(vid), v.getRoadID(vid)
-                v.getLanePosition(vid), v.getDistance(vid)
-            ls.simulation.getCollisions()
+                if vid in ids():
+                    set_speed(vid, profile[min(k + 2 - inserted, len(profile) - 1)])
+            for vid in ids():
+                position(vid, False), angle_of(vid), speed_of(vid)
+                road(vid), lane_pos(vid), distance(vid)
+            persons()
+            collisions()
         elapsed = time.perf_counter() - t0
     finally:
         sim.close()

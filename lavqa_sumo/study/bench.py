@@ -46,6 +46,9 @@ __all__ = [
     "risk_throughput",
     "raw_libsumo_replay",
     "method_benchmark",
+    "licp_question_benchmark",
+    "target_summary",
+    "TARGETS",
     "study_benchmark",
     "profile_trials",
     "parked_users_routes",
@@ -53,13 +56,16 @@ __all__ = [
     "licom_benchmark",
 ]
 
+_REST = "trial loop: bookkeeping, recording, the rest"
+_LICP = "LICP: map matching, prediction, collision probability"
+
 PROFILE_COMPONENTS: tuple[tuple[str, tuple[str, ...]], ...] = (
     # (component, the code that is its: "file suffix" or "file suffix:function"), in order of precedence
     (
-        "LICP: map matching, prediction, collision probability",
+        _LICP,
         ("risk/licp.py", "risk/prediction.py", "risk/collision.py", "sim/network.py", "study/stages/track.py:get"),
     ),
-    ("tracking: observation noise and EKF", ("risk/tracking.py",)),
+    ("tracking: observation noise and EKF", ("risk/tracking.py", "risk/ekf.py")),
     (
         "judging: footprints, near misses",
         (
@@ -98,6 +104,16 @@ _SUMO_CALLS = {
     "add": "SUMO: start and close",
 }
 _SUMO_READS = "SUMO: reads (positions, speeds, ids)"
+_SUMO_LINES = (
+    ("simulation_step(", "SUMO: step"),
+    ("vehicle_moveToXY(", "SUMO: ego command (moveToXY, setSpeed)"),
+    ("vehicle_setSpeed(EGO_ID", "SUMO: ego command (moveToXY, setSpeed)"),
+    *((f"{name}(", _SUMO_READS) for name in ("get_pos", "get_angle", "get_speed", "get_road", "get_lane_pos")),
+    *((f"{name}(", _SUMO_READS) for name in ("get_dist", "getIDList", "getDepartedIDList", "getCollisions")),
+    ("getIDCount(", _SUMO_READS),
+)
+"""The boundary's lines (:mod:`lavqa_sumo.sim.sumo`) that call libsumo's compiled functions directly, by a
+token of the line: the SUMO call a sample taken there was in."""
 
 
 def risk_throughput(horizon_steps: int = 40, repeats: int = 200) -> tuple[float, float]:
@@ -131,18 +147,29 @@ def risk_throughput(horizon_steps: int = 40, repeats: int = 200) -> tuple[float,
 class _StackSampler:
     """A sampling profiler: every ``interval_s`` of the process's CPU time (``ITIMER_PROF``, so SUMO's
     C++ counts too) the signal handler files the interrupted stack under a component. A signal that
-    arrives inside a libsumo call is handled when the call returns to its Python wrapper, so the sample's
-    innermost frame names the call."""
+    arrives inside a libsumo call is handled when the call returns to Python, so the sample's innermost
+    frame names the call: libsumo's Python wrapper, or (where the boundary calls libsumo's compiled
+    functions directly) the boundary's line that calls it (:data:`_SUMO_LINES`)."""
 
     def __init__(self, interval_s: float = 0.0005):
         self.interval_s = interval_s
         self.counts: dict[str, int] = {}
+        self.detail: dict[str, dict[str, int]] = {_REST: {}, _LICP: {}}
+        """The samples of the trial loop's rest and of the LICP by the innermost function of the package on
+        their stack (a compiled kernel's samples fall to the function that called it)."""
 
     @staticmethod
     def classify(frame) -> str | None:
         inner = frame.f_code.co_filename.replace("\\", "/")
         if "/libsumo/" in inner:
             return _SUMO_CALLS.get(frame.f_code.co_name, _SUMO_READS)
+        if inner.endswith("lavqa_sumo/sim/sumo.py"):
+            import linecache
+
+            line = linecache.getline(frame.f_code.co_filename, frame.f_lineno)
+            for token, label in _SUMO_LINES:
+                if token in line:
+                    return label
         stack = []
         in_trial = False
         f = frame
@@ -159,12 +186,22 @@ class _StackSampler:
                 suffix, _, fn = code.partition(":")
                 if any(file.endswith("lavqa_sumo/" + suffix) and (not fn or name == fn) for file, name in stack):
                     return label
-        return "trial loop: bookkeeping, recording, the rest"
+        return _REST
 
     def _handler(self, signum, frame) -> None:
         label = self.classify(frame) if frame is not None else None
         if label is not None:
             self.counts[label] = self.counts.get(label, 0) + 1
+        detail = self.detail.get(label) if label is not None else None
+        if detail is not None:
+            f = frame
+            while f is not None:  # past a library's frames (a named tuple's __new__, numba's boxing)
+                file = f.f_code.co_filename.replace("\\", "/")
+                if "lavqa_sumo/" in file:
+                    where = f"{file.rsplit('lavqa_sumo/', 1)[1]}:{f.f_code.co_name}"
+                    detail[where] = detail.get(where, 0) + 1
+                    break
+                f = f.f_back
 
     def __enter__(self):
         import signal
@@ -180,20 +217,23 @@ class _StackSampler:
         signal.signal(signal.SIGPROF, self._old)
 
 
-def raw_libsumo_replay(scenario, result, seed: int) -> tuple[int, float]:
-    """The floor under bare SUMO: a trial's ego commands replayed by libsumo called directly
-    (:func:`lavqa_sumo.sim.sumo.raw_replay`); ``(steps, seconds of the stepping loop)``."""
+def raw_libsumo_replay(scenario, result, seed: int, compiled: bool = True) -> tuple[int, float]:
+    """The floor under bare SUMO: a trial's ego commands replayed by libsumo called directly, its compiled
+    functions or its public Python API (:func:`lavqa_sumo.sim.sumo.raw_replay`); ``(steps, seconds of
+    the stepping loop)``."""
     from lavqa_sumo.sim.sumo import raw_replay
     from lavqa_sumo.study.trial import trial_setup, trial_steps
 
     setup = trial_setup(scenario, result.start, seed, True, STEP_S, trial_steps(scenario, result.reference, STEP_S))
-    return raw_replay(setup, result.ego_commands)
+    return raw_replay(setup, result.ego_commands, compiled)
 
 
-def method_benchmark(sim, scenarios, methods, trials: int, base_seed: int, latency_ms: float, operator) -> None:
+def method_benchmark(sim, scenarios, methods, trials: int, base_seed: int, latency_ms: float, operator) -> dict:
     """Print, per method, the mean wall time of a trial and of bare SUMO replaying its ego commands (and
     their ratio and the bare-SUMO time per step), bare SUMO's floor with libsumo called directly, and the
-    collision-probability throughput at the operator's horizon."""
+    collision-probability throughput at the operator's horizon; ``{"ratios": {method: ratio}, "boundary":
+    ratio}`` (the boundary's stepping loop over libsumo's compiled functions called directly; the line
+    before it also gives its ratio over libsumo's public Python API, the floor before issue 26)."""
     from lavqa_sumo.scenario.load import draw_start_conditions
     from lavqa_sumo.study.reference import reference_for
     from lavqa_sumo.study.trial import TrialConfig, replay_commands, run_trial, trial_seed
@@ -206,7 +246,7 @@ def method_benchmark(sim, scenarios, methods, trials: int, base_seed: int, laten
     wall: dict[str, list[float]] = {m: [] for m in methods}
     bare: dict[str, list[float]] = {m: [] for m in methods}
     steps: dict[str, list[int]] = {m: [] for m in methods}
-    raw_steps, raw_s = 0, 0.0
+    raw_steps, raw_s, api_s = 0, 0.0, 0.0  # api_s: the same replays through libsumo's public API
     loop_s: list[float] = []  # the boundary's stepping loops on the same trials as raw_s
     for sc in scenarios:
         for i in range(trials):
@@ -226,6 +266,7 @@ def method_benchmark(sim, scenarios, methods, trials: int, base_seed: int, laten
                 if m == methods[0]:
                     n_raw, t_raw = raw_libsumo_replay(sc, r, seed)
                     raw_steps, raw_s = raw_steps + n_raw, raw_s + t_raw
+                    api_s += raw_libsumo_replay(sc, r, seed, compiled=False)[1]
     n = len(bare[methods[0]])
     print(
         f"machine: {cpu_name()}, {os.cpu_count()} cpus, python {platform.python_version()}; "
@@ -233,24 +274,85 @@ def method_benchmark(sim, scenarios, methods, trials: int, base_seed: int, laten
         f"horizon {operator.horizon_s:g} s"
     )
     print(f"{'method':<14}{'wall / trial':>14}{'bare SUMO / trial':>20}{'ratio':>8}{'bare SUMO / step':>19}")
+    ratios = {}
     for m in methods:
         w, b = float(np.mean(wall[m])), float(np.mean(bare[m]))
         per_step = 1e6 * float(np.sum(bare[m])) / float(np.sum(steps[m]))
+        ratios[m] = w / b
         print(f"{m:<14}{w * 1000:>11.1f} ms{b * 1000:>17.1f} ms{w / b:>7.2f}x{per_step:>16.1f} us")
+    boundary_us, raw_us = 1e6 * sum(loop_s) / max(raw_steps, 1), 1e6 * raw_s / max(raw_steps, 1)
+    api_us = 1e6 * api_s / max(raw_steps, 1)
     print(
         f"bare SUMO's floor, libsumo called directly (the same commands, step and reads, no start/close): "
-        f"{1e6 * raw_s / max(raw_steps, 1):.1f} us per step ({methods[0]}'s trials)"
+        f"{raw_us:.1f} us per step by its compiled functions, {api_us:.1f} us by its public Python API "
+        f"({methods[0]}'s trials)"
     )
-    boundary_us, raw_us = 1e6 * sum(loop_s) / max(raw_steps, 1), 1e6 * raw_s / max(raw_steps, 1)
     print(
         f"the boundary's stepping loop on the same trials (command_ego + step through sim.sumo, no start/close): "
-        f"{boundary_us:.1f} us per step, {boundary_us / max(raw_us, 1e-9):.2f}x libsumo's own calls (target 1.2x)"
+        f"{boundary_us:.1f} us per step, {boundary_us / max(raw_us, 1e-9):.2f}x libsumo's compiled functions "
+        f"(target 1.2x), {boundary_us / max(api_us, 1e-9):.2f}x its public API"
     )
     eps, us = risk_throughput(int(round(operator.horizon_s / STEP_S)))
     print(
         f"collision probability (batched, 3 modes x {int(round(operator.horizon_s / STEP_S))} steps): "
         f"{eps:,.0f} evaluations/s ({us:.1f} us each)"
     )
+    return {
+        "ratios": ratios,
+        "boundary": boundary_us / max(raw_us, 1e-9),
+        "boundary_api": boundary_us / max(api_us, 1e-9),
+    }
+
+
+LICP_HORIZONS_S = (0.4, 2.0, 3.0)
+"""The horizons :func:`licp_question_benchmark` times the operator's LICP at: the text's 0.4 s, the
+default 2 s and 3 s."""
+
+
+def licp_question_benchmark(sim, scenarios, trials: int, base_seed: int, latency_ms: float, operator) -> dict:
+    """Print and return the operator's cost per LICP evaluation, in the loop (its caches as a trial leaves
+    them, not a warm microbenchmark): ``lavqa`` trials at each of :data:`LICP_HORIZONS_S`, every
+    evaluation of the assess stage's LICP timed (the prefilter's road users, their map matching and the
+    LICP), exhaustive and, from 2 s on, by branch and bound (``TrialConfig.prune_licp``; the same values);
+    ``{(horizon_s, pruned): mean seconds}``."""
+    import dataclasses
+
+    import lavqa_sumo.study.stages.assess as assess_stage
+    from lavqa_sumo.study.trial import TrialConfig, run_trial, trial_seed
+
+    real = assess_stage.latency_induced_collision_probability
+    times: list[float] = []
+
+    def timed(*args, **kwargs):
+        t0 = time.perf_counter()
+        try:
+            return real(*args, **kwargs)
+        finally:
+            times.append(time.perf_counter() - t0)
+
+    out: dict = {}
+    print(f"{'LICP per evaluation, in the loop':<34}{'horizon':>9}{'evaluations':>13}{'mean':>10}{'median':>10}")
+    assess_stage.latency_induced_collision_probability = timed
+    try:
+        for horizon_s in LICP_HORIZONS_S:
+            for pruned in (False, True) if horizon_s >= 2.0 else (False,):
+                op = dataclasses.replace(operator, horizon_s=horizon_s)
+                for sc in scenarios:  # untimed: the kernels and the road graph warm
+                    seed = trial_seed(base_seed, sc.name, 0)
+                    run_trial(sim, sc, TrialConfig("lavqa", latency_ms, 0, seed, operator=op, prune_licp=pruned))
+                times.clear()
+                for sc in scenarios:
+                    for i in range(trials):
+                        seed = trial_seed(base_seed, sc.name, i)
+                        run_trial(sim, sc, TrialConfig("lavqa", latency_ms, i, seed, operator=op, prune_licp=pruned))
+                t = np.asarray(times) if times else np.full(1, np.nan)
+                out[(horizon_s, pruned)] = float(t.mean())
+                label = "branch and bound" if pruned else "exhaustive"
+                mean_ms, median_ms = 1e3 * t.mean(), 1e3 * np.median(t)
+                print(f"{label:<34}{horizon_s:>7g} s{len(times):>13}{mean_ms:>7.3f} ms{median_ms:>7.3f} ms")
+    finally:
+        assess_stage.latency_induced_collision_probability = real
+    return out
 
 
 def study_benchmark(workers: int = 2, sample_trials: int = 6, base_seed: int = 2026) -> dict:
@@ -356,7 +458,7 @@ def profile_trials(sim, scenarios, trials: int, base_seed: int, latency_ms: floa
         _SUMO_READS,
         "SUMO: start and close",
         *(label for label, _ in PROFILE_COMPONENTS),
-        "trial loop: bookkeeping, recording, the rest",
+        _REST,
     ]
     rows: list[dict] = [
         {
@@ -374,6 +476,11 @@ def profile_trials(sim, scenarios, trials: int, base_seed: int, latency_ms: floa
     print(f"{'component':<62}{'ms / trial':>11}{'share':>8}")
     for r in rows:
         print(f"{r['component']:<62}{r['ms_per_trial']:>11.1f}{100 * float(r['share']):>7.1f}%")
+    for label, title in ((_LICP, "the LICP"), (_REST, "the trial loop's rest")):
+        top = sorted(sampler.detail[label].items(), key=lambda kv: -kv[1])[:8]
+        if top:
+            print(f"{title} by the package's innermost function (ms / trial):")
+            print("  " + ", ".join(f"{where} {1000 * cpu_s * k / n / len(configs):.1f}" for where, k in top))
     return rows
 
 
@@ -400,7 +507,7 @@ def parked_users_routes(scenario, n: int) -> str:
     return "\n".join(lines + ["</routes>"]) + "\n"
 
 
-def road_users_benchmark(sim, scenario, counts, trials: int, base_seed: int, latency_ms: float, operator) -> None:
+def road_users_benchmark(sim, scenario, counts, trials: int, base_seed: int, latency_ms: float, operator) -> dict:
     """Print, per count of road users, the mean wall time of a ``lavqa`` trial and of bare SUMO replaying
     its ego commands on the same traffic, and their ratio."""
     import dataclasses
@@ -409,6 +516,7 @@ def road_users_benchmark(sim, scenario, counts, trials: int, base_seed: int, lat
     from lavqa_sumo.study.trial import TrialConfig, replay_commands, run_trial, trial_seed
 
     print(f"{'road users':>10}{'wall / trial':>14}{'bare SUMO / trial':>20}{'ratio':>8}  ({scenario.name}, lavqa)")
+    ratios: dict[int, float] = {}
     with tempfile.TemporaryDirectory() as tmp:
         for n in counts:
             path = Path(tmp) / f"users{n}.rou.xml"
@@ -428,7 +536,9 @@ def road_users_benchmark(sim, scenario, counts, trials: int, base_seed: int, lat
                 replay_commands(sim, sc, r, seed)
                 bare.append(time.perf_counter() - t0)
             w, b = float(np.mean(wall)), float(np.mean(bare))
-            print(f"{n + 1:>10}{w * 1000:>11.1f} ms{b * 1000:>17.1f} ms{w / b:>7.1f}x")
+            ratios[n + 1] = w / b
+            print(f"{n + 1:>10}{w * 1000:>11.1f} ms{b * 1000:>17.1f} ms{w / b:>7.2f}x")
+    return ratios
 
 
 def licom_benchmark(sim, scenarios, base_seed: int, repeats: int = 7) -> list[dict]:
@@ -490,3 +600,48 @@ def licom_benchmark(sim, scenarios, base_seed: int, repeats: int = 7) -> list[di
         f"largest difference from exact: {max(r['diff'] for r in rows):.4f}"
     )
     return rows
+
+
+TARGETS = {
+    "operator methods": 1.3,
+    "boundary": 1.2,
+    "study_s": 120.0,
+    "road users 50": 1.5,
+}
+"""Issue 26's targets (2 cores): each operator method's trial at most 1.3x bare SUMO's, the boundary at most
+1.2x libsumo's own calls, the default study at most 2 minutes, a 50-road-user trial at most 1.5x bare
+SUMO's on the same traffic; and the operator's LICP at 2-3 s at no more than at 0.4 s."""
+
+
+def target_summary(methods: dict, licp: dict, users: dict | None, study: dict | None) -> list[str]:
+    """The lines of ``--targets``' closing table: each target, the measured figure, met or not."""
+    from lavqa_sumo.decision.methods import operator_methods
+
+    def verdict(ok: bool) -> str:
+        return "met" if ok else "not met"
+
+    lines = ["target (2 cores)                                   measured                                   verdict"]
+    ops = {m: r for m, r in methods["ratios"].items() if m in operator_methods()}
+    if ops:
+        worst = max(ops.values())
+        figures = ", ".join(f"{m} {r:.2f}x" for m, r in ops.items())
+        lines.append(f"operator methods <= 1.3x bare SUMO per trial       {figures}: {verdict(worst <= 1.3)}")
+    b = methods["boundary"]
+    api = methods.get("boundary_api")
+    against = f" compiled functions ({api:.2f}x its public API)" if api is not None else ""
+    lines.append(f"boundary <= 1.2x libsumo's own calls              {b:.2f}x{against}: {verdict(b <= 1.2)}")
+    if study is not None:
+        w = study["wall_s"]
+        lines.append(f"default study, all methods <= 2 min               {w / 60:.1f} min: {verdict(w <= 120.0)}")
+    if users:
+        n = max(users)
+        r = users[n]
+        lines.append(f"{n}-road-user trial <= 1.5x bare SUMO             {r:.2f}x: {verdict(r <= 1.5)}")
+    base = licp.get((0.4, False))
+    if base is not None:
+        long = {k: v for k, v in licp.items() if k[0] >= 2.0}
+        best = {h: min(v for (hh, _), v in long.items() if hh == h) for h in sorted({k[0] for k in long})}
+        figures = ", ".join(f"{h:g} s {1e3 * v:.3f} ms" for h, v in best.items())
+        ok = all(v <= base for v in best.values())
+        lines.append(f"LICP per evaluation at 2-3 s <= at 0.4 s ({1e3 * base:.3f} ms)  {figures}: {verdict(ok)}")
+    return lines

@@ -191,6 +191,9 @@ class TrialConfig:
     """A folder of saved warm-up states (``TrialSetup.warmup_cache``): the scenario's warm-up is stepped
     once per seed and later runs of the seed start from its state (when SUMO's state is exact); None:
     every run steps it."""
+    prune_licp: bool = False
+    """The operator's LICP by branch and bound over the horizon's steps (``LICPSpec.prune_steps``): the
+    same values, bit for bit; faster or slower by the horizon (``python -m lavqa_sumo.bench``)."""
     on_step: Callable[["StepView"], None] | None = None
     """Called every step, after the world is read and before the method plans (the console's real-time
     pacing and its frames); it must not change anything it is handed."""
@@ -241,7 +244,8 @@ def run_trial(simulator: Simulator, scenario: Scenario, config: TrialConfig) -> 
         graph = load_road_graph(scenario.network)
     sense = Sense(config.seed, spec.perception, observe_obstacle=track, observe_others=track and graph is not None)
     tracker = Track(spec, graph, others=sense.observe_others, step_s=step_s) if track else None
-    op_licp = LICPSpec(horizon_steps=max(1, int(round(config.operator.horizon_s / step_s))), step_s=step_s)
+    op_steps = max(1, int(round(config.operator.horizon_s / step_s)))
+    op_licp = LICPSpec(horizon_steps=op_steps, step_s=step_s, prune_steps=config.prune_licp)
     licp_spec = config.licp_spec or LICPSpec(step_s=step_s)
     assess = Assess(
         ref,
@@ -370,9 +374,10 @@ def replay_commands(
     )
     try:
         sim.world()
+        rows = np.asarray(commands, dtype=float).tolist()  # Python floats, as the loop's commands are
         t0 = time.perf_counter()
-        for x, y, h, v in commands:
-            sim.command_ego(PlaceEgo(float(x), float(y), float(h), float(v)))
+        for x, y, h, v in rows:
+            sim.command_ego(PlaceEgo(x, y, h, v))
             sim.step()
         if loop_s is not None:
             loop_s.append(time.perf_counter() - t0)

@@ -23,7 +23,7 @@ from lavqa_sumo.risk.ttc import TTCSpec, time_to_collision
 from lavqa_sumo.study.stages.sense import Sensed
 from lavqa_sumo.study.stages.track import Tracks
 
-__all__ = ["Assess", "risk_function", "ttc_function"]
+__all__ = ["Assess", "StepScene", "risk_function", "ttc_function"]
 
 NO_SCENE = Scene()
 
@@ -66,6 +66,58 @@ def ttc_function(ref, state, limits, ego_size, users, ttc_spec, prediction):
     return ttc
 
 
+class StepScene(Scene):
+    """The :class:`~lavqa_sumo.decision.methods.Scene` of one step, about the road user ``about`` (its
+    position covariance ``cov``): its standard deviation and its ``risk``/``ttc``/``stale_risk`` functions
+    are made when a method first reads them, not every step (most steps a method reads only
+    ``obstacle_ids``: outside its question window, or with a question in flight). The same values as made
+    at once: the functions are made from the same step's state, and they were lazy already."""
+
+    _cov: np.ndarray
+    _from: tuple
+    _sd: tuple[float, ...] | None
+    _fns: tuple | None
+
+    def __init__(self, about: str, cov, assess: "Assess", tracks: Tracks, ego, state):  # noqa: D107
+        set_ = object.__setattr__  # a frozen dataclass: its fields are set as its own __init__ sets them
+        set_(self, "obstacle_ids", (about,))
+        set_(self, "_cov", cov)
+        set_(self, "_from", (assess, tracks, ego, state))
+        set_(self, "_sd", None)
+        set_(self, "_fns", None)
+
+    @property  # type: ignore[override]
+    def position_sd_m(self) -> tuple[float, ...]:
+        """The larger standard deviation of the position estimate (the larger axis of its 2 x 2)."""
+        sd = self._sd
+        if sd is None:
+            cov = self._cov
+            a, b, c = cov[0, 0], cov[0, 1], cov[1, 1]
+            sd = (float(np.sqrt(0.5 * (a + c) + np.hypot(0.5 * (a - c), b))),)
+            object.__setattr__(self, "_sd", sd)
+        return sd
+
+    def _made(self) -> tuple:
+        fns = self._fns
+        if fns is None:
+            assess, tracks, ego, state = self._from
+            fns = assess._functions(tracks, ego, state)
+            object.__setattr__(self, "_fns", fns)
+        return fns
+
+    @property  # type: ignore[override]
+    def risk(self):
+        return self._made()[0]
+
+    @property  # type: ignore[override]
+    def ttc(self):
+        return self._made()[1]
+
+    @property  # type: ignore[override]
+    def stale_risk(self):
+        return self._made()[2]
+
+
 class Assess:
     """The risk of a trial's ego (reference ``ref``, acceleration ``limits``) against its tracks.
 
@@ -96,7 +148,7 @@ class Assess:
         self.ttc_spec = TTCSpec(step_s=step_s)
         self._not_evaluated = np.full(len(self.taus_s), np.nan)
         self.stale_steps = int(stale_steps)
-        self._past: deque[list] = deque(maxlen=self.stale_steps + 1)  # the tracked users of each step, newest last
+        self._past: deque[list] = deque(maxlen=self.stale_steps + 1)  # each step's LazyTracked users, newest last
 
     def series(self, sensed: Sensed, tracks: Tracks | None, state, plan: EgoPlan) -> np.ndarray:
         """LICP(t, tau) for each of ``taus_s`` at step ``sensed.k`` (0 with nobody tracked; NaN where the
@@ -135,22 +187,26 @@ class Assess:
             cov = tracks.others.trackers[about].P
         else:
             return NO_SCENE
-        a, b, c = cov[0, 0], cov[0, 1], cov[1, 1]
-        sd = float(np.sqrt(0.5 * (a + c) + np.hypot(0.5 * (a - c), b)))  # larger axis of the 2x2
+        return StepScene(about, cov, self, tracks, ego, state)
+
+    def _functions(self, tracks: Tracks, ego, state) -> tuple:
+        """``(risk, ttc, stale_risk)`` of a step's scene."""
         users = tracks.users(ego, state.v_mps)
         risk = risk_function(self.ref, state, self.limits, ego.size, users, self.operator_licp, self.prediction)
         ttc = ttc_function(self.ref, state, self.limits, ego.size, users, self.ttc_spec, self.prediction)
         stale = self._stale_risk(state, ego.size) if self.stale_steps else NO_SCENE.stale_risk
-        return Scene((about,), (sd,), risk, ttc, stale)
+        return risk, ttc, stale
 
     def _remember(self, tracks: Tracks | None, sensed: Sensed, state) -> None:
-        """This step's tracked users (their :class:`~lavqa_sumo.risk.licp.TrackedObstacle` copies), for a
-        later ``stale_risk``: those that could reach the ego within the operator's horizon."""
+        """This step's tracked users (their :class:`~lavqa_sumo.study.stages.track.LazyTracked` states,
+        which the tracker never writes into afterwards), for a later ``stale_risk``: those that could reach
+        the ego within the operator's horizon. Their map matching waits until a ``stale_risk`` needs
+        them (most steps' never do: a question looks back ``stale_steps`` steps once)."""
         if tracks is None or not tracks.any:
             self._past.append([])
             return
         h_s = self.operator_licp.horizon_steps * self.operator_licp.step_s
-        self._past.append([u.get() for u in tracks.users(sensed.ego, state.v_mps)(h_s)])
+        self._past.append(tracks.users(sensed.ego, state.v_mps)(h_s))
 
     def _stale_risk(self, state, ego_size):
         """``stale_risk(steps, plan)`` of this step: LICP(t, 0) of the ego from now against the users as
@@ -161,7 +217,7 @@ class Assess:
         def stale_risk(steps: int, plan: EgoPlan) -> float:
             key = (int(steps), plan)
             if key not in memo:
-                seen = past[-1 - int(steps)] if 0 <= steps < len(past) else []
+                seen = [u.get() for u in past[-1 - int(steps)]] if 0 <= steps < len(past) else []
                 memo[key] = (
                     latency_induced_collision_probability(
                         0.0, self.ref, state, plan, self.limits, ego_size, seen, self.operator_licp, self.prediction

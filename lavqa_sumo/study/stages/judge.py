@@ -29,6 +29,8 @@ class OtherRoadUsers:
     def __init__(self, ego_size) -> None:
         self.ego_size = tuple(ego_size)
         self._reach_m = 0.5 * float(np.hypot(*self.ego_size))
+        self._half_diagonals: dict[tuple, float] = {}
+        """A road user's size -> half its diagonal [m]."""
         self.first_contact_step: int | None = None
         self.first_contact_id = ""
         self.first_contact_class = ""
@@ -38,11 +40,19 @@ class OtherRoadUsers:
     def observe(self, step: int, ego, users) -> None:
         if ego is None:
             return
-        reach = self._reach_m
+        reach, ex, ey, halves = self._reach_m, ego.x_m, ego.y_m, self._half_diagonals
         for u in users:
             if u.vehicle_id == OBSTACLE_ID:
                 continue
-            gap = float(np.hypot(u.x_m - ego.x_m, u.y_m - ego.y_m)) - reach - 0.5 * float(np.hypot(*u.size))
+            size = u.size
+            half = halves.get(size)
+            if half is None:
+                half = halves[size] = 0.5 * float(np.hypot(*size))
+            dx, dy = u.x_m - ex, u.y_m - ey
+            # the distance is at least either leg: a leg that far decides without it (the same users pass)
+            if max(abs(dx), abs(dy)) - reach - half > NEAR_MISS_M:
+                continue
+            gap = float(np.hypot(dx, dy)) - reach - half
             if gap > NEAR_MISS_M:
                 continue  # cannot touch, nor come near
             touch, dist = footprint_series(np.asarray([ego.pose]), ego.size, np.asarray([u.pose]), u.size)

@@ -10,12 +10,13 @@ with or without background traffic.
 
 from __future__ import annotations
 
+import math
 import zlib
 from typing import NamedTuple
 
 import numpy as np
 
-from lavqa_sumo.risk.tracking import observe
+from lavqa_sumo.risk.tracking import NormalStream, observe_with
 from lavqa_sumo.sim.boundary import EGO_ID, SimulationError, VehicleState, World
 
 __all__ = ["OBSTACLE_ID", "Sense", "Sensed"]
@@ -56,8 +57,8 @@ class Sense:
         self.perception = perception
         self.observe_obstacle = bool(observe_obstacle)
         self.observe_others = bool(observe_others)
-        self._obstacle_rng = np.random.default_rng(np.random.SeedSequence([self.seed, OBSTACLE_STREAM]))
-        self._rngs: dict[str, np.random.Generator] = {}
+        self._obstacle_rng = NormalStream(np.random.default_rng(np.random.SeedSequence([self.seed, OBSTACLE_STREAM])))
+        self._rngs: dict[str, NormalStream] = {}
 
     def step(self, k: int, world: World) -> Sensed:
         """What the ego senses at integer step ``k``; a :class:`SimulationError` once the ego has left."""
@@ -65,23 +66,50 @@ class Sense:
         if ego is None:
             raise SimulationError(f"step {k}: the ego is no longer in the simulation")
         users = world.obstacles
-        obs = next((u for u in users if u.vehicle_id == OBSTACLE_ID), None)
+        obs = None
+        for u in users:
+            if u.vehicle_id == OBSTACLE_ID:
+                obs = u
+                break
         z_obs = None
         if self.observe_obstacle and obs is not None:
-            z_obs = observe(obs.x_m, obs.y_m, obs.heading_rad, obs.speed_mps, self.perception, self._obstacle_rng)
+            z_obs = observe_with(
+                obs.x_m, obs.y_m, obs.heading_rad, obs.speed_mps, self.perception, *self._obstacle_rng.next4()
+            )
         z_others: tuple = ()
         if self.observe_others:
             z_others = tuple(self._observe_others(ego, users))
         hits = tuple(c for c in world.collisions if EGO_ID in (c.collider, c.victim)) if world.collisions else ()
         return Sensed(k, ego, obs, users, hits, z_obs, z_others)
 
-    def _observe_others(self, ego: VehicleState, users):
+    def _observe_others(self, ego: VehicleState, users) -> list:
+        """``(user, z)`` of every other road user in range: each one's 4 normals from its own stream, the
+        observations computed for all of them at once (:func:`~lavqa_sumo.risk.tracking.observe_with`'s
+        arithmetic, elementwise: the same bits), each ``z`` a row of one array."""
         range_m, perception = self.perception.range_m, self.perception
+        bounded = math.isfinite(range_m)  # an unlimited range (the default) needs no distance
+        ex, ey = ego.x_m, ego.y_m
+        seen, rows = [], []
         for u in users:
-            if u.vehicle_id == OBSTACLE_ID or np.hypot(u.x_m - ego.x_m, u.y_m - ego.y_m) > range_m:
+            if u.vehicle_id == OBSTACLE_ID:
                 continue
+            if bounded:
+                dx, dy = u.x_m - ex, u.y_m - ey
+                # hypot >= each leg, so a leg beyond the range decides without it
+                if abs(dx) > range_m or abs(dy) > range_m or np.hypot(dx, dy) > range_m:
+                    continue
             rng = self._rngs.get(u.vehicle_id)
             if rng is None:
                 key = [self.seed, OTHERS_STREAM, zlib.crc32(u.vehicle_id.encode("utf-8"))]
-                rng = self._rngs[u.vehicle_id] = np.random.default_rng(np.random.SeedSequence(key))
-            yield u, observe(u.x_m, u.y_m, u.heading_rad, u.speed_mps, perception, rng)
+                rng = self._rngs[u.vehicle_id] = NormalStream(np.random.default_rng(np.random.SeedSequence(key)))
+            seen.append(u)
+            rows.append((u.x_m, u.y_m, u.heading_rad, u.speed_mps, *rng.next4()))
+        if len(seen) < 4:
+            return [(u, observe_with(*r[:4], perception, *r[4:])) for u, r in zip(seen, rows)]
+        t = np.array(rows)  # (N, 8): the truth, then the normals
+        z = np.empty((len(seen), 4))
+        z[:, 0] = t[:, 0] + perception.position_sd_m * t[:, 4]
+        z[:, 1] = t[:, 1] + perception.position_sd_m * t[:, 5]
+        z[:, 2] = (t[:, 2] + perception.heading_sd_rad * t[:, 6] + math.pi) % (2 * math.pi) - math.pi
+        z[:, 3] = t[:, 3] + perception.speed_sd_mps * t[:, 7]
+        return list(zip(seen, z))

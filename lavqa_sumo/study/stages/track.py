@@ -72,6 +72,10 @@ def new_tracker(z, spec) -> CTRVTracker:
     return CTRVTracker(z, spec.perception, spec.tracking)
 
 
+BATCH_TRACKERS = 4
+"""From this many other road users' trackers on, :meth:`OtherTracks.update` steps them in one call."""
+
+
 class OtherTracks:
     """One EKF for every road user other than the designated obstacle within sensor range."""
 
@@ -80,19 +84,40 @@ class OtherTracks:
         self.trackers: dict[str, CTRVTracker] = {}
         self.info: dict[str, tuple] = {}
         """Road user id -> ``(size, vclass)``."""
+        self._halves: dict[tuple, float] = {}
 
     def update(self, z_others, step_s: float) -> None:
-        """Steps (or starts) the tracker of each observed ``(user, z)``; retires those not observed."""
+        """Steps (or starts) the tracker of each observed ``(user, z)``; retires those not observed. Many
+        trackers are stepped in one compiled call (:func:`~lavqa_sumo.risk.tracking.ctrv_ekf_batch`, each
+        row the bits of its own step)."""
         seen = set()
+        stepped: list = []
         for u, z in z_others:
             uid = u.vehicle_id
             tr = self.trackers.get(uid)
             if tr is None:
                 self.trackers[uid] = new_tracker(z, self.spec)
             else:
-                tr.step(z, step_s)
+                stepped.append((tr, z))
             self.info[uid] = (u.size, u.vclass)
             seen.add(uid)
+        if len(stepped) >= BATCH_TRACKERS and stepped[0][0].compiled:
+            from lavqa_sumo.risk.tracking import ctrv_ekf_batch
+
+            first = stepped[0][0]
+            xs, ps = ctrv_ekf_batch(
+                np.array([tr.x for tr, _ in stepped]),
+                np.array([tr.P for tr, _ in stepped]),
+                np.array([z for _, z in stepped]),
+                float(step_s),
+                first._r_diag,
+                *first._noise,
+            )
+            for i, (tr, _) in enumerate(stepped):
+                tr.x, tr.P = xs[i], ps[i]  # new arrays (rows of this step's), never written into
+        else:
+            for tr, z in stepped:
+                tr.step(z, step_s)
         for uid in [uid for uid in self.trackers if uid not in seen]:
             del self.trackers[uid]
 
@@ -118,20 +143,34 @@ class OtherTracks:
     def relevant(self, ego_xy, ego_speed_mps: float, ego_size, within_s: float) -> list[LazyTracked]:
         """The tracks that could reach the ego within ``within_s`` (a prefilter on distance and speeds),
         so the risk's cost grows with the road users that matter, not with the network."""
+        if not self.trackers:
+            return []
         reach_ego = 0.5 * float(np.hypot(*ego_size))
+        ids = list(self.trackers)
+        x = np.array([self.trackers[u].x for u in ids])  # (N, 5)
+        half = np.array([self._half_diagonal(self.info[u][0]) for u in ids])
+        # elementwise as one at a time: the same users pass
+        gap = np.hypot(x[:, 0] - ego_xy[0], x[:, 1] - ego_xy[1]) - reach_ego - half
+        keep = ~(gap > (np.maximum(x[:, 3], 0.0) + ego_speed_mps) * within_s + 1.0)
         out = []
-        for uid, tr in self.trackers.items():
-            size, vclass = self.info[uid]
-            x = tr.x
-            gap = float(np.hypot(x[0] - ego_xy[0], x[1] - ego_xy[1])) - reach_ego - 0.5 * float(np.hypot(*size))
-            if gap > (max(float(x[3]), 0.0) + ego_speed_mps) * within_s + 1.0:
-                continue
-            out.append(LazyTracked(x.copy(), tr.P.copy(), size, self.graph, on_roads=vclass != "pedestrian"))
+        for i in np.flatnonzero(keep).tolist():
+            uid = ids[i]
+            tr, (size, vclass) = self.trackers[uid], self.info[uid]
+            out.append(LazyTracked(tr.x.copy(), tr.P.copy(), size, self.graph, on_roads=vclass != "pedestrian"))
         return out
 
+    def _half_diagonal(self, size) -> float:
+        half = self._halves.get(size)
+        if half is None:
+            half = self._halves[size] = 0.5 * float(np.hypot(*size))
+        return half
+
     def closest(self, ego_xy) -> str:
-        """The id of the tracked road user closest to ``ego_xy`` (there must be one)."""
-        return min(self.trackers, key=lambda u: np.hypot(*(self.trackers[u].x[:2] - ego_xy)))
+        """The id of the tracked road user closest to ``ego_xy`` (there must be one; the first of equals),
+        the distances in one array (elementwise, the same as one at a time)."""
+        ids = list(self.trackers)
+        xy = np.array([self.trackers[u].x[:2] for u in ids])
+        return ids[int(np.argmin(np.hypot(xy[:, 0] - ego_xy[0], xy[:, 1] - ego_xy[1])))]
 
 
 class Tracks(NamedTuple):
