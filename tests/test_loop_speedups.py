@@ -204,6 +204,27 @@ def test_trackers_stepped_together_are_each_stepped_alone():
         assert np.array_equal(xs[i], x1) and np.array_equal(ps[i], p1)
 
 
+@needs_jit
+def test_step_trackers_leaves_each_tracker_as_its_own_step_does():
+    from lavqa_sumo.risk.ekf import CTRVTracker, step_trackers
+    from lavqa_sumo.risk.tracking import PerceptionSpec, TrackingSpec
+
+    rng = np.random.default_rng(12)
+    perception, tracking = PerceptionSpec(), TrackingSpec()
+    z0 = [
+        np.array([rng.uniform(-50, 50), rng.uniform(-50, 50), rng.uniform(-3, 3), rng.uniform(0, 15)]) for _ in range(6)
+    ]
+    together = [CTRVTracker(z, perception, tracking) for z in z0]
+    alone = [CTRVTracker(z, perception, tracking) for z in z0]
+    for _ in range(30):
+        zs = [np.asarray(tr.x[:4]) + rng.normal(0, 0.3, 4) for tr in alone]
+        step_trackers(together, zs, 0.05)
+        for tr, z in zip(alone, zs):
+            tr.step(z, 0.05)
+    for a, b in zip(together, alone):
+        assert np.array_equal(a.x, b.x) and np.array_equal(a.P, b.P)
+
+
 def test_the_noise_blocks_are_the_generators_draws_of_four():
     for block in (4, 12, 1024):
         a = np.random.default_rng(np.random.SeedSequence([9, 1]))

@@ -105,12 +105,17 @@ class QuestionTrigger:
         self.last_monitor_step: int | None = None
         self.last_monitor_risk = math.nan
 
+    def idle(self, ego_state: EgoState) -> bool:
+        """Whether nothing can be asked at this state whatever the scene: the maneuver committed, or the
+        ego outside the question window (:meth:`reason`'s first test)."""
+        return self.done or not (self.window_start_s_m <= ego_state.s_m < self.window_end_s_m)
+
     def reason(
         self, step: int, ego_state: EgoState, scene: Scene, pending_obstacle: str | None, current: EgoPlan
     ) -> str:
         """Why to ask now about ``scene.obstacle_ids[0]`` ("" for not now). ``pending_obstacle``: the
         obstacle of the question in flight (None if none); ``current``: the plan being executed."""
-        if self.done or not scene.obstacle_ids or not (self.window_start_s_m <= ego_state.s_m < self.window_end_s_m):
+        if not scene.obstacle_ids or self.idle(ego_state):
             return ""
         if current.off_path(ego_state.s_m):
             return ""  # the maneuver is withheld for good (past its pivot): nothing is left to decide
@@ -421,11 +426,8 @@ class RemoteOperator:
         return self.executor.current
 
     def plan(self, step: int, ego_state: EgoState, scene: Scene) -> EgoPlan:
-        trigger = self.trigger
-        if not self.pending and (
-            trigger.done or not (trigger.window_start_s_m <= ego_state.s_m < trigger.window_end_s_m)
-        ):
-            return self.executor.current  # nothing in flight, nothing to ask (QuestionTrigger.reason's first test)
+        if not self.pending and self.trigger.idle(ego_state):
+            return self.executor.current  # nothing in flight, nothing to ask
         self._deliver(step, ego_state)  # answers due now, so the next question can follow at once
         pending_obstacle = self.pending[-1].question.obstacle_id if self.pending else None
         reason = self.trigger.reason(step, ego_state, scene, pending_obstacle, self.executor.current)

@@ -48,11 +48,11 @@ _JITTER_M2 = 1e-10
 _OWENS_T_RANGE = 8.7
 """Whitened distance beyond which an edge's Owen's T terms are below 1e-17 and skipped."""
 _FAR_SD = 9.0
+"""An obstacle whose mean is this many position sd beyond touching range has P < 1e-18, taken as 0."""
 _ZERO_SD = 9.0
 """An element whose every node's conditional mean is this many whitened sd from its octagon has an integral of
 exactly 0 (beyond ``_OWENS_T_RANGE`` every edge is skipped): :func:`_element` returns 0 without it
 (:func:`_whitened_gap`)."""
-"""An obstacle whose mean is this many position sd beyond touching range has P < 1e-18, taken as 0."""
 _HALF_PI = 0.5 * np.pi
 _TWO_PI = 2.0 * np.pi
 _NEXT = np.array([1, 2, 3, 4, 5, 6, 7, 0])
@@ -879,7 +879,7 @@ def _mixture_bound_kernel(ep, le, we, m, c, lo, wo, span, h_range, far_sd, zero_
                 continue
             reach_off = 0.0 if sd < _MIN_HEADING_SD else span * sd
             gap = _whitened_gap(mx, my, kx, ky, cxx, cxy, cyy, reach_off, le, we, lo, wo, reach)
-            if min(h_range, _OWENS_T_RANGE) * (1.0 + 1e-6) < zero_sd and gap > zero_sd:
+            if _zero_tests_hold(h_range, zero_sd) and gap > zero_sd:
                 out[j, h] = 0.0
             elif gap > 0.0:
                 out[j, h] = min(1.0, _ndtr(-gap) * (1.0 + 1e-9) + 1e-14)
@@ -927,6 +927,13 @@ def _frame(ex, ey, eh, ch, sh, le, we, lo, wo, mb, cb, far_sd):
 
 
 @njit_inline
+def _zero_tests_hold(h_range, zero_sd):
+    """Whether a whitened gap beyond ``zero_sd`` makes an integral exactly 0: every edge's Owen's T terms
+    are skipped before it (``zero_sd = inf`` turns the tests off)."""
+    return min(h_range, _OWENS_T_RANGE) * (1.0 + 1e-6) < zero_sd
+
+
+@njit_inline
 def _whitened_gap(mx, my, kx, ky, cxx, cxy, cyy, reach_off, le, we, lo, wo, reach):
     """A lower bound on the whitened distance (in the metric :func:`_octagon_mass` whitens with) from every
     node's conditional mean ``(mx + kx d, my + ky d)``, ``|d| < reach_off``, to every heading's octagon
@@ -967,7 +974,7 @@ def _element(ex, ey, eh, ch, sh, le, we, lo, wo, mb, cb, gl_x, gl_w, span, width
     if far:
         return 0.0
     exact = sd < _MIN_HEADING_SD
-    piece_test = min(h_range, _OWENS_T_RANGE) * (1.0 + 1e-6) < zero_sd
+    piece_test = _zero_tests_hold(h_range, zero_sd)
     if piece_test:
         reach_off = 0.0 if exact else span * sd
         if _whitened_gap(mx, my, kx, ky, cxx, cxy, cyy, reach_off, le, we, lo, wo, reach) > zero_sd:

@@ -16,6 +16,7 @@ from lavqa_sumo.risk.tracking import (
     PerceptionSpec,
     TrackingSpec,
     _residual,
+    ctrv_ekf_batch,
     ctrv_ekf_step,
     ctrv_jacobian,
     ctrv_process_noise,
@@ -23,7 +24,7 @@ from lavqa_sumo.risk.tracking import (
     wrap_angle,
 )
 
-__all__ = ["CTRVTracker"]
+__all__ = ["CTRVTracker", "step_trackers"]
 
 
 class CTRVTracker(ExtendedKalmanFilter):
@@ -107,3 +108,21 @@ class CTRVTracker(ExtendedKalmanFilter):
     def pose_cov(self) -> np.ndarray:
         """3 x 3 covariance of ``(x, y, heading)``."""
         return self.P[:3, :3].copy()
+
+
+def step_trackers(trackers, zs, dt_s: float) -> None:
+    """:meth:`CTRVTracker.step` of each of ``trackers`` (compiled, of one perception and tracking spec) with
+    its observation in ``zs``, in one compiled call (:func:`~lavqa_sumo.risk.tracking.ctrv_ekf_batch`: each
+    row the bits of its own step). Each tracker's ``x`` and ``P`` become rows of this step's new arrays,
+    never written into afterwards (as :meth:`CTRVTracker.step` leaves them)."""
+    first = trackers[0]
+    xs, ps = ctrv_ekf_batch(
+        np.array([tr.x for tr in trackers]),
+        np.array([tr.P for tr in trackers]),
+        np.array(zs),
+        float(dt_s),
+        first._r_diag,
+        *first._noise,
+    )
+    for i, tr in enumerate(trackers):
+        tr.x, tr.P = xs[i], ps[i]

@@ -173,10 +173,12 @@ class RoadGraph:
                 math.inf if every else _GRID_CELL_M * _GRID_CELL_M * (1 - 1e-9),
             )  # fmt: skip
             return int(k)
-        a, d, h = (self.seg_a, self.seg_d, self.seg_heading) if idx is None else self._grid_arrays(idx)
-        l2 = self._seg_l2 if idx is None else self._seg_l2[idx]
-        t = np.clip(((x - a[:, 0]) * d[:, 0] + (y - a[:, 1]) * d[:, 1]) / l2, 0.0, 1.0)
-        dist2 = (x - a[:, 0] - t * d[:, 0]) ** 2 + (y - a[:, 1] - t * d[:, 1]) ** 2
+        a, d, h = (
+            (self.seg_a, self.seg_d, self.seg_heading)
+            if idx is None
+            else (self.seg_a[idx], self.seg_d[idx], self.seg_heading[idx])
+        )
+        _, dist2 = _closest_on_segments(a, d, x, y)
         mismatch = np.abs((heading_rad - h + np.pi) % (2 * np.pi) - np.pi)
         dist2 = np.where(mismatch <= _MAX_HEADING_MISMATCH_RAD, dist2, np.inf)
         k = int(np.argmin(dist2))
@@ -185,9 +187,6 @@ class RoadGraph:
         if idx is None:
             return k
         return int(idx[k]) if dist2[k] < _GRID_CELL_M * _GRID_CELL_M * (1 - 1e-9) else -1
-
-    def _grid_arrays(self, idx):
-        return self.seg_a[idx], self.seg_d[idx], self.seg_heading[idx]
 
     @cached_property
     def _all(self) -> np.ndarray:

@@ -101,20 +101,10 @@ class OtherTracks:
                 stepped.append((tr, z))
             self.info[uid] = (u.size, u.vclass)
             seen.add(uid)
-        if len(stepped) >= BATCH_TRACKERS and stepped[0][0].compiled:
-            from lavqa_sumo.risk.tracking import ctrv_ekf_batch
+        if len(stepped) >= BATCH_TRACKERS and stepped[0][0].compiled:  # all made by new_tracker from one spec
+            from lavqa_sumo.risk.ekf import step_trackers
 
-            first = stepped[0][0]
-            xs, ps = ctrv_ekf_batch(
-                np.array([tr.x for tr, _ in stepped]),
-                np.array([tr.P for tr, _ in stepped]),
-                np.array([z for _, z in stepped]),
-                float(step_s),
-                first._r_diag,
-                *first._noise,
-            )
-            for i, (tr, _) in enumerate(stepped):
-                tr.x, tr.P = xs[i], ps[i]  # new arrays (rows of this step's), never written into
+            step_trackers([tr for tr, _ in stepped], [z for _, z in stepped], step_s)
         else:
             for tr, z in stepped:
                 tr.step(z, step_s)
