@@ -7,7 +7,7 @@ predicted 95% region at each horizon (target 90-98%), the lead time of the perce
 lambda before the collision, and the perception check (:mod:`lavqa_sumo.study.perception_check`): when
 the ground truth's risk crosses lambda relative to the maneuver's start and how late the
 latency-agnostic view sees it, at 0.4 s and 2 s horizons, beside the paper's l.543-556. On the
-calibration seed by default. Exit code 2 on bad input.
+calibration seed by default; the evaluation seed is refused. Exit code 2 on bad input.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ import sys
 from pathlib import Path
 
 from lavqa_sumo.core.config import InputError
-from lavqa_sumo.core.seeds import CALIBRATION_SEED
+from lavqa_sumo.core.seeds import CALIBRATION_SEED, refuse_evaluation_seed
 
 __all__ = ["main"]
 
@@ -43,6 +43,8 @@ def main(argv: list[str] | None = None) -> int:
     from lavqa_sumo.sim.sumo import process_simulator
     from lavqa_sumo.study.calibration import calibration_markdown, calibration_tables, write_calibration
 
+    if refuse_evaluation_seed(PROG, args.seed):
+        return 2
     if args.trials < 1:
         print(f"{PROG}: error: --trials: must be >= 1, got {args.trials}", file=sys.stderr)
         return 2

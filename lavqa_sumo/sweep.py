@@ -18,8 +18,9 @@ from pathlib import Path
 from lavqa_sumo.core.config import FieldError, InputError
 from lavqa_sumo.core.progress import Progress
 from lavqa_sumo.core.resources import BUILTIN_SCENARIOS, PAPER_SCENARIOS, paper_study_file
+from lavqa_sumo.decision import methods as M
 from lavqa_sumo.decision.latency import LATENCY_KINDS
-from lavqa_sumo.decision.methods import BASELINE_VIEWS, TRIGGERS, YIELD_DECELS, YIELD_MODES, method_names
+from lavqa_sumo.study.kinematics import KINEMATICS
 from lavqa_sumo.study.latency import MAX_SIGMA
 from lavqa_sumo.study.report import summary_text
 from lavqa_sumo.study.sweep import (
@@ -37,7 +38,10 @@ __all__ = ["main", "parser", "options_from_args", "SweepOptions", "split_sweep_a
 PROG = "python -m lavqa_sumo.sweep"
 
 
-_OPERATOR_FLAGS = "risk_threshold horizon_s trigger yield_mode yield_decel baseline_view ttc_threshold_s".split()
+_OPERATOR_FLAGS = (
+    "risk_threshold horizon_s question_interval_s trigger yield_mode yield_decel baseline_view latency_placement "
+    "ttc_threshold_s"
+).split()
 """The ``[sweep.operator]`` keys with a flag of their own."""
 
 
@@ -56,7 +60,7 @@ class _Parser(argparse.ArgumentParser):
 
 def parser() -> argparse.ArgumentParser:
     d = SweepConfig()
-    methods = method_names()
+    methods = M.method_names()
     p = _Parser(
         prog="python -m lavqa_sumo.sweep",
         description="Run scenarios x latencies x methods x trials on SUMO and write trials.csv, "
@@ -111,23 +115,42 @@ def parser() -> argparse.ArgumentParser:
     )
     g.add_argument(
         "--trigger",
-        choices=TRIGGERS,
+        choices=M.TRIGGERS,
         help=f"when the ego asks (default: {d.operator.trigger}; rising_risk and instance are variants)",
     )
     g.add_argument(
         "--yield-mode",
-        choices=YIELD_MODES,
+        choices=M.YIELD_MODES,
         help=f"what a stop answer does (default: {d.operator.yield_mode}; the others are variants)",
     )
     g.add_argument(
         "--yield-decel",
-        choices=YIELD_DECELS,
+        choices=M.YIELD_DECELS,
         help=f"the brake yield's deceleration: the type's decel or emergencyDecel (default: {d.operator.yield_decel})",
     )
     g.add_argument(
         "--baseline-view",
-        choices=BASELINE_VIEWS,
+        choices=M.BASELINE_VIEWS,
         help=f"the baseline operator judges as current the scene now or tau old (default: {d.operator.baseline_view})",
+    )
+    g.add_argument(
+        "--latency-placement",
+        choices=M.LATENCY_PLACEMENTS,
+        help="where the one latency lies: the answer takes effect tau late, or the operator's observations "
+        f"are tau old and the answer acts at once (default: {d.operator.latency_placement})",
+    )
+    g.add_argument(
+        "--kinematics",
+        choices=KINEMATICS,
+        help="both cars cruising near their limits, or both from rest, accelerating as under the co-author's "
+        f"harness's throttle ([sweep.kinematics] sets its accelerations; default: {d.kinematics.kind})",
+    )
+    g.add_argument(
+        "--question-interval-s",
+        type=float,
+        metavar="S",
+        help="the questions' cadence with --trigger cadence, 0.01 = a decision every step "
+        f"(default: {d.operator.question_interval_s:g} s)",
     )
     g.add_argument(
         "--obstacle-speed",
@@ -251,7 +274,7 @@ def options_from_args(args: argparse.Namespace) -> SweepOptions:
         config_file = str(paper_study_file())  # no --config: the paper's study (equal to the code defaults)
     cfg = sweep_config_from_file(Path(config_file) if config_file else None)
     overrides: dict = {key: tuple(getattr(args, a)) for a, key in _TUPLES.items() if getattr(args, a) is not None}
-    for key in ("trials", "seed", "workers", "out", "trial_timeout_s", "obstacle_speed"):
+    for key in ("trials", "seed", "workers", "out", "trial_timeout_s", "obstacle_speed", "kinematics"):
         if getattr(args, key) is not None:
             overrides[key] = getattr(args, key)
     overrides |= {key: False for key, off in (("obstacle", args.no_obstacle), ("ssm", args.no_ssm)) if off}

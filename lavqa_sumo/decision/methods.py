@@ -52,6 +52,7 @@ TRIGGERS = ("cadence", "rising_risk", "instance")
 YIELD_MODES = ("brake", "withhold", "stop_line")
 YIELD_DECELS = ("decel", "emergency")
 BASELINE_VIEWS = ("fresh", "stale")
+LATENCY_PLACEMENTS = ("decision", "perception")
 
 
 def yield_deceleration(yield_decel: str, decel_mps2: float | None, emergency_decel_mps2: float) -> float:
@@ -91,10 +92,12 @@ class OperatorSpec:
     """The cadence of the questions (``trigger = "cadence"``), or the least time between two questions
     (``"rising_risk"``) [s]."""
     trigger: str = "instance"
-    """When the ego asks: ``"instance"`` (the default, the paper's VQA instance: "initiated by a
-    triggering condition", l.276, over the decision space {turn} / {stop}, l.271: triggered as
-    ``rising_risk``; a stop answer yields and the ego asks again while it yields; the first go answer
-    that takes effect commits the maneuver, and the ego asks nothing more), ``"cadence"`` (a variant:
+    """When the ego asks: ``"instance"`` (the default, our reading of the paper's VQA instance,
+    "initiated by a triggering condition", l.276, over the decision space {turn} / {stop}, l.271:
+    triggered as ``rising_risk``; a stop answer yields and the ego asks again while it yields; the first
+    go answer that takes effect commits the maneuver, and the ego asks nothing more. That a go commits
+    and a stop is re-asked is ours: l.276-277 say neither, and the co-author's harness re-decides its
+    brake every tick), ``"cadence"`` (a variant:
     every ``question_interval_s`` from the moment it enters its approach window until its maneuver
     ends, several questions in flight, the latest answer to take effect wins, so every method is asked
     the same questions and they differ only in what the operator perceives) or ``"rising_risk"`` (a
@@ -121,6 +124,20 @@ class OperatorSpec:
     ttc_threshold_s: float = TTC_THRESHOLD_S
     """theta: the ``ttc``/``ttc_lavqa`` operators withhold the maneuver when the perceived time to
     collision (:func:`lavqa_sumo.risk.ttc.time_to_collision`) is below it [s]."""
+    latency_placement: str = "decision"
+    """Where the one latency tau lies, the same for every operator (``docs/study.md``, "Where the latency
+    lies"): ``"decision"`` (the paper's text: "the AV continues to follow its default planner and
+    controller for a duration equal to the measured latency before applying the delayed operator
+    decision", l.385): every operator sees the tracked scene when it is asked, and its answer takes
+    effect tau later; the baseline judges it as if its answer acted now, LICP(t, 0), LAVQA judges
+    LICP(t, tau). ``"perception"`` (the co-author's harness: its EKF is fed the observations ``delta_k``
+    ticks late, "commands are not delayed in this version", ``../shared/notes/paper-mechanics.md``): the
+    observations reach the tracker tau late and every answer takes effect at once; the baseline judges
+    the stale estimate as if current, LAVQA predicts it tau further forward (``Scene.stale_risk`` and
+    ``Scene.stale_ttc`` with ``ahead_steps``). With ``"decision"``, ``baseline_view = "stale"`` adds the
+    harness's stale view on top of the decision's delay, so the baseline's information is 2 tau old when
+    its answer acts (the named variant ``stale double count``); ``"perception"`` takes
+    ``baseline_view = "fresh"`` only (its baseline is stale already)."""
 
     def __post_init__(self):
         check(0 < self.risk_threshold < 1, "risk_threshold", f"lambda must be in (0, 1), got {self.risk_threshold:g}")
@@ -159,6 +176,17 @@ class OperatorSpec:
             "ttc_threshold_s",
             f"must be in (0, 10] s, got {self.ttc_threshold_s:g}",
         )
+        check(
+            self.latency_placement in LATENCY_PLACEMENTS,
+            "latency_placement",
+            f"must be one of {', '.join(LATENCY_PLACEMENTS)}, got {self.latency_placement!r}",
+        )
+        check(
+            self.latency_placement == "decision" or self.baseline_view == "fresh",
+            "baseline_view",
+            'with latency_placement = "perception" the baseline already judges the tracks tau old: '
+            'baseline_view = "stale" would count the latency twice (set baseline_view = "fresh")',
+        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -176,11 +204,17 @@ class Scene:
     position_sd_m: tuple[float, ...] = ()
     risk: Callable[[float, EgoPlan], float] = lambda tau_s, plan: 0.0
     ttc: Callable[[float, EgoPlan], float] = lambda tau_s, plan: math.inf
-    stale_risk: Callable[[int, EgoPlan], float] = lambda steps, plan: 0.0
-    """``stale_risk(steps, plan)``: LICP of carrying on now with ``plan`` against the road users as they
-    were tracked ``steps`` steps ago, judged as if current (the view of an operator whose video is
-    ``steps`` old, ``baseline_stale``); the loop keeps that many steps of tracks only for a method whose
-    ``stale_view_steps`` asks for them (0 otherwise: nobody seen)."""
+    stale_risk: Callable[..., float] = lambda steps, plan, ahead_steps=0: 0.0
+    """``stale_risk(steps, plan, ahead_steps=0)``: LICP of carrying on now with ``plan`` against the road
+    users as they were tracked ``steps`` steps ago, judged as if current (the view of an operator whose
+    video is ``steps`` old, ``baseline_stale``), or with ``ahead_steps`` their prediction shifted that
+    many steps further (LAVQA's compensation under ``latency_placement = "perception"``); the loop keeps
+    that many steps of tracks only for a method whose ``stale_view_steps`` asks for them (0 otherwise:
+    nobody seen)."""
+    stale_ttc: Callable[..., float] = lambda steps, plan, ahead_steps=0: math.inf
+    """``stale_ttc(steps, plan, ahead_steps=0)``: the time to collision of carrying on now with ``plan``
+    against the road users as tracked ``steps`` steps ago, their prediction shifted ``ahead_steps``
+    further (the TTC operators under ``latency_placement = "perception"``) [s]."""
 
 
 class DecisionMethod(Protocol):

@@ -362,7 +362,14 @@ class RemoteOperator:
     :class:`TTCOperator` for ``signal = "ttc"``); ``signal``: what the operator perceives, LICP
     (``scene.risk``) or the time to collision (``scene.ttc``), at ``perceived_tau_s``; everything else
     (trigger, questions, delays, execution) is the same for both.
-    The operator sees the scene of the step the question was asked.
+
+    Where tau lies is ``spec.latency_placement`` (:class:`~lavqa_sumo.decision.methods.OperatorSpec`):
+    ``"decision"``: the operator sees the scene of the step the question was asked (or, with
+    ``stale_view``, as tracked tau before it) and the answer takes effect tau later; ``"perception"``:
+    the operator sees the scene as tracked tau before the question (``Scene.stale_risk`` /
+    ``Scene.stale_ttc``, LAVQA's prediction shifted ``perceived_tau_s`` further) and the answer takes
+    effect at once. :attr:`timings` keeps, for every answer that took effect, the step it was asked, the
+    step of the newest observation behind it and the step it took effect.
     """
 
     needs_scene = True
@@ -394,15 +401,27 @@ class RemoteOperator:
         self.situation = situation
         self.vehicle = vehicle
         self.step_s = float(step_s)
-        self.delay_steps = int(round(latency_s / step_s))
-        self.stale_view_steps = self.delay_steps if stale_view else 0
-        """With ``stale_view``: the operator judges the scene as tracked this many steps ago (all of tau,
-        as the co-author's harness delays the observations), as if current (``Scene.stale_risk``)."""
-        if stale_view and signal != "risk":
+        tau_steps = int(round(latency_s / step_s))
+        self.perception = spec.latency_placement == "perception"
+        """tau lies in the perception: the operator's information is tau old, its answer acts at once."""
+        self.delay_steps = 0 if self.perception else tau_steps
+        """Steps from a question to its answer taking effect."""
+        self.stale_view_steps = tau_steps if self.perception or stale_view else 0
+        """How old the tracks the operator judges are [steps]: tau under the perception placement; with
+        ``stale_view`` under the decision placement all of tau on top of the answer's delay (the
+        co-author's harness's delayed observations, judged as if current: ``Scene.stale_risk``)."""
+        self.ahead_steps = int(round(perceived_tau_s / step_s)) if self.perception else 0
+        """Under the perception placement, how far past the stale tracks' time the operator predicts
+        (LAVQA: tau; the baseline: 0)."""
+        if stale_view and signal != "risk" and not self.perception:
             raise ValueError("a stale view is of the collision probability (signal 'risk')")
         self.latency = latency if latency is not None and latency.drawn else None
         if self.latency is not None and latency_rng is None:
             raise ValueError("a drawn latency needs the trial's latency stream (latency_rng)")
+        if self.latency is not None and self.perception:
+            raise ValueError('a drawn latency is placed in the decision (latency_placement = "decision")')
+        self.timings: list[tuple[int, int, int]] = []
+        """``(asked, information, effect)`` steps of every answer that took effect, in order."""
         self.latency_rng = latency_rng
         self.delays_ms: list[float] = []
         self.perceived_tau_s = float(perceived_tau_s)
@@ -440,6 +459,8 @@ class RemoteOperator:
         while self.pending and self.pending[0].effect_step <= step:
             item = self.pending.popleft()
             item.log["status"] = status = self.executor.execute(item.answer_text, item.question, step, ego_state)
+            asked = item.question.asked_step
+            self.timings.append((asked, asked - self.stale_view_steps, step))
             if self.trigger.cadence and status == "executed":
                 # the latest answer to take effect wins: one to an older question is outdated from now on
                 self.executor.current_question_id = item.question.question_id
@@ -453,7 +474,9 @@ class RemoteOperator:
             self.executor.current_question_id = q.question_id
         self.trigger.asked(step)
         if self.stale_view_steps:
-            p = float(scene.stale_risk(self.stale_view_steps, self.executor.current))
+            stale = scene.stale_ttc if self.signal == "ttc" else scene.stale_risk
+            ahead = (self.ahead_steps,) if self.ahead_steps else ()
+            p = float(stale(self.stale_view_steps, self.executor.current, *ahead))
         else:
             perceive = scene.ttc if self.signal == "ttc" else scene.risk
             p = float(perceive(self.perceived_tau_s, self.executor.current))

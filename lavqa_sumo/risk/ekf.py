@@ -13,6 +13,8 @@ from filterpy.kalman import ExtendedKalmanFilter
 from lavqa_sumo.core.jit import JIT
 from lavqa_sumo.risk.tracking import (
     _H,
+    HARNESS_NOISE,
+    HARNESS_P0,
     PerceptionSpec,
     TrackingSpec,
     _residual,
@@ -21,10 +23,12 @@ from lavqa_sumo.risk.tracking import (
     ctrv_jacobian,
     ctrv_process_noise,
     ctrv_transition,
+    euler_jacobian,
+    euler_transition,
     wrap_angle,
 )
 
-__all__ = ["CTRVTracker", "step_trackers"]
+__all__ = ["CTRVTracker", "HarnessTracker", "make_tracker", "step_trackers"]
 
 
 class CTRVTracker(ExtendedKalmanFilter):
@@ -126,3 +130,55 @@ def step_trackers(trackers, zs, dt_s: float) -> None:
     )
     for i, tr in enumerate(trackers):
         tr.x, tr.P = xs[i], ps[i]
+
+
+class HarnessTracker:
+    """The co-author's CARLA harness's EKF (``TrackingSpec.model = "harness"``,
+    ``../shared/notes/paper-mechanics.md``, "More of the harness"): the state ``(x, y, heading, speed,
+    yaw_rate)`` stepped by :func:`~lavqa_sumo.risk.tracking.euler_transition`, the measurement position
+    and yaw only (``z[:3]`` of an observation: speed is never measured, it is inferred from the
+    positions), ``R = Q = 0.1 I`` per step, ``P0 = 1000 I``, the state started at the first observation
+    with speed and yaw rate 0. One difference, ours: the heading's innovation is wrapped to [-pi, pi)
+    (the harness's is not; near +-pi its estimate then jumps, a defect its prototype's replica measured,
+    not a mechanism of the paper's).
+
+    The interface of :class:`CTRVTracker` the loop uses: :meth:`step`, ``x``, ``P`` (new arrays each
+    step), ``compiled`` (False: it is stepped on its own, never batched)."""
+
+    compiled = False
+
+    def __init__(self, z0, perception: PerceptionSpec | None = None, tracking: TrackingSpec | None = None):
+        self.x = np.array([z0[0], z0[1], z0[2], 0.0, 0.0], dtype=float)
+        self.P = np.eye(5) * HARNESS_P0
+        self._q = np.eye(5) * HARNESS_NOISE
+        self._r = np.eye(3) * HARNESS_NOISE
+
+    def step(self, z, dt_s: float) -> None:
+        """Predict over one step (Euler), then update with the observation's position and yaw."""
+        F = euler_jacobian(self.x, dt_s)
+        x = euler_transition(self.x, dt_s)
+        P = F @ self.P @ F.T + self._q
+        S = P[:3, :3] + self._r
+        K = P[:, :3] @ np.linalg.inv(S)
+        y = np.asarray(z[:3], dtype=float) - x[:3]
+        y[2] = float(wrap_angle(y[2]))
+        x = x + K @ y
+        x[2] = float(wrap_angle(x[2]))
+        I_KH = np.eye(5)
+        I_KH[:, :3] -= K
+        self.x, self.P = x, I_KH @ P @ I_KH.T + K @ self._r @ K.T
+
+    @property
+    def pose_mean(self) -> np.ndarray:
+        return self.x[:3].copy()
+
+    @property
+    def pose_cov(self) -> np.ndarray:
+        return self.P[:3, :3].copy()
+
+
+def make_tracker(z0, perception: PerceptionSpec, tracking: TrackingSpec):
+    """The tracker ``tracking.model`` names, started from the observation ``z0``."""
+    if tracking.model == "harness":
+        return HarnessTracker(z0, perception, tracking)
+    return CTRVTracker(z0, perception, tracking)

@@ -32,6 +32,7 @@ __all__ = [
     "rectangle_corners",
     "rectangles_overlap",
     "rectangles_distance",
+    "signed_rectangles_distance",
     "corridor_rectangles",
     "first_corridor_overlap",
 ]
@@ -143,6 +144,44 @@ def rectangles_distance(pose_a, size_a, pose_b, size_b):
     return np.where(rectangles_overlap(pose_a, size_a, pose_b, size_b), 0.0, d)
 
 
+def signed_rectangles_distance(pose_a, size_a, pose_b, size_b):
+    """Signed distance [m] between two oriented rectangles: their Euclidean distance where they are
+    apart (:func:`rectangles_distance`), minus their penetration depth where they overlap (the least
+    overlap of their projections on the four axes of the separating-axis theorem). The co-author's
+    harness scores a predicted step by ``Phi(-d / 0.2 m)`` of this distance (``PredictionSpec.score``).
+    Broadcasts over leading dimensions; compiled (:func:`_signed_kernel`) where
+    :data:`~lavqa_sumo.core.jit.JIT` and the sizes are one each, else the numpy reference below."""
+    if _use_kernel and np.ndim(size_a) == 1 and np.ndim(size_b) == 1:
+        pa, pb = np.broadcast_arrays(np.asarray(pose_a, dtype=float), np.asarray(pose_b, dtype=float))
+        shape = pa.shape[:-1]
+        out = np.empty(int(np.prod(shape)))
+        (la, wa), (lb, wb) = (float(v) for v in size_a), (float(v) for v in size_b)
+        _signed_kernel(
+            np.ascontiguousarray(pa.reshape(-1, 3)), la, wa, np.ascontiguousarray(pb.reshape(-1, 3)), lb, wb, out
+        )
+        return out.reshape(shape)
+    return _signed_distance_numpy(pose_a, size_a, pose_b, size_b)
+
+
+def _signed_distance_numpy(pose_a, size_a, pose_b, size_b):
+    """:func:`signed_rectangles_distance` in numpy (the reference of :func:`_signed_kernel`)."""
+    ca = rectangle_corners(pose_a, size_a)
+    cb = rectangle_corners(pose_b, size_b)
+    ca, cb = np.broadcast_arrays(ca, cb)
+    pa = np.asarray(pose_a, dtype=float)
+    pb = np.asarray(pose_b, dtype=float)
+    axes = np.concatenate(np.broadcast_arrays(_axes(pa[..., 2]), _axes(pb[..., 2])), axis=-2)  # (...,4,2)
+    proj_a = np.einsum("...ij,...kj->...ik", axes, ca)
+    proj_b = np.einsum("...ij,...kj->...ik", axes, cb)
+    overlap = np.minimum(proj_a.max(-1), proj_b.max(-1)) - np.maximum(proj_a.min(-1), proj_b.min(-1))  # (..., 4)
+    depth = overlap.min(-1)
+    apart = depth < 0
+    out = -depth  # inside: minus the penetration depth
+    if apart.any():
+        out = np.where(apart, rectangles_distance(pose_a, size_a, pose_b, size_b), out)
+    return out
+
+
 def corridor_rectangles(lanes):
     """The lanes ``(shape (N, 2), width_m)`` as oriented rectangles, one per segment of each lane's centre
     line, as wide as the lane: ``(poses (S, 3), sizes (S, 2))`` (centre, heading, length, width)."""
@@ -207,34 +246,55 @@ def _vertex_edge_min(px, py, ax, ay):  # pragma: no cover - compiled
 
 
 @njit
+def _sat_depth(ca, sa, cb, sb, ax, ay, bx, by):  # pragma: no cover - compiled
+    """The least overlap of two rectangles' projections on their four axes (corners ``a``, ``b``, headings'
+    cosines and sines): negative where an axis separates them (the separating-axis theorem)."""
+    depth = math.inf
+    for axis in range(4):
+        if axis == 0:
+            ux, uy = ca, sa
+        elif axis == 1:
+            ux, uy = -sa, ca
+        elif axis == 2:
+            ux, uy = cb, sb
+        else:
+            ux, uy = -sb, cb
+        amin, amax, bmin, bmax = math.inf, -math.inf, math.inf, -math.inf
+        for j in range(4):
+            qa = ux * ax[j] + uy * ay[j]
+            qb = ux * bx[j] + uy * by[j]
+            amin, amax = min(amin, qa), max(amax, qa)
+            bmin, bmax = min(bmin, qb), max(bmax, qb)
+        depth = min(depth, min(amax, bmax) - max(amin, bmin))
+    return depth
+
+
+@njit
 def _footprint_kernel(pa, la, wa, pb, lb, wb, overlap, distance):  # pragma: no cover - compiled
     ax, ay, bx, by = np.empty(4), np.empty(4), np.empty(4), np.empty(4)
     for k in range(pa.shape[0]):
         ca, sa = _corners_into(pa[k, 0], pa[k, 1], pa[k, 2], la, wa, ax, ay)
         cb, sb = _corners_into(pb[k, 0], pb[k, 1], pb[k, 2], lb, wb, bx, by)
-        separated = False
-        for axis in range(4):
-            if axis == 0:
-                ux, uy = ca, sa
-            elif axis == 1:
-                ux, uy = -sa, ca
-            elif axis == 2:
-                ux, uy = cb, sb
-            else:
-                ux, uy = -sb, cb
-            amin, amax, bmin, bmax = math.inf, -math.inf, math.inf, -math.inf
-            for j in range(4):
-                qa = ux * ax[j] + uy * ay[j]
-                qb = ux * bx[j] + uy * by[j]
-                amin, amax = min(amin, qa), max(amax, qa)
-                bmin, bmax = min(bmin, qb), max(bmax, qb)
-            if amax < bmin or bmax < amin:
-                separated = True
+        separated = _sat_depth(ca, sa, cb, sb, ax, ay, bx, by) < 0  # an axis with amax < bmin or bmax < amin
         overlap[k] = not separated
         if separated:
             distance[k] = min(_vertex_edge_min(ax, ay, bx, by), _vertex_edge_min(bx, by, ax, ay))
         else:
             distance[k] = 0.0
+
+
+@njit
+def _signed_kernel(pa, la, wa, pb, lb, wb, out):  # pragma: no cover - compiled
+    """:func:`signed_rectangles_distance` of the rows of ``pa`` and ``pb`` (K, 3) into ``out`` (K,)."""
+    ax, ay, bx, by = np.empty(4), np.empty(4), np.empty(4), np.empty(4)
+    for k in range(pa.shape[0]):
+        ca, sa = _corners_into(pa[k, 0], pa[k, 1], pa[k, 2], la, wa, ax, ay)
+        cb, sb = _corners_into(pb[k, 0], pb[k, 1], pb[k, 2], lb, wb, bx, by)
+        depth = _sat_depth(ca, sa, cb, sb, ax, ay, bx, by)
+        if depth < 0:
+            out[k] = min(_vertex_edge_min(ax, ay, bx, by), _vertex_edge_min(bx, by, ax, ay))
+        else:
+            out[k] = -depth
 
 
 def footprint_series(pose_a, size_a, pose_b, size_b) -> tuple[np.ndarray, np.ndarray]:

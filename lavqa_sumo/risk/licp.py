@@ -13,11 +13,13 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.special import ndtr
 
 from lavqa_sumo.core.config import check
 from lavqa_sumo.core.jit import JIT, njit
 from lavqa_sumo.ego.control import EgoPlan, EgoState, longitudinal_step
 from lavqa_sumo.risk.collision import combine_obstacles, mixture_bounds, mixture_probabilities
+from lavqa_sumo.risk.geometry import signed_rectangles_distance
 from lavqa_sumo.risk.prediction import PredictionSpec, predict_mixture
 
 __all__ = [
@@ -247,13 +249,26 @@ def licp_from_poses(
         obstacles = [obstacles[int(np.argmin(d))]]
     mixes = [predict_mixture(o.mean5, o.cov5, o.paths, t, prediction) for o in obstacles]
     sizes = [o.size for o in obstacles]
-    if spec.prune_steps and JIT and h > PRUNE_FIRST_STEPS and obstacles:
+    if spec.prune_steps and JIT and h > PRUNE_FIRST_STEPS and obstacles and prediction.score == "exact":
         pruned = _pruned(ego_poses, ego_size, mixes, sizes)
         if pruned is not None:
             return pruned
-    probs = [mixture_probabilities(ego_poses, ego_size, mix.means, mix.covs, size) for mix, size in zip(mixes, sizes)]
+    if prediction.score == "phi":
+        scale = prediction.phi_scale_m
+        probs = [phi_scores(ego_poses, ego_size, mix.means, size, scale) for mix, size in zip(mixes, sizes)]
+    else:
+        probs = [mixture_probabilities(ego_poses, ego_size, m.means, m.covs, size) for m, size in zip(mixes, sizes)]
     per_step = _combined(mixes, probs, h)
     return LICPResult(float(per_step.max()) if h else 0.0, per_step, ego_poses)
+
+
+def phi_scores(ego_poses, ego_size, means, obstacle_size, scale_m: float) -> np.ndarray:
+    """The co-author's harness's score of each mode's predicted step (J, H): ``Phi(-d / scale_m)`` of the
+    signed distance ``d`` between the ego's box at each of ``ego_poses`` (H, 3) and the mode's mean box
+    (``means`` (J, H, 3)), :func:`~lavqa_sumo.risk.geometry.signed_rectangles_distance` (``PredictionSpec.score
+    = "phi"``)."""
+    d = signed_rectangles_distance(np.asarray(ego_poses)[None], ego_size, means, obstacle_size)
+    return ndtr(-d / scale_m)
 
 
 PRUNE_FIRST_STEPS = 4

@@ -22,7 +22,15 @@ import numpy as np
 from lavqa_sumo.core.config import check
 from lavqa_sumo.core.jit import JIT, njit
 
-__all__ = ["PredictionSpec", "Mixture", "predict_mixture", "ou_position_variance"]
+__all__ = [
+    "PredictionSpec",
+    "Mixture",
+    "predict_mixture",
+    "ekf_extrapolation",
+    "ou_position_variance",
+    "PREDICTION_MODELS",
+    "LICP_SCORES",
+]
 
 
 def ou_position_variance(t_s, accel_sd_mps2: float, time_constant_s: float) -> np.ndarray:
@@ -82,6 +90,22 @@ class PredictionSpec:
     """How sharply a path's weight falls with the lateral acceleration beyond that [m/s^2]."""
     lookahead_s: float = 3.0
     """Time ahead over which a path's tightest curve is sought [s]."""
+    model: str = "lanes"
+    """``"lanes"`` (ours, the default: the mixture along the network's paths, :func:`predict_mixture`) or
+    ``"ekf"`` (the paper's closed loop, "motion prediction ... using an Extended Kalman Filter", l.390,
+    as the co-author's harness runs it: the EKF's own model stepped forward from the tracked state,
+    heading and yaw rate included, never along the lanes: :func:`ekf_extrapolation`, one Gaussian mode)."""
+    yaw_accel_sd_radps2: float = 0.5
+    """``model = "ekf"``: the yaw acceleration noise of the extrapolation's covariance [rad/s^2] (its
+    longitudinal one is ``accel_sd_mps2``)."""
+    score: str = "exact"
+    """How LICP scores a predicted step: ``"exact"`` (ours, the default: the exact collision
+    probability of the two rectangles under the mode's Gaussian pose,
+    :func:`lavqa_sumo.risk.collision.mixture_probabilities`) or ``"phi"`` (the harness's:
+    ``Phi(-d / phi_scale_m)`` of the signed distance ``d`` between the ego's box and the mode's mean box,
+    :func:`lavqa_sumo.risk.geometry.signed_rectangles_distance`; the covariance is not used)."""
+    phi_scale_m: float = 0.2
+    """``score = "phi"``: the harness's scale of the signed distance [m]."""
 
     def __post_init__(self):
         check(0 <= self.accel_sd_mps2 <= 20, "accel_sd_mps2", "must be in [0, 20]")
@@ -91,6 +115,88 @@ class PredictionSpec:
         check(0 <= self.comfort_lateral_accel_mps2 <= 20, "comfort_lateral_accel_mps2", "must be in [0, 20]")
         check(0 < self.lateral_accel_sd_mps2 <= 20, "lateral_accel_sd_mps2", "must be in (0, 20]")
         check(0 < self.lookahead_s <= 30, "lookahead_s", "must be in (0, 30]")
+        check(self.model in PREDICTION_MODELS, "model", f"must be one of {', '.join(PREDICTION_MODELS)}")
+        check(0 < self.yaw_accel_sd_radps2 <= 20, "yaw_accel_sd_radps2", "must be in (0, 20]")
+        check(self.score in LICP_SCORES, "score", f"must be one of {', '.join(LICP_SCORES)}")
+        check(0 < self.phi_scale_m <= 10, "phi_scale_m", "must be in (0, 10] m")
+
+
+PREDICTION_MODELS = ("lanes", "ekf")
+"""The values of :attr:`PredictionSpec.model`."""
+LICP_SCORES = ("exact", "phi")
+"""The values of :attr:`PredictionSpec.score`."""
+
+EKF_STEP_S = 0.01
+"""The extrapolation's largest step [s] (:func:`ekf_extrapolation`): the simulation's, as the harness's."""
+
+
+def ekf_extrapolation(mean5, cov5, t_s, spec: "PredictionSpec") -> tuple[np.ndarray, np.ndarray]:
+    """The EKF's own prediction of the tracked state to times ``t_s`` (T,), ascending, from 0: means
+    ``(x, y, heading)`` (T, 3) and covariances (T, 3, 3). The state is stepped by the harness's Euler
+    CTRV model (:func:`lavqa_sumo.risk.tracking.euler_transition`, speed and yaw rate constant) in steps
+    of at most :data:`EKF_STEP_S`; the covariance by its Jacobian with the process noise of constant
+    accelerations over each step (:func:`lavqa_sumo.risk.tracking.ctrv_process_noise`, ``accel_sd_mps2``
+    and ``yaw_accel_sd_radps2``)."""
+    t = np.atleast_1d(np.asarray(t_s, dtype=float))
+    if t.size and (t[0] < 0 or np.any(np.diff(t) < 0)):
+        raise ValueError("the extrapolation's times must be ascending from 0")
+    return _ekf_rollout(
+        np.ascontiguousarray(mean5, dtype=float),
+        np.ascontiguousarray(cov5, dtype=float),
+        t,
+        EKF_STEP_S,
+        float(spec.accel_sd_mps2) ** 2,
+        float(spec.yaw_accel_sd_radps2) ** 2,
+    )
+
+
+@njit
+def _ekf_rollout(x0, p0, t, dt_max, accel_var, yaw_var):  # pragma: no cover - compiled where numba is
+    """:func:`ekf_extrapolation` in loops (compiled by numba where it is available, else run as written)."""
+    n_t = t.shape[0]
+    means = np.empty((n_t, 3))
+    covs = np.empty((n_t, 3, 3))
+    x = x0.copy()
+    P = p0.copy()
+    FP = np.empty((5, 5))
+    F = np.eye(5)
+    ga = np.zeros(5)  # how a step's acceleration and yaw acceleration enter the state
+    gw = np.zeros(5)
+    now = 0.0
+    for k in range(n_t):
+        gap = t[k] - now
+        n = int(math.ceil(gap / dt_max - 1e-9)) if gap > 0 else 0
+        for _ in range(n):
+            dt = gap / n
+            th, v = x[2], x[3]
+            c, s = math.cos(th), math.sin(th)
+            F[0, 2], F[0, 3] = -v * s * dt, c * dt
+            F[1, 2], F[1, 3] = v * c * dt, s * dt
+            F[2, 4] = dt
+            h = 0.5 * dt * dt
+            ga[0], ga[1], ga[3] = h * c, h * s, dt
+            gw[2], gw[4] = h, dt
+            x[0] += v * c * dt
+            x[1] += v * s * dt
+            x[2] += x[4] * dt
+            for i in range(5):  # P = F P F^T + Q, Q = sa^2 ga ga^T + sw^2 gw gw^T
+                for j in range(5):
+                    acc = 0.0
+                    for m in range(5):
+                        acc += F[i, m] * P[m, j]
+                    FP[i, j] = acc
+            for i in range(5):
+                for j in range(5):
+                    acc = 0.0
+                    for m in range(5):
+                        acc += FP[i, m] * F[j, m]
+                    P[i, j] = acc + accel_var * ga[i] * ga[j] + yaw_var * gw[i] * gw[j]
+        now = t[k]
+        means[k, 0], means[k, 1], means[k, 2] = x[0], x[1], x[2]
+        for i in range(3):
+            for j in range(3):
+                covs[k, i, j] = P[i, j]
+    return means, covs
 
 
 @dataclass(frozen=True, eq=False)
@@ -284,11 +390,16 @@ def predict_mixture(mean5, cov5, paths, t_s, spec: PredictionSpec = PredictionSp
 
     ``mean5``, ``cov5``: the tracker's ``(x, y, heading, speed, yaw_rate)`` mean and covariance.
     ``paths``: :class:`lavqa_sumo.network.Path` objects the obstacle can take (none: one mode moving
-    straight on at constant velocity, with the tracker's covariance propagated linearly).
+    straight on at constant velocity, with the tracker's covariance propagated linearly). With
+    ``spec.model = "ekf"`` the paths are not used: one mode, the EKF's own extrapolation
+    (:func:`ekf_extrapolation`).
     """
     mean5 = np.asarray(mean5, dtype=float)
     cov5 = np.asarray(cov5, dtype=float)
     t = np.atleast_1d(np.asarray(t_s, dtype=float))
+    if spec.model == "ekf":  # the EKF's own extrapolation, whatever the lanes
+        m, c = ekf_extrapolation(mean5, cov5, t, spec)
+        return Mixture(t, np.ones(1), m[None], c[None], ())
     if not paths:
         m, c = _straight_path_mode(mean5, cov5, t)
         return Mixture(t, np.ones(1), m[None], c[None], ())

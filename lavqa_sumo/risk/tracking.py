@@ -38,6 +38,11 @@ from lavqa_sumo.core.jit import njit
 __all__ = [
     "PerceptionSpec",
     "TrackingSpec",
+    "TRACKER_MODELS",
+    "HARNESS_NOISE",
+    "HARNESS_P0",
+    "euler_transition",
+    "euler_jacobian",
     "observe",
     "observe_with",
     "NormalStream",
@@ -70,20 +75,55 @@ class PerceptionSpec:
         check(0 < self.speed_sd_mps <= 10, "speed_sd_mps", "must be in (0, 10]")
 
 
+TRACKER_MODELS = ("ctrv", "harness")
+"""The values of :attr:`TrackingSpec.model`."""
+
+
 @dataclass(frozen=True)
 class TrackingSpec:
-    """``[tracking]``: the EKF's process noise and initial yaw-rate uncertainty."""
+    """``[tracking]``: the EKF's model, process noise and initial yaw-rate uncertainty."""
 
     accel_sd_mps2: float = 1.0
     """Longitudinal acceleration noise [m/s^2]."""
     yaw_accel_sd_radps2: float = 0.5
     """Yaw acceleration noise [rad/s^2]."""
     initial_yaw_rate_sd_radps: float = 0.3
+    model: str = "ctrv"
+    """``"ctrv"`` (ours: :class:`~lavqa_sumo.risk.ekf.CTRVTracker`, position, heading and speed measured
+    with ``[perception]``'s variances, the process noise above) or ``"harness"`` (the co-author's CARLA
+    harness's EKF, ``../shared/notes/paper-mechanics.md``: position and yaw measured, never speed;
+    R = Q = :data:`HARNESS_NOISE` I per step, P0 = :data:`HARNESS_P0` I, Euler steps of the CTRV state:
+    :class:`~lavqa_sumo.risk.ekf.HarnessTracker`; the process noise above is not used)."""
 
     def __post_init__(self):
         check(0 < self.accel_sd_mps2 <= 20, "accel_sd_mps2", "must be in (0, 20]")
         check(0 < self.yaw_accel_sd_radps2 <= 20, "yaw_accel_sd_radps2", "must be in (0, 20]")
         check(0 < self.initial_yaw_rate_sd_radps <= 5, "initial_yaw_rate_sd_radps", "must be in (0, 5]")
+        check(self.model in TRACKER_MODELS, "model", f"must be one of {', '.join(TRACKER_MODELS)}, got {self.model!r}")
+
+
+HARNESS_NOISE = 0.1
+"""The harness's R and Q: 0.1 times the identity, per 0.01 s step (its yaw sd about 0.32 rad)."""
+HARNESS_P0 = 1000.0
+"""The harness's initial covariance: 1000 times the identity."""
+
+
+def euler_transition(x, dt_s):
+    """The harness's motion model over ``dt_s``: one Euler step of the CTRV state,
+    ``x += v cos(theta) dt, y += v sin(theta) dt, theta += omega dt``."""
+    px, py, th, v, w = x
+    return np.array([px + v * math.cos(th) * dt_s, py + v * math.sin(th) * dt_s, th + w * dt_s, v, w])
+
+
+def euler_jacobian(x, dt_s):
+    """Jacobian of :func:`euler_transition` with respect to the state."""
+    _, _, th, v, _ = x
+    F = np.eye(5)
+    c, s = math.cos(th), math.sin(th)
+    F[0, 2], F[0, 3] = -v * s * dt_s, c * dt_s
+    F[1, 2], F[1, 3] = v * c * dt_s, s * dt_s
+    F[2, 4] = dt_s
+    return F
 
 
 def wrap_angle(a):

@@ -110,10 +110,13 @@ def time_to_collision(
     obstacles,
     spec: TTCSpec = TTCSpec(),
     prediction: PredictionSpec = PredictionSpec(),
+    ahead_s: float = 0.0,
 ) -> float:
     """``TTC(t, tau)`` [s] (module docstring): ``ego_state``/``plan``: the ego at time t and what it is
     executing; ``obstacles``: the tracker's states at t (:class:`~lavqa_sumo.risk.licp.TrackedObstacle`).
-    ``tau_s`` is rounded to whole steps of the reference. ``inf``: no contact within ``spec.horizon_s``."""
+    ``tau_s`` is rounded to whole steps of the reference. ``inf``: no contact within ``spec.horizon_s``.
+    ``ahead_s``: the tracker's states are that much older than t (a stale view), so their prediction is
+    shifted that much further (0: they are of t)."""
     if not obstacles:
         return math.inf
     delay = int(round(tau_s / reference.step_s))
@@ -121,5 +124,5 @@ def time_to_collision(
     u = spec.u_s
     pivot = plan.straight_from_s_m if plan.off_path(at_tau.s_m) else None  # a withheld maneuver stays so
     ego_poses = ego_poses_at_constant_speed(reference, at_tau, u, pivot)
-    t = delay * reference.step_s + u
+    t = delay * reference.step_s + ahead_s + u
     return min(_first_contact_s(ego_poses, ego_size, o, t, u, spec, prediction) for o in obstacles)

@@ -12,6 +12,7 @@ import dataclasses
 import math
 import xml.etree.ElementTree as ET
 from pathlib import Path
+from typing import Any
 
 from lavqa_sumo.core.config import InputError, from_mapping, load_toml
 from lavqa_sumo.core.resources import BUILTIN_SCENARIOS, builtin_scenario_file
@@ -118,7 +119,7 @@ def _prediction_from_driver_model(spec: ScenarioSpec, prediction_table: dict) ->
     o = spec.obstacle
     if o.accel_sd_mps2 == 0:
         return spec
-    changes = {}
+    changes: dict[str, Any] = {}
     if "accel_sd_mps2" not in prediction_table:
         changes["accel_sd_mps2"] = o.accel_sd_mps2
     if "accel_time_constant_s" not in prediction_table:

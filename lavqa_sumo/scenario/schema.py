@@ -94,11 +94,25 @@ class ObstacleSpec(_VehicleSpec):
     """Instead of ``depart_pos_m`` and ``depart_time_s``: the obstacle's front reaches the conflict zone
     this many seconds after the ego's front would on its reference (negative: before). Each trial draws
     the gap and derives the start position and time from it (:mod:`lavqa_sumo.study.arrival`)."""
+    accel_mps2: float = 0.0
+    """A scripted constant acceleration from insertion up to its route's speed limit [m/s^2], as under
+    the co-author's harness's constant throttle (the ``from_rest`` kinematics, issue 36): it never
+    reacts to the ego, and there is no driver model then (``accel_sd_mps2 = 0``). 0: none."""
 
     def __post_init__(self):
         super().__post_init__()
         check(self.depart_time_s.low >= 0, "depart_time_s", "must be >= 0")
-        check(self.speed_mps.low > 0, "speed_mps", "must be > 0")
+        check(0 <= self.accel_mps2 <= 10, "accel_mps2", "must be in [0, 10] m/s^2")
+        check(
+            self.speed_mps.low > 0 or (self.accel_mps2 > 0 and self.speed_mps.low >= 0),
+            "speed_mps",
+            "must be > 0 (>= 0 with a scripted accel_mps2)",
+        )
+        check(
+            self.accel_mps2 == 0 or (self.accel_sd_mps2 == 0 and not self.sumo_driven),
+            "accel_mps2",
+            "a scripted acceleration replaces the driver model and SUMO's: set accel_sd_mps2 = 0, sumo_driven = false",
+        )
         check(0 <= self.accel_sd_mps2 <= 5, "accel_sd_mps2", "must be in [0, 5] m/s^2")
         check(0 < self.accel_time_constant_s <= 60, "accel_time_constant_s", "must be in (0, 60] s")
         check(

@@ -11,7 +11,8 @@ merge (the obstacle, coming from ahead, meets the ego where it first reaches int
 far end of the ego's path). At the obstacle's start speed ``v`` its front must then start
 ``v (t_contact + gap)`` before that point; where that lies before the start of its route, it starts at
 the route's start, later (:func:`arrival_start`). With the driver model (a varying speed) the gap is
-the one the obstacle would have at its start speed.
+the one the obstacle would have at its start speed; with a scripted acceleration
+(``ObstacleSpec.accel_mps2``) the distance is the one its ramp drives in that time.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from lavqa_sumo.ego.reference import ReferenceTrajectory
 from lavqa_sumo.risk.geometry import rectangles_overlap
 from lavqa_sumo.scenario.schema import Scenario, StartConditions
 from lavqa_sumo.sim.network import route_path
+from lavqa_sumo.study.obstacle import ramp_distance_m, ramp_time_s
 from lavqa_sumo.study.reference import footprint_conflict
 
 __all__ = ["ARRIVAL_STEP_M", "contact_point", "obstacle_conflict_s_m", "arrival_start"]
@@ -120,10 +122,18 @@ def arrival_start(scenario: Scenario, reference: ReferenceTrajectory, start: Sta
             f"{where}: {gap:g} s would have the obstacle reach the conflict zone {-arrive_s:.2f} s "
             "before the trial starts"
         )
-    pos = s_conflict - v * arrive_s
-    depart = 0.0
-    if pos < 0:  # it would start before its route does: it starts at the route's start, later
-        depart, pos = -pos / v, 0.0
+    a = scenario.spec.obstacle.accel_mps2
+    if a > 0:  # scripted from insertion on: a constant acceleration up to its speed limit
+        top = scenario.obstacle_speed_limit_mps()
+        pos = s_conflict - ramp_distance_m(v, a, top, arrive_s)
+        depart = 0.0
+        if pos < 0:  # from the route's start, later: it drives s_conflict in the time that leaves
+            depart, pos = arrive_s - ramp_time_s(v, a, top, s_conflict), 0.0
+    else:
+        pos = s_conflict - v * arrive_s
+        depart = 0.0
+        if pos < 0:  # it would start before its route does: it starts at the route's start, later
+            depart, pos = -pos / v, 0.0
     first = scenario.edge_lengths_m[scenario.obstacle_edges[0]]
     if pos > first:
         raise InputError(

@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-__all__ = ["ou_speed_profile", "obstacle_rng"]
+__all__ = ["ou_speed_profile", "ramp_speed_profile", "ramp_distance_m", "ramp_time_s", "obstacle_rng"]
 
 
 def obstacle_rng(seed: int) -> np.random.Generator:
@@ -58,3 +58,36 @@ def ou_speed_profile(
         a = rho * a + kick * xi[k]
     v[:] = out
     return v
+
+
+def ramp_speed_profile(
+    v0_mps: float, n_steps: int, step_s: float, accel_mps2: float, max_speed_mps: float
+) -> np.ndarray:
+    """The scripted obstacle's speeds (n_steps,) from insertion on (``ObstacleSpec.accel_mps2``): from
+    ``v0`` up by ``accel_mps2`` each second, integrated SUMO's way (``v[k+1] = v[k] + a dt``), held at
+    ``max_speed_mps``; it never reacts to anyone (the co-author's harness's constant throttle)."""
+    top = max(float(max_speed_mps), float(v0_mps))
+    return np.minimum(float(v0_mps) + float(accel_mps2) * step_s * np.arange(n_steps), top)
+
+
+def ramp_distance_m(v0_mps: float, accel_mps2: float, max_speed_mps: float, t_s: float) -> float:
+    """How far the scripted obstacle drives in ``t_s`` after insertion [m] (the continuous ramp: its
+    speed ``v0 + a t`` up to ``max_speed_mps``, then held)."""
+    top = max(float(max_speed_mps), float(v0_mps))
+    t_top = (top - v0_mps) / accel_mps2 if accel_mps2 > 0 else math.inf
+    if t_s <= t_top:
+        return v0_mps * t_s + 0.5 * accel_mps2 * t_s * t_s
+    return v0_mps * t_top + 0.5 * accel_mps2 * t_top * t_top + top * (t_s - t_top)
+
+
+def ramp_time_s(v0_mps: float, accel_mps2: float, max_speed_mps: float, distance_m: float) -> float:
+    """The inverse of :func:`ramp_distance_m`: the time the scripted obstacle takes to drive
+    ``distance_m`` from insertion [s]."""
+    top = max(float(max_speed_mps), float(v0_mps))
+    t_top = (top - v0_mps) / accel_mps2 if accel_mps2 > 0 else math.inf
+    d_top = ramp_distance_m(v0_mps, accel_mps2, top, t_top) if math.isfinite(t_top) else math.inf
+    if distance_m <= d_top:
+        if accel_mps2 <= 0:
+            return distance_m / v0_mps
+        return (-v0_mps + math.sqrt(v0_mps * v0_mps + 2.0 * accel_mps2 * distance_m)) / accel_mps2
+    return t_top + (distance_m - d_top) / top

@@ -38,6 +38,7 @@ from lavqa_sumo.decision.methods import REGISTRY, OperatorSpec, method_names
 from lavqa_sumo.scenario.load import Scenario, display_path, load_scenario, scenario_summary
 from lavqa_sumo.sim.boundary import STEP_S
 from lavqa_sumo.sim.sumo import sumo_options
+from lavqa_sumo.study.kinematics import KinematicsSpec, with_kinematics
 from lavqa_sumo.study.latency import LatencySpec
 from lavqa_sumo.study.records import RECORDS_FILE, TrialRecords, differences, fingerprint, read_run, write_run
 from lavqa_sumo.study.tables import TaskGrid, build_tables, index_records, load_trials_frame, summarise
@@ -104,6 +105,9 @@ class SweepConfig:
     ssm: bool = True
     """SUMO's SSM device on the ego of every trial: the ``ssm_*`` columns of ``trials.csv`` (docs/ssm.md);
     it only observes, so a trial's outcome is the same without it (``--no-ssm``)."""
+    kinematics: KinematicsSpec = KinematicsSpec()
+    """Table ``[sweep.kinematics]``: both cars cruising (the default) or both from rest, accelerating as
+    under the co-author's harness's throttle (:mod:`lavqa_sumo.study.kinematics`)."""
 
     def __post_init__(self):
         self._resolve_latency_grid()
@@ -136,6 +140,18 @@ class SweepConfig:
             self.obstacle_speed in OBSTACLE_SPEEDS,
             "obstacle_speed",
             f'must be "variable", "constant" or "sumo", got {self.obstacle_speed!r}',
+        )
+        check(
+            self.kinematics.kind == "cruise" or self.obstacle_speed == "variable",
+            "obstacle_speed",
+            f"the from_rest kinematics script the obstacle's speed; obstacle_speed {self.obstacle_speed!r} "
+            "is for cruise",
+        )
+        check(
+            self.latency.kind == "fixed" or self.operator.latency_placement == "decision",
+            "latency.kind",
+            f"a {self.latency.kind} latency is drawn per question, which the perception placement does not "
+            'model: set operator.latency_placement = "decision"',
         )
         if self.latency.kind == "lognormal":
             for v in self.latency_ms:
@@ -316,11 +332,14 @@ def override_latency(current: LatencySpec, changes: dict, grid_given: bool) -> L
 def override_config(
     config: SweepConfig, changes: dict, operator: dict, latency: LatencySpec | None, grid_given: bool
 ) -> SweepConfig:
-    """``config`` with ``changes`` (keys of :class:`SweepConfig`), ``operator`` (keys of its
-    :class:`OperatorSpec`) and ``latency`` (from :func:`override_latency`; None: unchanged) applied. An
-    empirical latency's grid is its file's median; a file's empirical latency changed to another kind
-    without a grid (``grid_given``) has the default grid. A bad value is a ``FieldError`` of its key."""
+    """``config`` with ``changes`` (keys of :class:`SweepConfig`; ``kinematics`` may be its kind alone),
+    ``operator`` (keys of its :class:`OperatorSpec`) and ``latency`` (from :func:`override_latency`; None:
+    unchanged) applied. An empirical latency's grid is its file's median; a file's empirical latency
+    changed to another kind without a grid (``grid_given``) has the default grid. A bad value is a
+    ``FieldError`` of its key."""
     changes = dict(changes)
+    if isinstance(changes.get("kinematics"), str):  # a flag gives the kind
+        changes["kinematics"] = dataclasses.replace(config.kinematics, kind=changes["kinematics"])
     if latency is not None:
         changes["latency"] = latency
         if latency.kind == "empirical":
@@ -342,12 +361,16 @@ def config_fingerprint(config: SweepConfig, scenarios) -> dict:
     default (on): the device only observes, so the trials' outcomes are those of folders from before it
     (whose rows lack the ``ssm_*`` columns until rerun with ``--fresh``)."""
     d = json.loads(json.dumps(dataclasses.asdict(config), default=str))
+    if config.kinematics == KinematicsSpec():  # folders from before it resume
+        del d["kinematics"]
     if config.latency == LatencySpec():
         del d["latency"]
     else:
         d["latency"].pop("file", None)
     if config.ssm:
         del d["ssm"]
+    if config.operator.latency_placement == "decision":  # as before the placement existed
+        d["operator"].pop("latency_placement", None)
     if not set(config.methods) & {"ttc", "ttc_lavqa"}:  # theta changes no row of the other methods
         d["operator"].pop("ttc_threshold_s", None)
     return fingerprint(d, scenarios, __version__)
@@ -367,6 +390,7 @@ def load_scenarios(config: SweepConfig) -> list[Scenario]:
             )
             for s in scenarios
         ]
+    scenarios = [with_kinematics(s, config.kinematics) for s in scenarios]
     names = [s.name for s in scenarios]
     if len(set(names)) != len(names):
         raise InputError(

@@ -34,7 +34,7 @@ from lavqa_sumo.risk.licp import LICPSpec
 from lavqa_sumo.scenario.load import Scenario, StartConditions, draw_start_conditions
 from lavqa_sumo.sim.boundary import EGO_ID, STEP_S, PlaceEgo, Simulator, TrialSetup, VehicleSpawn
 from lavqa_sumo.study.arrival import arrival_start
-from lavqa_sumo.study.obstacle import obstacle_rng, ou_speed_profile
+from lavqa_sumo.study.obstacle import obstacle_rng, ou_speed_profile, ramp_speed_profile
 from lavqa_sumo.study.reference import reference_for, turn_lane_speeds
 from lavqa_sumo.study.stages.act import Act
 from lavqa_sumo.study.stages.assess import NO_SCENE, Assess
@@ -78,6 +78,10 @@ def obstacle_speed_profile(scenario: Scenario, start: StartConditions, seed: int
     """The obstacle's speeds from insertion on under its scenario's driver model (:mod:`lavqa_sumo.study.obstacle`,
     seeded by the trial); empty for a constant-speed obstacle."""
     o, ot = scenario.spec.obstacle, scenario.obstacle_type
+    if o.accel_mps2 > 0 and n_steps > 0:  # scripted: a constant acceleration up to the speed limit
+        top = scenario.obstacle_speed_limit_mps()
+        ramp = ramp_speed_profile(start.obstacle_speed_mps, n_steps, step_s, o.accel_mps2, top)
+        return tuple(ramp.tolist())
     if o.accel_sd_mps2 == 0 or n_steps <= 0:
         return ()
     v = ou_speed_profile(
@@ -257,6 +261,7 @@ def run_trial(simulator: Simulator, scenario: Scenario, config: TrialConfig) -> 
         op_licp,
         step_s,
         decide.stale_view_steps,
+        decide.stale_ahead_steps,
     )
     judge = Judge((et.length_m, et.width_m), scenario.obstacle_type.vclass)
     record = Record(track, taus_s, config.record_others)
@@ -292,7 +297,9 @@ def run_trial(simulator: Simulator, scenario: Scenario, config: TrialConfig) -> 
     overlap, distance, judged = judge.verdict(ego_pose, record.ego_size, obstacle_pose, record.obstacle_size, step_s)
     ssm = sim.ssm().row() if config.ssm else {}  # SUMO's SSM device on the ego (docs/ssm.md)
     row = _trial_row(scenario, config, start, ref, judged, completed_step, ssm, decide.record(step_s), len(ego_pose))
-    return record.result(row, start, ref, ego_pose, obstacle_pose, overlap, distance, act.commands)
+    result = record.result(row, start, ref, ego_pose, obstacle_pose, overlap, distance, act.commands)
+    result.answer_timings = decide.timings()
+    return result
 
 
 def _trial_row(scenario, config, start, ref, judged, completed_step, ssm, method_columns, steps) -> dict:

@@ -18,7 +18,7 @@ import numpy as np
 
 from lavqa_sumo.decision.methods import Scene
 from lavqa_sumo.ego.control import EgoPlan
-from lavqa_sumo.risk.licp import LICPSpec, latency_induced_collision_probability
+from lavqa_sumo.risk.licp import LICPSpec, ego_poses_after, latency_induced_collision_probability, licp_from_poses
 from lavqa_sumo.risk.ttc import TTCSpec, time_to_collision
 from lavqa_sumo.study.stages.sense import Sensed
 from lavqa_sumo.study.stages.track import Tracks
@@ -117,6 +117,10 @@ class StepScene(Scene):
     def stale_risk(self):
         return self._made()[2]
 
+    @property  # type: ignore[override]
+    def stale_ttc(self):
+        return self._made()[3]
+
 
 class Assess:
     """The risk of a trial's ego (reference ``ref``, acceleration ``limits``) against its tracks.
@@ -124,7 +128,8 @@ class Assess:
     ``taus_s``/``every_steps``/``licp_spec``: the recorded series (none when ``taus_s`` is empty);
     ``operator_licp``: the LICP a method's scene evaluates (the operator's horizon); ``prediction``: the
     scenario's :class:`~lavqa_sumo.risk.prediction.PredictionSpec`; ``stale_steps``: how many steps of
-    past tracks the scene's ``stale_risk`` may look back (0: it sees nobody). Each :meth:`scene` call is
+    past tracks the scene's ``stale_risk`` may look back (0: it sees nobody), ``stale_ahead_steps`` how far
+    past their time it may predict them (the perception placement's LAVQA). Each :meth:`scene` call is
     one step of that history.
     """
 
@@ -139,6 +144,7 @@ class Assess:
         operator_licp,
         step_s,
         stale_steps: int = 0,
+        stale_ahead_steps: int = 0,
     ):
         self.ref, self.limits, self.prediction = ref, limits, prediction
         self.taus_s = tuple(float(t) for t in taus_s)
@@ -148,6 +154,7 @@ class Assess:
         self.ttc_spec = TTCSpec(step_s=step_s)
         self._not_evaluated = np.full(len(self.taus_s), np.nan)
         self.stale_steps = int(stale_steps)
+        self.stale_ahead_steps = int(stale_ahead_steps)
         self._past: deque[list] = deque(maxlen=self.stale_steps + 1)  # each step's LazyTracked users, newest last
 
     def series(self, sensed: Sensed, tracks: Tracks | None, state, plan: EgoPlan) -> np.ndarray:
@@ -190,12 +197,13 @@ class Assess:
         return StepScene(about, cov, self, tracks, ego, state)
 
     def _functions(self, tracks: Tracks, ego, state) -> tuple:
-        """``(risk, ttc, stale_risk)`` of a step's scene."""
+        """``(risk, ttc, stale_risk, stale_ttc)`` of a step's scene."""
         users = tracks.users(ego, state.v_mps)
         risk = risk_function(self.ref, state, self.limits, ego.size, users, self.operator_licp, self.prediction)
         ttc = ttc_function(self.ref, state, self.limits, ego.size, users, self.ttc_spec, self.prediction)
-        stale = self._stale_risk(state, ego.size) if self.stale_steps else NO_SCENE.stale_risk
-        return risk, ttc, stale
+        if not self.stale_steps:
+            return risk, ttc, NO_SCENE.stale_risk, NO_SCENE.stale_ttc
+        return risk, ttc, self._stale_risk(state, ego.size), self._stale_ttc(state, ego.size)
 
     def _remember(self, tracks: Tracks | None, sensed: Sensed, state) -> None:
         """This step's tracked users (their :class:`~lavqa_sumo.study.stages.track.LazyTracked` states,
@@ -206,25 +214,63 @@ class Assess:
             self._past.append([])
             return
         h_s = self.operator_licp.horizon_steps * self.operator_licp.step_s
+        if self.stale_ahead_steps:  # predicted that much further, and the ego has moved on meanwhile
+            h_s = max(h_s, self.ttc_spec.horizon_s) + 2 * self.stale_ahead_steps * self.operator_licp.step_s
         self._past.append(tracks.users(sensed.ego, state.v_mps)(h_s))
 
-    def _stale_risk(self, state, ego_size):
-        """``stale_risk(steps, plan)`` of this step: LICP(t, 0) of the ego from now against the users as
-        tracked ``steps`` steps ago (nobody before the first step, or beyond ``stale_steps``), memoised."""
-        memo: dict = {}
+    def _seen(self, steps: int) -> list:
+        """The users as tracked ``steps`` steps ago (nobody before the first step, or beyond ``stale_steps``)."""
         past = self._past
+        return [u.get() for u in past[-1 - int(steps)]] if 0 <= steps < len(past) else []
 
-        def stale_risk(steps: int, plan: EgoPlan) -> float:
-            key = (int(steps), plan)
+    def _stale_risk(self, state, ego_size):
+        """``stale_risk(steps, plan, ahead_steps=0)`` of this step: LICP(t, 0) of the ego from now against
+        the users as tracked ``steps`` steps ago (:meth:`_seen`), their prediction from then shifted
+        ``ahead_steps`` further (``t0 = ahead`` in :func:`~lavqa_sumo.risk.licp.licp_from_poses`),
+        memoised."""
+        memo: dict = {}
+        spec = self.operator_licp
+
+        def stale_risk(steps: int, plan: EgoPlan, ahead_steps: int = 0) -> float:
+            key = (int(steps), plan, int(ahead_steps))
             if key not in memo:
-                seen = [u.get() for u in past[-1 - int(steps)]] if 0 <= steps < len(past) else []
-                memo[key] = (
-                    latency_induced_collision_probability(
-                        0.0, self.ref, state, plan, self.limits, ego_size, seen, self.operator_licp, self.prediction
+                seen = self._seen(steps)
+                if not seen:
+                    memo[key] = 0.0
+                elif not ahead_steps:
+                    memo[key] = latency_induced_collision_probability(
+                        0.0, self.ref, state, plan, self.limits, ego_size, seen, spec, self.prediction
                     ).value
-                    if seen
-                    else 0.0
-                )
+                else:
+                    poses = ego_poses_after(self.ref, state, plan, self.limits, spec.step_s, 0, spec.horizon_steps)
+                    t0_s = int(ahead_steps) * spec.step_s
+                    memo[key] = licp_from_poses(poses, ego_size, seen, t0_s, spec, self.prediction).value
             return memo[key]
 
         return stale_risk
+
+    def _stale_ttc(self, state, ego_size):
+        """``stale_ttc(steps, plan, ahead_steps=0)`` of this step: the time to collision of the ego from
+        now against the users as tracked ``steps`` steps ago, their prediction shifted ``ahead_steps``
+        further (:func:`~lavqa_sumo.risk.ttc.time_to_collision`'s ``ahead_s``), memoised."""
+        memo: dict = {}
+
+        def stale_ttc(steps: int, plan: EgoPlan, ahead_steps: int = 0) -> float:
+            key = (int(steps), plan, int(ahead_steps))
+            if key not in memo:
+                seen = self._seen(steps)
+                memo[key] = time_to_collision(
+                    0.0,
+                    self.ref,
+                    state,
+                    plan,
+                    self.limits,
+                    ego_size,
+                    seen,
+                    self.ttc_spec,
+                    self.prediction,
+                    ahead_s=int(ahead_steps) * self.ref.step_s,
+                )
+            return memo[key]
+
+        return stale_ttc

@@ -26,6 +26,8 @@ class Decide:
         """Whether the method is handed a :class:`Scene` (tracking and risk), or the empty one."""
         self.stale_view_steps = int(getattr(policy, "stale_view_steps", 0))
         """How many steps of past tracks the method's ``Scene.stale_risk`` needs (0: none)."""
+        self.stale_ahead_steps = int(getattr(policy, "ahead_steps", 0))
+        """How far past those tracks' time the method predicts them (the perception placement's LAVQA)."""
 
     @classmethod
     def build(cls, config, scenario, reference, rng: np.random.Generator) -> "Decide":
@@ -58,3 +60,8 @@ class Decide:
     def record(self, step_s: float) -> dict:
         """The method's columns of ``trials.csv``."""
         return self.policy.record(step_s)
+
+    def timings(self) -> tuple:
+        """``(asked, information, effect)`` steps of every answer that took effect (none without an
+        operator): :attr:`lavqa_sumo.decision.operator.RemoteOperator.timings`."""
+        return tuple(getattr(self.policy, "timings", ()))

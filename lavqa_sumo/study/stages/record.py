@@ -52,6 +52,10 @@ class TrialResult:
     others: list | None = field(default=None, repr=False)
     """Per step, a tuple of :class:`~lavqa_sumo.study.stages.track.SeenUser`: every road user but the ego
     and the designated obstacle; with ``TrialConfig.record_others``."""
+    answer_timings: tuple = ()
+    """``(asked, information, effect)`` steps of every operator answer that took effect: the step it
+    was asked, the step of the newest observation behind it, the step it took effect (none without an
+    operator)."""
 
     def series(self, name: str) -> np.ndarray:
         """A recorded series (``estimate``, ``estimate_cov``, ``licp``); an error where the trial's

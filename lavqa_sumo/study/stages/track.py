@@ -20,7 +20,9 @@ from lavqa_sumo.risk.licp import TrackedObstacle
 from lavqa_sumo.study.stages.sense import OBSTACLE_ID, Sensed
 
 if TYPE_CHECKING:
-    from lavqa_sumo.risk.ekf import CTRVTracker
+    from lavqa_sumo.risk.ekf import CTRVTracker, HarnessTracker
+
+    Tracker = CTRVTracker | HarnessTracker
 
 __all__ = ["LazyTracked", "OtherTracks", "SeenUser", "Track", "Tracks"]
 
@@ -63,13 +65,13 @@ class LazyTracked:
         return self._tracked
 
 
-def new_tracker(z, spec) -> CTRVTracker:
+def new_tracker(z, spec) -> Tracker:
     """An EKF started from the observation ``z``, with ``spec``'s perception and tracking. filterpy is
     imported here, when a trial first tracks, so that importing the stages (every command does, to parse
     its input) does not import it and scipy.stats with it (about 1 s)."""
-    from lavqa_sumo.risk.ekf import CTRVTracker
+    from lavqa_sumo.risk.ekf import make_tracker
 
-    return CTRVTracker(z, spec.perception, spec.tracking)
+    return make_tracker(z, spec.perception, spec.tracking)  # spec.tracking.model: ours or the harness's
 
 
 BATCH_TRACKERS = 4
@@ -81,7 +83,7 @@ class OtherTracks:
 
     def __init__(self, spec, graph) -> None:
         self.spec, self.graph = spec, graph
-        self.trackers: dict[str, CTRVTracker] = {}
+        self.trackers: dict[str, Tracker] = {}
         self.info: dict[str, tuple] = {}
         """Road user id -> ``(size, vclass)``."""
         self._halves: dict[tuple, float] = {}
@@ -209,7 +211,7 @@ class Track:
 
     def __init__(self, spec, graph, others: bool, step_s: float):
         self.spec, self.graph, self.step_s = spec, graph, float(step_s)
-        self.tracker: CTRVTracker | None = None
+        self.tracker: Tracker | None = None
         self.others = OtherTracks(spec, graph) if others else None
 
     def step(self, sensed: Sensed) -> Tracks:
