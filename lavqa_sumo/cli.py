@@ -34,6 +34,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "calibrate-ttc": ("lavqa_sumo.calibrate_ttc", "choose the TTC operators' threshold theta on a calibration seed"),
     "calibrate-speeds": ("lavqa_sumo.calibrate_speeds", "choose the ego's speed profile on a calibration seed"),
     "calibrate-starts": ("lavqa_sumo.calibrate_starts", "derive the trials' start ranges and check them on a seed"),
+    "calibrate-perception": (
+        "lavqa_sumo.calibrate_perception",
+        "choose the loop's perception reading by the paper's perception observations, on a calibration seed",
+    ),
     "build": ("lavqa_sumo.build", "rebuild the built-in networks and write each scenario's .sumocfg"),
     "bench": ("lavqa_sumo.bench", "what a trial costs, per method, against bare SUMO on the same trials"),
 }

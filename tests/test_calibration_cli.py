@@ -9,7 +9,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from lavqa_sumo import calibrate_gaps, calibrate_ttc, calibration
+from lavqa_sumo import calibrate_gaps, calibrate_perception, calibrate_ttc, calibration
 from lavqa_sumo.calibrate_gaps import main
 from lavqa_sumo.core.config import Range
 from lavqa_sumo.core.resources import BUILTIN_SCENARIOS
@@ -48,9 +48,9 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys):
     assert len(err) == 2 and all(line.startswith("python -m lavqa_sumo.calibrate_gaps: error:") for line in err)
 
 
-@pytest.mark.parametrize("command", [calibrate_gaps, calibrate_ttc, calibration])
+@pytest.mark.parametrize("command", [calibrate_gaps, calibrate_ttc, calibration, calibrate_perception])
 def test_a_calibration_refuses_the_evaluation_seed(command, capsys, tmp_path):
-    argv = ["merge"] if command is calibrate_gaps else ["--scenario", "merge"]
+    argv = {calibrate_gaps: ["merge"], calibrate_perception: []}.get(command, ["--scenario", "merge"])
     assert command.main([*argv, "--seed", str(EVALUATION_SEED), "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and f"--seed {EVALUATION_SEED} is the evaluation seed" in err[0]
