@@ -80,3 +80,15 @@ def test_the_calibration_command_writes_the_perception_check_on_the_calibration_
     assert sorted(set(table.loc[table["view"] == "stale", "latency_ms"])) == list(map(float, LATENCIES_MS))
     assert json.loads((out / "config.json").read_text())["seed"] == CALIBRATION_SEED
     assert "## The perception check" in (out / "calibration.md").read_text()
+
+
+def test_the_committed_perception_check_is_what_its_command_computes_for_a_trial(trial):
+    """The committed results/calibration/perception_check.csv (``python -m lavqa_sumo.calibration``) holds,
+    for the right turn's trial 0 of the calibration seed, the rows this code computes for it now."""
+    from pathlib import Path
+
+    committed = pd.read_csv(Path(__file__).parent.parent / "results" / "calibration" / "perception_check.csv")
+    ours = committed[(committed["scenario"] == "right_turn") & (committed["trial"] == 0)].reset_index(drop=True)
+    rows = pd.DataFrame(perception_rows(trial, OPERATOR.rise_threshold, OPERATOR.risk_threshold))
+    assert len(ours) == len(rows) > 0
+    pd.testing.assert_frame_equal(rows[list(ours.columns)], ours, check_dtype=False)

@@ -10,50 +10,51 @@ from lavqa_sumo.decision.methods import OperatorSpec, method_names
 from lavqa_sumo.study.trial import TrialConfig, run_trial, trial_seed
 
 # With a 2 s horizon the operators can act in time (with the paper's 0.4 s they see the danger only
-# when braking can no longer avoid it, see docs/study.md). The trial checked in detail is fixed, not
-# searched for: the first of seed 2026's trials at 300 ms where the ego collides on its own and with
-# none of the operators (listed once, 2026-12-17: right turn, trial 0; merge, trials 0 and 1 collide
-# with every method, trial 2 is the first; checked again with the start ranges of 2026-12-18). The test
-# asserts that it still is such a trial, so a change of the mechanics that loses the effect fails here.
+# when braking can no longer avoid it, see docs/study.md). The properties below hold on every trial of a
+# set of the calibration seed, not on one trial found by searching: the paired start conditions, the
+# answers' timing and words, LAVQA's stops no later than the baseline's, the yields' cost; and that the
+# effect exists on the set (a trial where the ego collides on its own and no operator does).
 # The mechanics: questions at a cadence, stop answers that brake at once along the path (the variants).
 SPEC = OperatorSpec(horizon_s=2.0, trigger="cadence", yield_mode="brake", yield_decel="decel", baseline_view="fresh")
-TRIAL = {"right_turn": 0, "merge": 2}
+TRIALS = range(6)
+"""The set: the first trials of the calibration seed 777."""
 
 
 @pytest.mark.parametrize("name, latency_ms", [("right_turn", 300.0), ("merge", 300.0)])
-def test_the_operators_prevent_a_collision_of_the_ego_on_its_own(simulator, scenarios, name, latency_ms):
+def test_the_operators_hold_their_protocol_on_every_trial_and_prevent_collisions_of_the_ego_on_its_own(
+    simulator, scenarios, name, latency_ms
+):
     sc = scenarios[name]
-    trial = TRIAL[name]
-    seed = trial_seed(2026, sc.name, trial)
-    rows = {
-        m: run_trial(
-            simulator, sc, TrialConfig(method=m, latency_ms=latency_ms, trial=trial, seed=seed, operator=SPEC)
-        ).row
-        for m in ("proceed", "baseline", "lavqa", "zero_latency")
-    }
-    assert rows["proceed"]["collided"]
-    assert not any(rows[m]["collided"] for m in ("baseline", "lavqa", "zero_latency"))
-    # the same traffic: the start conditions are the trial's, whatever the method
-    assert (
-        len({(r["obstacle_depart_pos_m"], r["obstacle_speed_mps"], r["ego_depart_speed_mps"]) for r in rows.values()})
-        == 1
-    )
-    logs = {m: json.loads(rows[m]["question_log"]) for m in ("baseline", "lavqa")}
-    for m in ("baseline", "lavqa"):
-        r = rows[m]
-        assert r["braked"] and r["completed"] and r["released"] >= 1  # it yielded, then went
-        assert r["rejected"] == 0  # a brake-now yield is never infeasible
-        assert all(abs(e["effect_s"] - e["asked_s"] - latency_ms / 1000) < 1e-9 for e in logs[m])
-        assert all(e["answer"] in {o.capitalize() for o in e["options"]} for e in logs[m])
-        assert r["time_to_complete_s"] > r["reference_duration_s"]  # the yield cost time
-    # asked at the same cadence from the same moment; LAVQA, looking tau further, says stop no later
-    assert logs["baseline"][0]["asked_s"] == logs["lavqa"][0]["asked_s"]
-
-    def first_stop(log):
-        return next(e["asked_s"] for e in log if e["answer"] in ("Yield", "Wait"))
-
-    assert first_stop(logs["lavqa"]) <= first_stop(logs["baseline"])
-    assert rows["lavqa"]["brake_time_s"] <= rows["baseline"]["brake_time_s"]
+    prevented = 0
+    for trial in TRIALS:
+        seed = trial_seed(777, sc.name, trial)
+        rows = {
+            m: run_trial(
+                simulator, sc, TrialConfig(method=m, latency_ms=latency_ms, trial=trial, seed=seed, operator=SPEC)
+            ).row
+            for m in ("proceed", "baseline", "lavqa", "zero_latency")
+        }
+        # the same traffic: the start conditions are the trial's, whatever the method
+        starts = {
+            (r["obstacle_depart_pos_m"], r["obstacle_speed_mps"], r["ego_depart_speed_mps"]) for r in rows.values()
+        }
+        assert len(starts) == 1, trial
+        logs = {m: json.loads(rows[m]["question_log"]) for m in ("baseline", "lavqa")}
+        for m in ("baseline", "lavqa"):
+            r = rows[m]
+            assert r["rejected"] == 0, (trial, m)  # a brake-now yield is never infeasible
+            assert all(abs(e["effect_s"] - e["asked_s"] - latency_ms / 1000) < 1e-9 for e in logs[m]), (trial, m)
+            assert all(e["answer"] in {o.capitalize() for o in e["options"]} for e in logs[m]), (trial, m)
+            if r["braked"] and r["completed"]:
+                assert r["time_to_complete_s"] > r["reference_duration_s"], (trial, m)  # the yield cost time
+        # asked at the same cadence from the same moment; LAVQA, looking tau further, says stop no later
+        assert logs["baseline"][0]["asked_s"] == logs["lavqa"][0]["asked_s"], trial
+        if rows["baseline"]["braked"]:
+            assert rows["lavqa"]["braked"] and rows["lavqa"]["brake_time_s"] <= rows["baseline"]["brake_time_s"], trial
+        if rows["proceed"]["collided"] and not any(rows[m]["collided"] for m in ("baseline", "lavqa", "zero_latency")):
+            prevented += 1
+            assert all(rows[m]["braked"] and rows[m]["released"] >= 1 for m in ("baseline", "lavqa")), trial
+    assert prevented >= 1  # the effect exists on the set
 
 
 @pytest.mark.parametrize("method", method_names())

@@ -11,6 +11,7 @@ import pytest
 from conftest import run_main_once, sweep_argv
 
 from lavqa_sumo.decision.methods import OperatorSpec
+from lavqa_sumo.study.tables import csv_text
 from lavqa_sumo.sweep import main
 
 TRIAL_COLUMNS = [
@@ -373,7 +374,7 @@ def test_latency_free_methods_run_once_and_equal_a_run_at_each_latency(tmp_path,
             ),
         ).row
         again = pd.read_csv(
-            pd.io.common.StringIO(pd.DataFrame([direct]).to_csv(index=False)), keep_default_na=False, na_values=[""]
+            pd.io.common.StringIO(csv_text(pd.DataFrame([direct]))), keep_default_na=False, na_values=[""]
         ).iloc[0]
         assert again.equals(t[again.index]) or again.fillna(-1).equals(t[again.index].fillna(-1))
         assert (t.method != "zero_latency") or t.questions > 0
@@ -428,7 +429,7 @@ def test_run_sweep_returns_the_tables_and_without_an_out_dir_writes_nothing(tmp_
     assert mem.out_dir is None and list(tmp_path.iterdir()) == []
     assert len(mem.trials) == 4 and list(mem.summary["method"]) == ["proceed", "baseline"] and mem.failed == 0
     disk = run_sweep(cfg, tmp_path / "out", figures=FigureOptions(study=False))
-    assert (tmp_path / "out" / "trials.csv").read_text() == disk.trials.to_csv(index=False)
+    assert (tmp_path / "out" / "trials.csv").read_text() == csv_text(disk.trials)
     pd.testing.assert_frame_equal(mem.trials, disk.trials)
     pd.testing.assert_frame_equal(mem.summary, disk.summary)
     again = run_sweep(cfg, tmp_path / "out", figures=FigureOptions(study=False))

@@ -17,6 +17,7 @@ from lavqa_sumo.study.sweep import FigureOptions, SweepConfig, load_scenarios, r
 from lavqa_sumo.study.tables import (
     TaskGrid,
     build_tables,
+    csv_text,
     index_records,
     iter_trial_chunks,
     load_trials_frame,
@@ -66,7 +67,7 @@ def _check_chunked_equal_whole(folder, config, tmp_path, chunk_rows):
     assert len(chunks) == -(-len(trials) // chunk_rows) and max(len(c) for c in chunks) == chunk_rows
     pd.testing.assert_frame_equal(pd.concat(chunks), trials)  # each chunk a slice of the whole table
     tables = build_tables(records, grid, tmp_path / "trials.csv", chunk_rows=chunk_rows)
-    assert (tmp_path / "trials.csv").read_text() == trials.to_csv(index=False)
+    assert (tmp_path / "trials.csv").read_text() == csv_text(trials)  # the whole table, at the CSV precision
     pd.testing.assert_frame_equal(tables.summary, summary)
     assert tables.summary.to_csv(index=False) == summary.to_csv(index=False)
     assert summary_markdown(tables.summary) == summary_markdown(summary)
@@ -81,8 +82,8 @@ def test_chunked_tables_equal_the_whole_table_ones_on_a_real_sweep(real_sweep, t
     out, result = real_sweep
     tables, trials, summary = _check_chunked_equal_whole(out, CONFIG, tmp_path, chunk_rows)
     # and the sweep's own files are those tables
-    assert (out / "trials.csv").read_text() == trials.to_csv(index=False)
-    assert (out / "summary.csv").read_text() == summary.to_csv(index=False)
+    assert (out / "trials.csv").read_text() == csv_text(trials)
+    assert (out / "summary.csv").read_text() == csv_text(summary)
     assert (out / "summary.md").read_text() == summary_markdown(summary) + "\n"
     assert summary["mcnemar_p"].notna().any() and summary["failed"].sum() == 2
     # the figures' choice of trial from the few rows kept equals the one from the whole table
@@ -96,7 +97,7 @@ def test_chunked_tables_equal_the_whole_table_ones_on_a_real_sweep(real_sweep, t
 def test_trials_are_read_from_the_records_only_when_asked_for(real_sweep):
     out, result = real_sweep
     assert result._trials is None  # not held by the sweep
-    assert result.trials.to_csv(index=False) == (out / "trials.csv").read_text()
+    assert csv_text(result.trials) == (out / "trials.csv").read_text()
     assert result.failed == int((result.trials["error"] != "").sum()) == 2
 
 

@@ -197,7 +197,7 @@ def write_tables(out: Path, records: TrialRecords, scenario_name: str, config: C
     """``trials.csv``, ``summary.csv``/``.md`` (the sweep's tables) and ``delays.csv`` from the records;
     returns :func:`human_summary`."""
     from lavqa_sumo.study.report import summary_markdown
-    from lavqa_sumo.study.tables import TaskGrid, build_tables
+    from lavqa_sumo.study.tables import TaskGrid, build_tables, csv_text
 
     methods = ("human_baseline", "human_lavqa") if config.mode == "study" else (METHOD_OF_VIEW[config.mode],)
     n = config.trials // 2 if config.mode == "study" else config.trials
@@ -206,7 +206,7 @@ def write_tables(out: Path, records: TrialRecords, scenario_name: str, config: C
     )
     tables = build_tables(records, grid, out / "trials.csv")
     if tables.summary is not None:
-        atomic_write_text(out / "summary.csv", tables.summary.to_csv(index=False))
+        atomic_write_text(out / "summary.csv", csv_text(tables.summary))
         atomic_write_text(out / "summary.md", summary_markdown(tables.summary) + "\n")
     trials = _frame(records)
     lines = ["trial,method,question,network_ms,response_ms,delay_ms"]

@@ -47,6 +47,7 @@ from lavqa_sumo.study.analysis import (
     study_trial,
     tracked_trial,
 )
+from lavqa_sumo.study.tables import csv_text
 from lavqa_sumo.study.trial import trial_seed
 
 __all__ = [
@@ -285,7 +286,7 @@ def write_study_figures(
         plot_perceived(studies, tmp, operator.risk_threshold)
     written.append(png)
     table = pd.DataFrame(detection_table(studies, operator.rise_threshold, operator.risk_threshold))
-    written.append(atomic_write_text(out / "detection_delays.csv", table.to_csv(index=False)))
+    written.append(atomic_write_text(out / "detection_delays.csv", csv_text(table)))
     for st in studies:
         k, by_tau = maps[st.scenario.name]
         tau = 1.0 if 1.0 in by_tau else next(iter(by_tau))

@@ -41,7 +41,7 @@ from lavqa_sumo.sim.sumo import sumo_options
 from lavqa_sumo.study.kinematics import KinematicsSpec, with_kinematics
 from lavqa_sumo.study.latency import LatencySpec
 from lavqa_sumo.study.records import RECORDS_FILE, TrialRecords, differences, fingerprint, read_run, write_run
-from lavqa_sumo.study.tables import TaskGrid, build_tables, index_records, load_trials_frame, summarise
+from lavqa_sumo.study.tables import TaskGrid, build_tables, csv_text, index_records, load_trials_frame, summarise
 from lavqa_sumo.study.tasks import Task, failure_rows, iter_tasks, run_task, task_key_of
 
 __all__ = [
@@ -638,7 +638,7 @@ def _run(
     from lavqa_sumo.study.report import plot_collision_rates, summary_markdown
 
     written.append(out / "trials.csv")
-    written.append(atomic_write_text(out / "summary.csv", summary.to_csv(index=False)))
+    written.append(atomic_write_text(out / "summary.csv", csv_text(summary)))
     written.append(atomic_write_text(out / "summary.md", summary_markdown(summary) + "\n"))
     png = out / "collision_rate_vs_latency.png"
     with atomic_path(png) as tmp:

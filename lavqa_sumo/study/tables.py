@@ -19,6 +19,9 @@ of rows (:data:`CHUNK_ROWS`) and a few numbers per trial, whatever the number of
 
 :func:`summarise` and :func:`trials_frame` are the same tables from an in-memory DataFrame (the
 reference the chunked ones are tested against: ``tests/test_sweep_streaming.py``).
+
+The CSV files are written at a stated precision (:func:`csv_text`: :data:`CSV_FLOAT_DIGITS`,
+:data:`CSV_COLUMN_DECIMALS`); the records and the in-memory tables keep every bit.
 """
 
 from __future__ import annotations
@@ -36,6 +39,8 @@ from lavqa_sumo.study.stats import wilson_interval
 
 __all__ = [
     "CHUNK_ROWS",
+    "CSV_FLOAT_DIGITS",
+    "CSV_COLUMN_DECIMALS",
     "JUDGED",
     "TaskGrid",
     "RecordIndex",
@@ -44,6 +49,7 @@ __all__ = [
     "iter_trial_chunks",
     "StreamingSummary",
     "build_tables",
+    "csv_text",
     "load_trials_frame",
     "summarise",
     "trials_frame",
@@ -51,6 +57,30 @@ __all__ = [
 
 CHUNK_ROWS = 500
 """Rows of ``trials.csv`` read, written and summarised at a time."""
+
+CSV_FLOAT_DIGITS = 10
+"""Significant digits of the floats a sweep writes to its CSV tables (``trials.csv``, ``summary.csv``,
+``detection_delays.csv``; :func:`csv_text`). The compiled kernels (numba) are built for the host CPU, and
+the numpy references (``LAVQA_SUMO_JIT=0``) and numba's interpreted kernels (``NUMBA_DISABLE_JIT=1``) round
+differently again, so the last bits of a float differ from one machine or kernel to another (1e-16
+relative, e.g. a ``min_distance_m`` by 8.9e-16 on another machine: ``docs/performance.md``). At 10 digits such
+a difference shows only in a value within about 1e-15 of a rounding boundary (about 1 value in 10^5), and
+every digit the study means is kept: times on SUMO's 0.01 s grid, positions of a few hundred metres to
+1e-7 m, rates, intervals and p-values to 10 significant digits (0.8748524849), far below what a trial's
+noise resolves. A value is written as the shortest decimal that reads back as the rounded value, as
+pandas writes any float (``200.0``, ``16.67``, ``1e-05``, ``inf``): a file reads back with the same column
+types, and a value that needs no more digits is written as before."""
+
+CSV_COLUMN_DECIMALS = {"peak_perceived_risk": 6}
+"""Columns written rounded to a number of decimals instead (then as :data:`CSV_FLOAT_DIGITS`): the trial's
+largest perceived collision probability, to the 6 decimals at which ``question_log`` holds each question's
+(its JSON is written as it is). It comes through the obstacle tracker, whose CTRV EKF carries a difference of
+the last bit forward and amplifies it (the Jacobian's yaw-rate column, ``v dt cos(th2) / w - v (sin th2 -
+sin th) / w^2``, cancels at a small yaw rate ``w``), to about 1e-8 between the compiled and the uncompiled
+kernels (measured: up to 2.3e-8 relative in 144 trials; ``tests/test_csv_precision.py``) and 4.9e-7 between
+two machines (``docs/performance.md``), so its digits past about the sixth decimal are rounding noise. At 6
+decimals a difference ``d`` still shows in about ``d / 1e-6`` of the values (those near a rounding boundary):
+rarely between the kernels, in some of another machine's."""
 
 JUDGED = ("collided", "completed", "sumo_collision", "time_to_complete_s", "min_distance_m")
 """The judge's columns the summary reads; a failed trial's row has none of them."""
@@ -521,7 +551,7 @@ def build_tables(
                     if (sc, which) not in firsts or row["trial"] < firsts[sc, which]["trial"]:
                         firsts[sc, which] = row
         if write is not None:
-            write(chunk.to_csv(index=False, header=chunk.index[0] == 0))
+            write(csv_text(chunk, header=chunk.index[0] == 0))
 
     chunks = iter_trial_chunks(records, grid, index, chunk_rows)
     if trials_csv is None:
@@ -534,6 +564,33 @@ def build_tables(
     tables.summary = summary.result()
     tables.representative = pd.DataFrame(list(firsts.values()), columns=pick)
     return tables
+
+
+def _csv_float(value) -> str:
+    """One float of a CSV table: rounded to :data:`CSV_FLOAT_DIGITS` significant digits, then the shortest
+    decimal that reads back as that (Python's ``repr``, as pandas writes floats)."""
+    return repr(float(f"{value:.{CSV_FLOAT_DIGITS}g}"))
+
+
+def _to_decimals(value, decimals: int) -> float:
+    return float(f"{value:.{decimals}f}")  # correctly rounded (Python's round); nan and inf stay
+
+
+def csv_text(frame, header: bool = True) -> str:
+    """``frame.to_csv(index=False)`` (pandas DataFrame) at the tables' stated precision: every float column
+    to :data:`CSV_FLOAT_DIGITS` significant digits, those of :data:`CSV_COLUMN_DECIMALS` first to their
+    decimals; text, integer and boolean columns (the JSON ones, ``question_log``, among the text) as they
+    are. ``header``: with the header line (off for the second and later chunks of a table)."""
+    import numpy as np
+
+    fixed = {
+        c: frame[c].map(lambda v, n=n: _to_decimals(v, n)).astype(float)
+        for c, n in CSV_COLUMN_DECIMALS.items()
+        if c in frame and isinstance(frame[c].dtype, np.dtype) and frame[c].dtype.kind == "f"
+    }
+    if fixed:
+        frame = frame.assign(**fixed)
+    return frame.to_csv(index=False, header=header, float_format=_csv_float)
 
 
 def load_trials_frame(records: TrialRecords, config, scenarios):
