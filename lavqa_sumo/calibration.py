@@ -13,6 +13,7 @@ calibration seed by default; the evaluation seed is refused. Exit code 2 on bad 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from pathlib import Path
 
@@ -35,6 +36,12 @@ def main(argv: list[str] | None = None) -> int:
         help=f"the trials' seed (default: the calibration seed {CALIBRATION_SEED})",
     )
     p.add_argument("--horizons-s", nargs="+", type=float, default=[0.4, 1.0, 2.0])
+    p.add_argument(
+        "--kinematics",
+        choices=("cruise", "from_rest"),
+        default=None,
+        help="both cars cruising or from rest (default: the study's, [sweep.kinematics])",
+    )
     p.add_argument("--out", default="results/calibration")
     args = p.parse_args(argv)
     from lavqa_sumo.core.resources import PAPER_SCENARIOS
@@ -51,8 +58,14 @@ def main(argv: list[str] | None = None) -> int:
     if any(not (0 < h <= 10) for h in args.horizons_s):
         print(f"{PROG}: error: --horizons-s: each must be in (0, 10] s", file=sys.stderr)
         return 2
+    from lavqa_sumo.study.kinematics import with_kinematics
+    from lavqa_sumo.study.sweep import SweepConfig
+
+    kinematics = SweepConfig().kinematics
+    if args.kinematics is not None:
+        kinematics = dataclasses.replace(kinematics, kind=args.kinematics)
     try:
-        scenarios = [load_scenario(s) for s in (args.scenario or PAPER_SCENARIOS)]
+        scenarios = [with_kinematics(load_scenario(s), kinematics) for s in (args.scenario or PAPER_SCENARIOS)]
     except InputError as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return 2
@@ -62,7 +75,11 @@ def main(argv: list[str] | None = None) -> int:
     md = calibration_markdown(
         coverage, leads, operator.risk_threshold, operator.horizon_s, seen, operator.rise_threshold
     )
-    settings = {"argv": sys.argv[1:] if argv is None else argv, **vars(args)}
+    settings = {
+        "argv": sys.argv[1:] if argv is None else argv,
+        **vars(args),
+        "kinematics": dataclasses.asdict(kinematics),
+    }
     write_calibration(Path(args.out), coverage, leads, md, settings, seen)
     print(md)
     return 0

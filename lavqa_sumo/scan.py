@@ -97,7 +97,8 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument(
         "--trigger",
         default=d.trigger,
-        help=f"when the ego asks: {d.trigger} (default, the paper's VQA instance), cadence or rising_risk",
+        help=f"when the ego asks: {d.trigger} (the default: a question every 0.1 s), instance (the former "
+        "default) or rising_risk",
     )
     s.add_argument("--fresh", action="store_true", help="discard calibrations and trials already in --out")
     s.add_argument("--quiet", action="store_true", help="no progress")

@@ -20,7 +20,7 @@ where it has no value. The paper's numbers in brackets (``81% (100%)``, ``(6.25x
 
 Covered (the table, by its header; the reference above it -> the files its cells are checked against):
 
-* README.md and docs/calibration.md, the perception check (``| scenario | GT crosses lambda``):
+* docs/calibration.md, the perception check (``| scenario | GT crosses lambda``):
   ``results/calibration/calibration.md`` -> ``results/calibration/perception_check.csv``, the medians
   ``perception_markdown`` takes (ground truth: ``gt_cross_s - maneuver_start_s`` at 0.4 and 2 s; the
   fresh and stale views' ``cross_delay_s`` at the row's tau, 2 s).
@@ -338,7 +338,12 @@ def check_headline(t: Cells) -> None:
             t.numbers(row, col, r"#%(?: \(.*\))?", pct(rows[method]["collision_rate"]))  # (...): the paper's
         lavqa = rows["lavqa"]
         ratio = (lavqa["reduction_ratio"], lavqa["ratio_ci_low"], lavqa["ratio_ci_high"])
-        t.numbers(row, 6, r"#x? \[#-#\](?: \(.*\))?", *map(num, ratio))
+        if math.isnan(float(lavqa["reduction_ratio"])):  # 0 / 0: no ratio, printed "-"
+            assert row.cells[6].startswith("- ("), (
+                f"{t.table.page}:{row.line}: no ratio in the CSV, got {row.cells[6]!r}"
+            )
+        else:
+            t.numbers(row, 6, r"#x? \[#-#\](?: \(.*\))?", *map(num, ratio))
         t.numbers(row, 7, "#", pval(lavqa["mcnemar_p"]))
         t.numbers(row, 8, "#% / #%", pct(lavqa["braked_rate"]), pct(lavqa["deadlock_rate"]))
 
@@ -654,7 +659,7 @@ class Spec:
 COVERED = (
     Spec(
         "| scenario | GT crosses lambda",
-        ("README.md", "docs/calibration.md"),
+        ("docs/calibration.md",),
         "results/calibration/calibration.md",
         ("results/calibration/perception_check.csv",),
         check_perception,
@@ -789,7 +794,9 @@ NOT_COVERED = {
     ("docs/scan.md", "| kind | the ego | the obstacle |"): "the conflict kinds, definitions",
     ("docs/ssm.md", "| column | meaning |"): "the ROC table's columns, definitions",
     ("docs/ssm.md", "| option | value | meaning |"): "SUMO's SSM device settings, configuration",
-    ("docs/study.md", "| mechanic | default (reconstructed) |"): "the mechanics and their sources, no rates",
+    ("docs/study.md", "| mechanic | default | why |"): "the mechanics and their sources, no rates",
+    ("docs/calibration.md", "| observation | ours | paper | deviation [s] |"): "the perception criterion's "
+    "terms in seconds, as results/calibration/perception_criterion/criterion.md prints them, no rates",
     ("docs/study.md", "| scenario | paper | network |"): "the scenarios mapped to the paper, prose",
     ("docs/study.md", "| scenario | start to maneuver [m] |"): (
         "`python -m lavqa_sumo.describe` at the middle of the start ranges: not committed, so the table "
@@ -918,16 +925,16 @@ def test_the_papers_numbers_in_brackets_are_not_checked():
     assert check_table(_with_cells(table, row, papers)) == []
 
 
-def test_an_altered_ratio_interval_and_p_value_are_reported():
+def test_an_altered_p_value_and_a_ratio_where_the_csv_has_none_are_reported():
+    """The default's headline has no ratio (0 / 0, printed "-"); a ratio printed there, or a changed
+    McNemar p, is a mismatch (ratios and their intervals are checked in every table that has them:
+    ``test_a_changed_number_in_any_column_is_reported``)."""
     table = _table("docs/study.md", check_headline)
-    row = next(r for r in table.rows if re.match(r"\d+\.\d+x \[", r.cells[6]))
-    lo, hi = re.search(r"\[(.*)-(.*)\]", row.cells[6]).groups()
-    changes = {6: row.cells[6].replace(f"-{hi}]", f"-{_bump(hi)}]"), 7: _bump(row.cells[7])}
-    found = check_table(_with_cells(table, row, changes))
-    assert [(m.column, m.printed, m.expected) for m in found] == [
-        (table.header[6], _bump(hi), hi),
-        (table.header[7], _bump(row.cells[7]), row.cells[7]),
-    ]
+    row = table.rows[0]
+    found = check_table(_with_cells(table, row, {7: _bump(row.cells[7])}))
+    assert [(m.column, m.printed, m.expected) for m in found] == [(table.header[7], _bump(row.cells[7]), row.cells[7])]
+    with pytest.raises(AssertionError, match="no ratio in the CSV"):
+        check_table(_with_cells(table, row, {6: "2.00x [1.00-3.00] (6.25x)"}))
 
 
 @pytest.mark.parametrize("table", CHECKED, ids=[f"{t.page}:{t.line}" for t in CHECKED])

@@ -103,7 +103,7 @@ def test_a_ramp_drives_what_its_distance_says_and_its_time_inverts_it():
 def test_from_rest_moves_the_ego_s_start_and_scripts_the_obstacle(scenarios):
     sc = scenarios["right_turn"]
     rest = with_kinematics(sc, KinematicsSpec(kind="from_rest", obstacle_accel_mps2=1.5))
-    assert with_kinematics(sc, KinematicsSpec()) is sc
+    assert with_kinematics(sc, KinematicsSpec(kind="cruise")) is sc
     # 3.0 m/s^2 for 5 s from rest covers 37.5 m: the start moves 90 - 37.5 m on
     assert rest.spec.ego.depart_pos_m.low == pytest.approx(sc.spec.ego.depart_pos_m.low + 52.5)
     assert rest.spec.ego.depart_speed_mps.high == 0.0

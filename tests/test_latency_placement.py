@@ -29,7 +29,7 @@ SIMULATED = tuple(m for m in operator_methods() if not m.startswith("human_"))
 
 def test_the_perception_placement_refuses_the_stale_baseline_and_a_drawn_latency():
     with pytest.raises(FieldError, match="count the latency twice"):
-        OperatorSpec(latency_placement="perception")  # the default's baseline_view is "stale"
+        OperatorSpec(latency_placement="perception", baseline_view="stale")  # the former default
     with pytest.raises(FieldError, match="must be one of decision, perception"):
         OperatorSpec(latency_placement="network")
     with pytest.raises(FieldError, match="the perception placement does not model"):

@@ -319,13 +319,16 @@ def test_the_registry_refuses_a_name_twice():
 
 
 def test_the_default_is_the_reconstructed_loop():
+    """Issue 36: a decision every 0.1 s, a stop that brakes at once along the path and that a go releases,
+    the harness's full brake, the baseline judging the scene now (tau counted once, in its answer's
+    delay or in its perception, whichever the criterion chose: tests/test_perception_criterion.py)."""
     spec = OperatorSpec()
-    assert (spec.horizon_s, spec.trigger, spec.yield_mode, spec.yield_decel, spec.baseline_view) == (
-        2.0,
-        "instance",
-        "withhold",
+    assert (spec.trigger, spec.question_interval_s, spec.yield_mode, spec.yield_decel, spec.baseline_view) == (
+        "cadence",
+        0.1,
+        "brake",
         "emergency",
-        "stale",
+        "fresh",
     )
 
 
@@ -452,7 +455,7 @@ def test_the_baseline_judges_the_scene_tau_old_when_its_view_is_stale_and_lavqa_
     for name, steps in (("baseline", 30), ("lavqa", 0), ("zero_latency", 0), ("ttc", 0), ("baseline_stale", 30)):
         assert operator(name, 0.3, spec=spec)[0].stale_view_steps == steps, name
     assert operator("baseline", 0.3, spec=CADENCE)[0].stale_view_steps == 0  # the fresh view
-    assert operator("baseline", 0.3, spec=OperatorSpec())[0].stale_view_steps == 30  # the default's
+    assert operator("baseline", 0.3, spec=OperatorSpec(baseline_view="stale"))[0].stale_view_steps == 30
     with pytest.raises(ValueError, match="must be one of fresh, stale"):
         OperatorSpec(baseline_view="old")
 

@@ -27,8 +27,12 @@ OPERATOR = OperatorSpec()
 
 @pytest.fixture(scope="module")
 def trial(simulator, scenarios):
-    """Trial 0 of the right turn on the calibration seed, ``proceed``, tracked: it collides."""
-    sc = scenarios["right_turn"]
+    """Trial 0 of the right turn on the calibration seed, ``proceed``, tracked, at the study's kinematics
+    (as ``python -m lavqa_sumo.calibration`` runs it): it collides."""
+    from lavqa_sumo.study.kinematics import with_kinematics
+    from lavqa_sumo.study.sweep import SweepConfig
+
+    sc = with_kinematics(scenarios["right_turn"], SweepConfig().kinematics)
     st = study_trial(simulator, sc, 0, trial_seed(CALIBRATION_SEED, sc.name, 0), OPERATOR)
     assert st.collision_step is not None  # seeded: this trial collides (88% of them do on this seed)
     return st

@@ -602,13 +602,14 @@ def test_every_file_the_scan_writes_runs_through_the_sweep(nets, tmp_path):
 
 
 def test_the_studys_trigger_reaches_the_sweeps_operator(tmp_path):
-    """``--trigger``: the sweep's operators ask as the study says (the default the paper's VQA instance);
-    everything else of their mechanics stays the default."""
+    """``--trigger``: the sweep's operators ask as the study says (the default the study's, a question
+    every 0.1 s); everything else of their mechanics stays the default; a district's cars cruise."""
     from lavqa_sumo.decision.methods import OperatorSpec
     from lavqa_sumo.study.scan import ScanStudySpec, sweep_config
 
     default = sweep_config(ScanStudySpec(), ["a.toml"], tmp_path)
-    assert default.operator == OperatorSpec() and default.operator.trigger == "instance"
-    cadence = sweep_config(ScanStudySpec(trigger="cadence", trials=7), ["a.toml"], tmp_path)
-    assert cadence.operator == OperatorSpec(trigger="cadence") and cadence.trials == 7
-    assert cadence.scenarios == ("a.toml",) and cadence.out == str(tmp_path)
+    assert default.operator == OperatorSpec() and default.operator.trigger == "cadence"
+    assert default.kinematics.kind == "cruise"
+    instance = sweep_config(ScanStudySpec(trigger="instance", trials=7), ["a.toml"], tmp_path)
+    assert instance.operator == OperatorSpec(trigger="instance") and instance.trials == 7
+    assert instance.scenarios == ("a.toml",) and instance.out == str(tmp_path)

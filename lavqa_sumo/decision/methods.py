@@ -78,8 +78,8 @@ class OperatorSpec:
     """lambda: the operator withholds the maneuver when the perceived collision probability exceeds it."""
     horizon_s: float = 2.0
     """LICP's planning horizon after the answer takes effect [s]: the co-author's harness's 200 steps of
-    0.01 s (the reconstructed default: the only horizon of those measured that gives the paper's risk
-    timings, l.543-556); the text's "40 steps, 0.01 seconds apart" (l.389), 0.4 s, is the variant."""
+    0.01 s (the perception criterion's choice of 0.4, 1 and 2 s, results/calibration/perception_criterion/);
+    the text's "40 steps, 0.01 seconds apart" (l.389), 0.4 s, is the variant."""
     approach_s: float = 3.0
     """The approach window opens this long before the maneuver starts on the reference [s]."""
     rise_threshold: float = 0.01
@@ -89,55 +89,60 @@ class OperatorSpec:
     monitor_every_s: float = 0.1
     """How often the ego checks its own risk for trigger (a) [s]."""
     question_interval_s: float = 0.1
-    """The cadence of the questions (``trigger = "cadence"``), or the least time between two questions
-    (``"rising_risk"``) [s]."""
-    trigger: str = "instance"
-    """When the ego asks: ``"instance"`` (the default, our reading of the paper's VQA instance,
-    "initiated by a triggering condition", l.276, over the decision space {turn} / {stop}, l.271:
-    triggered as ``rising_risk``; a stop answer yields and the ego asks again while it yields; the first
-    go answer that takes effect commits the maneuver, and the ego asks nothing more. That a go commits
-    and a stop is re-asked is ours: l.276-277 say neither, and the co-author's harness re-decides its
-    brake every tick), ``"cadence"`` (a variant:
-    every ``question_interval_s`` from the moment it enters its approach window until its maneuver
-    ends, several questions in flight, the latest answer to take effect wins, so every method is asked
-    the same questions and they differ only in what the operator perceives) or ``"rising_risk"`` (a
+    """The cadence of the questions (``trigger = "cadence"``; 0.1 s, the default: a decision every 10
+    steps, the issue-36 cadence candidate whose study runs in minutes; 0.01 s, a decision every step as
+    the co-author's harness re-decides its brake every tick, is the ``per_step`` variant), or the least
+    time between two questions (``"rising_risk"``) [s]."""
+    trigger: str = "cadence"
+    """When the ego asks: ``"cadence"`` (the default: the operator keeps watching, as the harness
+    re-decides its brake every tick and releases it once the risk drops below lambda, and as the
+    paper's baseline "responds to each visual query", l.406: every ``question_interval_s`` from the
+    moment the ego enters its approach window until its maneuver ends, several questions in flight, the
+    latest answer to take effect wins, so every method is asked the same questions and they differ only
+    in what the operator perceives), ``"instance"`` (a variant, the former default, our reading of the
+    paper's VQA instance, "initiated by a triggering condition", l.276, over the decision space {turn} /
+    {stop}, l.271: triggered as ``rising_risk``; a stop answer yields and the ego asks again while it
+    yields; the first go answer that takes effect commits the maneuver, and the ego asks nothing more.
+    That a go commits and a stop is re-asked is ours: l.276-277 say neither) or ``"rising_risk"`` (a
     variant: when its own LICP(t, 0) starts to rise, one question in flight, never committed)."""
-    yield_mode: str = "withhold"
-    """What a stop answer makes the ego do: ``"withhold"`` (the default, the co-author's harness's
-    brake, ``brake = 1.0`` with steer 0, and the paper's "the human operator withhold[s] the turning
-    action. The local planner ... executes a braking control immediately", l.404: brake at once to a
-    standstill with the maneuver withheld, straight on past the maneuver's start, or inside it along
-    the heading where the ego is, and no go answer can take it up again once the ego is past that
-    point: :class:`lavqa_sumo.decision.operator.AnswerExecutor`), ``"brake"`` (a variant: the same
-    brake along the path, the turn kept) or ``"stop_line"`` (a variant: stop before the conflict zone,
-    the answer rejected as infeasible once that needs more than the emergency deceleration)."""
+    yield_mode: str = "brake"
+    """What a stop answer makes the ego do: ``"brake"`` (the default: brake at once along its path, the
+    maneuver kept, so a go answer releases the brake and the ego takes up its maneuver from where it
+    stands, as the harness releases its brake once the risk drops; the paper's "the local planner ...
+    executes a braking control immediately", l.404), ``"withhold"`` (a variant, the former default: the
+    harness's brake with steer 0, "the human operator withhold[s] the turning action", l.404: brake at
+    once to a standstill with the maneuver withheld, straight on past the maneuver's start, or inside it
+    along the heading where the ego is, and no go answer can take it up again once the ego is past that
+    point: :class:`lavqa_sumo.decision.operator.AnswerExecutor`) or ``"stop_line"`` (a variant: stop
+    before the conflict zone, the answer rejected as infeasible once that needs more than the emergency
+    deceleration)."""
     yield_decel: str = "emergency"
     """The deceleration of a ``withhold`` or ``brake`` yield: the ego type's ``"emergency"``
     (``emergencyDecel``, the default: the harness's full brake, ``brake = 1.0``) or ``"decel"`` (a
     variant: the braking a planner commands in normal operation, SUMO's "deceleration ability")."""
-    baseline_view: str = "stale"
-    """What the latency-agnostic ``baseline`` operator judges, as if current: ``"stale"`` (the default:
-    the scene as it was tracked tau ago, judged against the ego from now on, the co-author's harness's
-    delayed perception, its EKF fed poses ``delta_k`` steps old: ``Scene.stale_risk``) or ``"fresh"`` (a
-    variant: the scene at the step the question is asked, LICP(t, 0), the text's "based solely on the
-    current scene state", l.406)."""
+    baseline_view: str = "fresh"
+    """What the latency-agnostic ``baseline`` operator judges, as if current, under the ``decision``
+    placement: ``"fresh"`` (the default: the scene at the step the question is asked, LICP(t, 0), the
+    text's "based solely on the current scene state", l.406; its answer acts tau later, so its
+    information is tau old when it does, as every operator's) or ``"stale"`` (the variant ``stale
+    double count``, the former default: the scene as it was tracked tau ago, judged against the ego from
+    now on, ``Scene.stale_risk``, and its answer still acts tau later: 2 tau)."""
     ttc_threshold_s: float = TTC_THRESHOLD_S
     """theta: the ``ttc``/``ttc_lavqa`` operators withhold the maneuver when the perceived time to
     collision (:func:`lavqa_sumo.risk.ttc.time_to_collision`) is below it [s]."""
     latency_placement: str = "decision"
-    """Where the one latency tau lies, the same for every operator (``docs/study.md``, "Where the latency
-    lies"): ``"decision"`` (the paper's text: "the AV continues to follow its default planner and
-    controller for a duration equal to the measured latency before applying the delayed operator
-    decision", l.385): every operator sees the tracked scene when it is asked, and its answer takes
-    effect tau later; the baseline judges it as if its answer acted now, LICP(t, 0), LAVQA judges
-    LICP(t, tau). ``"perception"`` (the co-author's harness: its EKF is fed the observations ``delta_k``
-    ticks late, "commands are not delayed in this version", ``../shared/notes/paper-mechanics.md``): the
-    observations reach the tracker tau late and every answer takes effect at once; the baseline judges
-    the stale estimate as if current, LAVQA predicts it tau further forward (``Scene.stale_risk`` and
-    ``Scene.stale_ttc`` with ``ahead_steps``). With ``"decision"``, ``baseline_view = "stale"`` adds the
-    harness's stale view on top of the decision's delay, so the baseline's information is 2 tau old when
-    its answer acts (the named variant ``stale double count``); ``"perception"`` takes
-    ``baseline_view = "fresh"`` only (its baseline is stale already)."""
+    """Where the one latency tau lies, the same for every operator (``docs/study.md``, "Where the latency lies"):
+    ``"decision"`` (the default, the perception criterion's choice; the paper's text: "the AV continues to follow its
+    default planner and controller for a duration equal to the measured latency before applying the delayed operator
+    decision", l.385): every operator sees the tracked scene when it is asked, and its answer takes effect tau later;
+    the baseline judges it as if its answer acted now, LICP(t, 0), LAVQA judges LICP(t, tau). ``"perception"`` (the
+    co-author's harness: its EKF is fed the observations ``delta_k`` ticks late, "commands are not delayed in this
+    version", ``../shared/notes/paper-mechanics.md``): the observations reach the tracker tau late and every answer
+    takes effect at once; the baseline judges the stale estimate as if current, LAVQA predicts it tau further forward
+    (``Scene.stale_risk`` and ``Scene.stale_ttc`` with ``ahead_steps``). With ``"decision"``, ``baseline_view =
+    "stale"`` adds the harness's stale view on top of the decision's delay, so the baseline's information is 2 tau old
+    when its answer acts (the named variant ``stale double count``); ``"perception"`` takes ``baseline_view = "fresh"``
+    only (its baseline is stale already)."""
 
     def __post_init__(self):
         check(0 < self.risk_threshold < 1, "risk_threshold", f"lambda must be in (0, 1), got {self.risk_threshold:g}")

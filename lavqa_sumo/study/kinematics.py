@@ -47,11 +47,13 @@ gives less)."""
 class KinematicsSpec:
     """``[sweep.kinematics]``: how the two cars move (module docstring)."""
 
-    kind: str = "cruise"
-    """``"cruise"`` (the default: the scenarios' start ranges, both cars near their limits) or
-    ``"from_rest"`` (both from rest, accelerating)."""
+    kind: str = "from_rest"
+    """``"from_rest"`` (the default since issue 36, the perception criterion's choice,
+    results/calibration/perception_criterion/: both from rest, accelerating) or ``"cruise"`` (a variant,
+    the former default: the scenarios' start ranges, both cars near their limits)."""
     obstacle_accel_mps2: float = 2.5
-    """``from_rest``: the obstacle's scripted acceleration [m/s^2]."""
+    """``from_rest``: the obstacle's scripted acceleration [m/s^2] (the criterion's choice of
+    :data:`FROM_REST_OBSTACLE_ACCELS_MPS2`)."""
     obstacle_start_speed_mps: float = 0.0
     """``from_rest``: its speed at insertion [m/s]."""
     straight_s: float = PAPER_STRAIGHT_S

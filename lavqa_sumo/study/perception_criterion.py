@@ -86,7 +86,7 @@ PREDICTIONS = {
 """The prediction and the score: the lane-following mixture with the exact probability (ours), the EKF's
 own extrapolation with the exact probability, or with the harness's ``Phi(-d / 0.2 m)``."""
 KINEMATICS = {
-    "cruise": KinematicsSpec(),
+    "cruise": KinematicsSpec(kind="cruise"),
     "from_rest_1.5": KinematicsSpec(kind="from_rest", obstacle_accel_mps2=1.5),
     "from_rest_2.5": KinematicsSpec(kind="from_rest", obstacle_accel_mps2=2.5),
 }

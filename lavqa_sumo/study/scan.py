@@ -93,10 +93,10 @@ class ScanStudySpec:
     methods: tuple[str, ...] = ("proceed", "baseline", "lavqa", "zero_latency")
     workers: int = 2
     trial_timeout_s: float = 600.0
-    trigger: str = "instance"
-    """When the ego asks (``OperatorSpec.trigger``): the default ``instance`` (the paper's VQA instance), or
-    the variants ``cadence`` and ``rising_risk`` (docs/study.md); the rest of the operators' mechanics are
-    the defaults."""
+    trigger: str = "cadence"
+    """When the ego asks (``OperatorSpec.trigger``): the study's default ``cadence`` (issue 36), or the
+    variants ``instance`` (the former default, the paper's VQA instance as we read it) and ``rising_risk``
+    (docs/study.md); the rest of the operators' mechanics are the defaults."""
 
     def __post_init__(self):
         if evaluation_seed_refused(self.calibration_seed):
@@ -440,6 +440,7 @@ def sweep_config(spec: ScanStudySpec, files, out: Path):
     ``files``, into ``out``: the study's trials, seed, latencies, methods, workers and time limit, and the
     operators' default mechanics with the study's ``trigger``."""
     from lavqa_sumo.decision.methods import OperatorSpec
+    from lavqa_sumo.study.kinematics import KinematicsSpec
     from lavqa_sumo.study.sweep import SweepConfig
 
     return SweepConfig(
@@ -452,6 +453,9 @@ def sweep_config(spec: ScanStudySpec, files, out: Path):
         out=str(out),
         trial_timeout_s=spec.trial_timeout_s,
         operator=OperatorSpec(trigger=spec.trigger),
+        # a district's conflicts keep their cars cruising: its approaches are not built for a 5 s start
+        # from rest, and their arrival gaps are calibrated cruising
+        kinematics=KinematicsSpec(kind="cruise"),
     )
 
 

@@ -27,6 +27,7 @@ import math
 from pathlib import Path
 from typing import Callable
 
+from lavqa_sumo.study.kinematics import KinematicsSpec
 from lavqa_sumo.study.report import format_ratio
 from lavqa_sumo.study.sweep import FigureOptions, SweepConfig, SweepResult, run_sweep
 
@@ -50,19 +51,28 @@ def _network_turn_speeds(c: SweepConfig) -> SweepConfig:
     return dataclasses.replace(c, scenarios=tuple(swap(s) for s in c.scenarios))
 
 
-TEXT_LITERAL = {"horizon_s": 0.4, "yield_mode": "brake", "yield_decel": "decel", "baseline_view": "fresh"}
-"""The operator of the text-literal reading (``experiments/text_literal.toml``)."""
+TEXT_LITERAL = {
+    "horizon_s": 0.4,
+    "trigger": "instance",
+    "yield_mode": "brake",
+    "yield_decel": "decel",
+    "baseline_view": "fresh",
+}
+"""The operator of the text-literal reading (``experiments/text_literal.toml``), its cars cruising."""
 
 VARIANTS: dict[str, Callable[[SweepConfig], SweepConfig]] = {
     "default": lambda c: c,
-    "text_literal": lambda c: _operator(**TEXT_LITERAL)(_network_turn_speeds(c)),
+    "text_literal": lambda c: dataclasses.replace(
+        _operator(**TEXT_LITERAL)(_network_turn_speeds(c)), kinematics=KinematicsSpec(kind="cruise")
+    ),
     "horizon_0_4": _operator(horizon_s=0.4),
     "risk_instant": _operator(horizon_s=0.01),
     "yield_brake_path": _operator(yield_mode="brake", yield_decel="decel"),
     "view_fresh": _operator(baseline_view="fresh"),
     "trigger_cadence": _operator(trigger="cadence"),
     "speed_network": _network_turn_speeds,
-    "obstacle_sumo": lambda c: dataclasses.replace(c, obstacle_speed="sumo"),
+    # SUMO drives an obstacle at its start speed: with the cars cruising (a from-rest obstacle is scripted)
+    "obstacle_sumo": lambda c: dataclasses.replace(c, obstacle_speed="sumo", kinematics=KinematicsSpec(kind="cruise")),
 }
 """Variant name -> the change it makes to the base sweep."""
 

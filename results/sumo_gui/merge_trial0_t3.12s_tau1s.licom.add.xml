@@ -1,0 +1,50 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<additional xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" xsi:noNamespaceSchemaLocation="http://sumo.dlr.de/xsd/additional_file.xsd">
+    <!-- LICOM for tau = 1 s: 210 x 120 cells of 0.5 m; colour = collision probability in 20 steps (green 0 .. red 1); merge, trial 0 (seed 1956407153), t = 3.12 s, tau = 1 s; python -m lavqa_sumo.sumo_gui with scenario merge, trial 0, seed 2026, time_s 3.12, latency_s 1 writes the same -->
+    <poly id="licom_0" type="licom" color="6,115,60,150" fill="1" layer="5" shape="63.50,-3.50 168.50,-3.50 168.50,-3.00 63.50,-3.00 63.50,-3.50" />
+    <poly id="licom_1" type="licom" color="6,115,60,150" fill="1" layer="5" shape="63.50,-3.00 168.50,-3.00 168.50,-2.50 63.50,-2.50 63.50,-3.00" />
+    <poly id="licom_2" type="licom" color="6,115,60,150" fill="1" layer="5" shape="63.50,-2.50 168.50,-2.50 168.50,-2.00 63.50,-2.00 63.50,-2.50" />
+    <poly id="licom_3" type="licom" color="6,115,60,150" fill="1" layer="5" shape="63.50,-2.00 168.50,-2.00 168.50,-1.50 63.50,-1.50 63.50,-2.00" />
+    <poly id="licom_4" type="licom" color="6,115,60,150" fill="1" layer="5" shape="63.50,-1.50 168.50,-1.50 168.50,-1.00 63.50,-1.00 63.50,-1.50" />
+    <poly id="licom_5" type="licom" color="6,115,60,150" fill="1" layer="5" shape="63.50,-1.00 144.00,-1.00 144.00,-0.50 63.50,-0.50 63.50,-1.00" />
+    <poly id="licom_6" type="licom" color="19,139,73,150" fill="1" layer="5" shape="144.00,-1.00 149.50,-1.00 149.50,-0.50 144.00,-0.50 144.00,-1.00" />
+    <poly id="licom_7" type="licom" color="6,115,60,150" fill="1" layer="5" shape="149.50,-1.00 168.50,-1.00 168.50,-0.50 149.50,-0.50 149.50,-1.00" />
+    <poly id="licom_8" type="licom" color="6,115,60,150" fill="1" layer="5" shape="63.50,-0.50 144.00,-0.50 144.00,0.00 63.50,0.00 63.50,-0.50" />
+    <poly id="licom_9" type="licom" color="254,247,177,150" fill="1" layer="5" shape="144.00,-0.50 152.50,-0.50 152.50,0.00 144.00,0.00 144.00,-0.50" />
+    <poly id="licom_10" type="licom" color="245,250,177,150" fill="1" layer="5" shape="152.50,-0.50 153.00,-0.50 153.00,0.00 152.50,0.00 152.50,-0.50" />
+    <poly id="licom_11" type="licom" color="6,115,60,150" fill="1" layer="5" shape="153.00,-0.50 168.50,-0.50 168.50,0.00 153.00,0.00 153.00,-0.50" />
+    <poly id="licom_12" type="licom" color="6,115,60,150" fill="1" layer="5" shape="63.50,0.00 144.00,0.00 144.00,0.50 63.50,0.50 63.50,0.00" />
+    <poly id="licom_13" type="licom" color="202,35,38,150" fill="1" layer="5" shape="144.00,0.00 144.50,0.00 144.50,0.50 144.00,0.50 144.00,0.00" />
+    <poly id="licom_14" type="licom" color="176,11,38,150" fill="1" layer="5" shape="144.50,0.00 153.00,0.00 153.00,0.50 144.50,0.50 144.50,0.00" />
+    <poly id="licom_15" type="licom" color="6,115,60,150" fill="1" layer="5" shape="153.00,0.00 168.50,0.00 168.50,0.50 153.00,0.50 153.00,0.00" />
+    <poly id="licom_16" type="licom" color="6,115,60,150" fill="1" layer="5" shape="63.50,0.50 143.50,0.50 143.50,1.00 63.50,1.00 63.50,0.50" />
+    <poly id="licom_17" type="licom" color="19,139,73,150" fill="1" layer="5" shape="143.50,0.50 144.00,0.50 144.00,1.00 143.50,1.00 143.50,0.50" />
+    <poly id="licom_18" type="licom" color="176,11,38,150" fill="1" layer="5" shape="144.00,0.50 153.00,0.50 153.00,1.00 144.00,1.00 144.00,0.50" />
+    <poly id="licom_19" type="licom" color="6,115,60,150" fill="1" layer="5" shape="153.00,0.50 168.50,0.50 168.50,1.00 153.00,1.00 153.00,0.50" />
+    <poly id="licom_20" type="licom" color="6,115,60,150" fill="1" layer="5" shape="63.50,1.00 143.50,1.00 143.50,1.50 63.50,1.50 63.50,1.00" />
+    <poly id="licom_21" type="licom" color="45,161,84,150" fill="1" layer="5" shape="143.50,1.00 144.00,1.00 144.00,1.50 143.50,1.50 143.50,1.00" />
+    <poly id="licom_22" type="licom" color="176,11,38,150" fill="1" layer="5" shape="144.00,1.00 153.00,1.00 153.00,1.50 144.00,1.50 144.00,1.00" />
+    <poly id="licom_23" type="licom" color="6,115,60,150" fill="1" layer="5" shape="153.00,1.00 168.50,1.00 168.50,1.50 153.00,1.50 153.00,1.00" />
+    <poly id="licom_24" type="licom" color="6,115,60,150" fill="1" layer="5" shape="63.50,1.50 143.50,1.50 143.50,2.00 63.50,2.00 63.50,1.50" />
+    <poly id="licom_25" type="licom" color="45,161,84,150" fill="1" layer="5" shape="143.50,1.50 144.00,1.50 144.00,2.00 143.50,2.00 143.50,1.50" />
+    <poly id="licom_26" type="licom" color="176,11,38,150" fill="1" layer="5" shape="144.00,1.50 153.00,1.50 153.00,2.00 144.00,2.00 144.00,1.50" />
+    <poly id="licom_27" type="licom" color="6,115,60,150" fill="1" layer="5" shape="153.00,1.50 168.50,1.50 168.50,2.00 153.00,2.00 153.00,1.50" />
+    <poly id="licom_28" type="licom" color="6,115,60,150" fill="1" layer="5" shape="63.50,2.00 143.50,2.00 143.50,2.50 63.50,2.50 63.50,2.00" />
+    <poly id="licom_29" type="licom" color="45,161,84,150" fill="1" layer="5" shape="143.50,2.00 144.00,2.00 144.00,2.50 143.50,2.50 143.50,2.00" />
+    <poly id="licom_30" type="licom" color="176,11,38,150" fill="1" layer="5" shape="144.00,2.00 153.00,2.00 153.00,2.50 144.00,2.50 144.00,2.00" />
+    <poly id="licom_31" type="licom" color="6,115,60,150" fill="1" layer="5" shape="153.00,2.00 168.50,2.00 168.50,2.50 153.00,2.50 153.00,2.00" />
+    <poly id="licom_32" type="licom" color="6,115,60,150" fill="1" layer="5" shape="63.50,2.50 143.50,2.50 143.50,3.00 63.50,3.00 63.50,2.50" />
+    <poly id="licom_33" type="licom" color="19,139,73,150" fill="1" layer="5" shape="143.50,2.50 144.00,2.50 144.00,3.00 143.50,3.00 143.50,2.50" />
+    <poly id="licom_34" type="licom" color="176,11,38,150" fill="1" layer="5" shape="144.00,2.50 153.00,2.50 153.00,3.00 144.00,3.00 144.00,2.50" />
+    <poly id="licom_35" type="licom" color="6,115,60,150" fill="1" layer="5" shape="153.00,2.50 168.50,2.50 168.50,3.00 153.00,3.00 153.00,2.50" />
+    <poly id="licom_36" type="licom" color="6,115,60,150" fill="1" layer="5" shape="63.50,3.00 144.00,3.00 144.00,3.50 63.50,3.50 63.50,3.00" />
+    <poly id="licom_37" type="licom" color="250,157,89,150" fill="1" layer="5" shape="144.00,3.00 145.00,3.00 145.00,3.50 144.00,3.50 144.00,3.00" />
+    <poly id="licom_38" type="licom" color="246,124,74,150" fill="1" layer="5" shape="145.00,3.00 146.00,3.00 146.00,3.50 145.00,3.50 145.00,3.00" />
+    <poly id="licom_39" type="licom" color="236,92,59,150" fill="1" layer="5" shape="146.00,3.00 146.50,3.00 146.50,3.50 146.00,3.50 146.00,3.00" />
+    <poly id="licom_40" type="licom" color="221,61,45,150" fill="1" layer="5" shape="146.50,3.00 147.50,3.00 147.50,3.50 146.50,3.50 146.50,3.00" />
+    <poly id="licom_41" type="licom" color="202,35,38,150" fill="1" layer="5" shape="147.50,3.00 148.00,3.00 148.00,3.50 147.50,3.50 147.50,3.00" />
+    <poly id="licom_42" type="licom" color="176,11,38,150" fill="1" layer="5" shape="148.00,3.00 153.00,3.00 153.00,3.50 148.00,3.50 148.00,3.00" />
+    <poly id="licom_43" type="licom" color="6,115,60,150" fill="1" layer="5" shape="153.00,3.00 168.50,3.00 168.50,3.50 153.00,3.50 153.00,3.00" />
+    <poly id="user_ego" type="road_user" color="0,110,255,255" fill="1" layer="6" shape="78.36,-0.65 73.76,-0.65 73.76,-2.55 78.36,-2.55 78.36,-0.65" />
+    <poly id="user_obstacle" type="road_user" color="220,30,30,255" fill="1" layer="6" shape="153.86,0.70 158.36,0.70 158.36,2.50 153.86,2.50 153.86,0.70" />
+</additional>
