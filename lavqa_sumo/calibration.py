@@ -40,7 +40,7 @@ def main(argv: list[str] | None = None) -> int:
         "--kinematics",
         choices=("cruise", "from_rest"),
         default=None,
-        help="both cars cruising or from rest (default: the study's, [sweep.kinematics])",
+        help="both cars cruising or from rest (default: the paper's study's, experiments/paper.toml)",
     )
     p.add_argument("--out", default="results/calibration")
     args = p.parse_args(argv)
@@ -58,10 +58,11 @@ def main(argv: list[str] | None = None) -> int:
     if any(not (0 < h <= 10) for h in args.horizons_s):
         print(f"{PROG}: error: --horizons-s: each must be in (0, 10] s", file=sys.stderr)
         return 2
+    from lavqa_sumo.core.resources import paper_study_file
     from lavqa_sumo.study.kinematics import with_kinematics
-    from lavqa_sumo.study.sweep import SweepConfig
+    from lavqa_sumo.study.sweep import sweep_config_from_file
 
-    kinematics = SweepConfig().kinematics
+    kinematics = sweep_config_from_file(paper_study_file()).kinematics  # the paper's study's
     if args.kinematics is not None:
         kinematics = dataclasses.replace(kinematics, kind=args.kinematics)
     try:

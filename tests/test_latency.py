@@ -271,13 +271,17 @@ def test_bad_input_in_a_real_process_has_no_traceback(bad_inputs):
 
 
 def test_a_default_configs_fingerprint_is_unchanged_by_the_latency_table():
-    cfg = SweepConfig()
+    from lavqa_sumo.core.resources import paper_study_file
+    from lavqa_sumo.study.sweep import sweep_config_from_file
+
+    cfg = sweep_config_from_file(paper_study_file())  # the default study (its kinematics from rest)
     scenarios = load_scenarios(cfg)
     fp = config_fingerprint(cfg, scenarios)
     assert not any(k.startswith("sweep.latency.") for k in fp)
     # the fingerprint as it was before the field: the same dict without it
     d = json.loads(json.dumps(dataclasses.asdict(cfg), default=str))
     del d["latency"], d["ssm"]  # both left out at their defaults (the SSM device only observes)
+    d["operator"].pop("latency_placement")  # left out at "decision", as before it existed
     if not {"ttc", "ttc_lavqa"} & set(cfg.methods):
         del d["operator"]["ttc_threshold_s"]  # left out without a ttc method: it changes no row
     assert fp == fingerprint(d, scenarios, fp["package_version"])
@@ -285,6 +289,7 @@ def test_a_default_configs_fingerprint_is_unchanged_by_the_latency_table():
     committed = json.loads((REPO / "results" / "config.json").read_text())["sweep"]
     run_only = {"workers", "out", "trial_timeout_s", "workers_used", "tasks", "executor", "dask_scheduler"}
     run_only |= {"resumed_tasks", "latency", "ssm"}
+    committed["operator"].pop("latency_placement", None)
     old = fingerprint({k: v for k, v in committed.items() if k not in run_only}, scenarios, fp["package_version"])
     assert old == fp
     # a drawn latency is in it, by its settings (an empirical file by its contents, not its path)

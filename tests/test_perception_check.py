@@ -29,10 +29,7 @@ OPERATOR = OperatorSpec()
 def trial(simulator, scenarios):
     """Trial 0 of the right turn on the calibration seed, ``proceed``, tracked, at the study's kinematics
     (as ``python -m lavqa_sumo.calibration`` runs it): it collides."""
-    from lavqa_sumo.study.kinematics import with_kinematics
-    from lavqa_sumo.study.sweep import SweepConfig
-
-    sc = with_kinematics(scenarios["right_turn"], SweepConfig().kinematics)
+    sc = scenarios["right_turn"]
     st = study_trial(simulator, sc, 0, trial_seed(CALIBRATION_SEED, sc.name, 0), OPERATOR)
     assert st.collision_step is not None  # seeded: this trial collides (88% of them do on this seed)
     return st
@@ -86,10 +83,18 @@ def test_the_calibration_command_writes_the_perception_check_on_the_calibration_
     assert "## The perception check" in (out / "calibration.md").read_text()
 
 
-def test_the_committed_perception_check_is_what_its_command_computes_for_a_trial(trial):
-    """The committed results/calibration/perception_check.csv (``python -m lavqa_sumo.calibration``) holds,
-    for the right turn's trial 0 of the calibration seed, the rows this code computes for it now."""
+def test_the_committed_perception_check_is_what_its_command_computes_for_a_trial(simulator, scenarios):
+    """The committed results/calibration/perception_check.csv (``python -m lavqa_sumo.calibration``, at the
+    paper's study's kinematics) holds, for the right turn's trial 0 of the calibration seed, the rows this
+    code computes for it now."""
     from pathlib import Path
+
+    from lavqa_sumo.core.resources import paper_study_file
+    from lavqa_sumo.study.kinematics import with_kinematics
+    from lavqa_sumo.study.sweep import sweep_config_from_file
+
+    sc = with_kinematics(scenarios["right_turn"], sweep_config_from_file(paper_study_file()).kinematics)
+    trial = study_trial(simulator, sc, 0, trial_seed(CALIBRATION_SEED, sc.name, 0), OPERATOR)
 
     committed = pd.read_csv(Path(__file__).parent.parent / "results" / "calibration" / "perception_check.csv")
     ours = committed[(committed["scenario"] == "right_turn") & (committed["trial"] == 0)].reset_index(drop=True)

@@ -83,31 +83,32 @@ def test_the_study_s_defaults_are_the_committed_criterion_s_choice(scenarios):
     from lavqa_sumo.decision.methods import OperatorSpec
     from lavqa_sumo.risk.prediction import PredictionSpec
     from lavqa_sumo.risk.tracking import PerceptionSpec, TrackingSpec
-    from lavqa_sumo.study.sweep import SweepConfig
 
     folder = Path(__file__).resolve().parents[1] / "results" / "calibration" / "perception_criterion"
     table = pd.read_csv(folder / "candidates.csv")
     best = table.sort_values(["total_deviation_s", "order"]).iloc[0]
     assert (folder / "criterion.md").read_text().count(best["kinematics"]) >= 1
-    op, sweep = OperatorSpec(), SweepConfig()
+    from lavqa_sumo.core.resources import paper_study_file
+    from lavqa_sumo.study.sweep import sweep_config_from_file
+
+    op, sweep = OperatorSpec(), sweep_config_from_file(paper_study_file())  # the paper's study's
     assert (op.latency_placement, op.horizon_s) == (best["placement"], best["horizon_s"])
     assert sweep.kinematics == pc.KINEMATICS[best["kinematics"]]
     noise = pc.PERCEPTION_NOISE[best["perception"]]
-    p, t, pred = PerceptionSpec(), TrackingSpec(), PredictionSpec()
-    assert (p.position_sd_m, p.heading_sd_rad, p.speed_sd_mps) == (
-        noise.position_sd_m,
-        noise.heading_sd_rad,
-        noise.speed_sd_mps,
-    )
-    assert t.model == ("harness" if best["tracker"] == "harness" else "ctrv")
-    if best["tracker"] == "ours":
-        assert (t.accel_sd_mps2, t.yaw_accel_sd_radps2) == pc.PROCESS_NOISE[best["process"]]
-    assert {"model": pred.model, "score": pred.score} == pc.PREDICTIONS[best["prediction"]]
-    for name in ("merge", "right_turn", "left_turn"):
-        s = scenarios[name].spec
-        assert (s.perception, s.tracking.model, s.prediction.model, s.prediction.score) == (
-            PerceptionSpec(),
-            t.model,
-            pred.model,
-            pred.score,
+    for name in ("merge", "right_turn", "left_turn"):  # the paper's scenarios' TOMLs carry the reading
+        sp = scenarios[name].spec
+        p, t, pred = sp.perception, sp.tracking, sp.prediction
+        assert (p.position_sd_m, p.heading_sd_rad, p.speed_sd_mps) == (
+            noise.position_sd_m,
+            noise.heading_sd_rad,
+            noise.speed_sd_mps,
         )
+        assert t.model == ("harness" if best["tracker"] == "harness" else "ctrv")
+        if best["tracker"] == "ours":
+            assert (t.accel_sd_mps2, t.yaw_accel_sd_radps2) == pc.PROCESS_NOISE[best["process"]]
+        assert {"model": pred.model, "score": pred.score} == pc.PREDICTIONS[best["prediction"]]
+    assert (PerceptionSpec(), TrackingSpec().model, PredictionSpec().model) == (
+        pc.PERCEPTION_NOISE["ours"],
+        "ctrv",
+        "lanes",
+    )

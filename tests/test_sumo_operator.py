@@ -99,11 +99,21 @@ def test_with_the_reconstructed_default_the_stale_baseline_goes_like_proceed_and
     all show it, listed once 2026-12-18): the baseline's one question comes at the risk's onset, it says go
     and the maneuver is committed, so it collides as the ego on its own does; LAVQA's look tau further
     says stop, the ego brakes at emergencyDecel with the turn withheld and stays off its path, asking
-    nothing more."""
-    sc = scenarios["right_turn"]
+    nothing more. Since issue 36 that is the named variant: its operator and the former perception here."""
+    import dataclasses
+
+    base = scenarios["right_turn"]
+    spec = dataclasses.replace(
+        base.spec,
+        perception=dataclasses.replace(base.spec.perception, position_sd_m=0.3, heading_sd_rad=0.05, speed_sd_mps=0.3),
+        tracking=dataclasses.replace(base.spec.tracking, accel_sd_mps2=1.0, yaw_accel_sd_radps2=0.5),
+        prediction=dataclasses.replace(base.spec.prediction, model="lanes", score="exact"),
+    )
+    sc = dataclasses.replace(base, spec=spec)
+    former = OperatorSpec(trigger="instance", yield_mode="withhold", baseline_view="stale")
     seed = trial_seed(2026, sc.name, 0)
     rows = {
-        m: run_trial(simulator, sc, TrialConfig(method=m, latency_ms=300.0, trial=0, seed=seed)).row
+        m: run_trial(simulator, sc, TrialConfig(method=m, latency_ms=300.0, trial=0, seed=seed, operator=former)).row
         for m in ("proceed", "baseline", "lavqa")
     }
     assert rows["proceed"]["collided"] and rows["baseline"]["collided"]

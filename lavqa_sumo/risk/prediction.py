@@ -90,8 +90,9 @@ class PredictionSpec:
     """How sharply a path's weight falls with the lateral acceleration beyond that [m/s^2]."""
     lookahead_s: float = 3.0
     """Time ahead over which a path's tightest curve is sought [s]."""
-    model: str = "ekf"
-    """``"ekf"`` (the default since issue 36, the perception criterion's choice; the paper's closed loop, "motion
+    model: str = "lanes"
+    """``"ekf"`` (the paper's scenarios' since issue 36, the perception criterion's choice, set in their
+    TOMLs; the paper's closed loop, "motion
     prediction ... using an Extended Kalman Filter", l.390, as the co-author's harness runs it: the EKF's own model
     stepped forward from the tracked state, heading and yaw rate included, never along the lanes:
     :func:`ekf_extrapolation`, one Gaussian mode) or ``"lanes"`` (a variant, ours and the former default: the mixture

@@ -61,12 +61,11 @@ _EPS_YAW = 1e-6
 class PerceptionSpec:
     """``[perception]``: noise of each observation of the obstacle (one per step), standard deviations."""
 
-    position_sd_m: float = 0.1
-    """Since issue 36 the perception criterion's ``precise`` observations (0.1 m, 0.01 rad, 0.1 m/s;
-    results/calibration/perception_criterion/), as a simulator's poses; the former default 0.3 m,
-    0.05 rad, 0.3 m/s."""
-    heading_sd_rad: float = 0.01
-    speed_sd_mps: float = 0.1
+    position_sd_m: float = 0.3
+    """The code's default (0.3 m, 0.05 rad, 0.3 m/s); the paper's scenarios set the perception criterion's
+    ``precise`` observations (0.1 m, 0.01 rad, 0.1 m/s) in their TOMLs (issue 36)."""
+    heading_sd_rad: float = 0.05
+    speed_sd_mps: float = 0.3
     range_m: float = float("inf")
     """Sensor range for the road users other than the designated obstacle [m] (that one is always
     seen): each within range is observed and tracked, its track retired when it leaves."""
@@ -86,10 +85,10 @@ TRACKER_MODELS = ("ctrv", "harness")
 class TrackingSpec:
     """``[tracking]``: the EKF's model, process noise and initial yaw-rate uncertainty."""
 
-    accel_sd_mps2: float = 3.0
-    """Longitudinal acceleration noise [m/s^2] (since issue 36 the perception criterion's ``high``
-    process noise, 3.0 and 1.5 rad/s^2; the former default 1.0 and 0.5)."""
-    yaw_accel_sd_radps2: float = 1.5
+    accel_sd_mps2: float = 1.0
+    """Longitudinal acceleration noise [m/s^2] (the paper's scenarios set the perception criterion's
+    ``high`` process noise, 3.0 and 1.5 rad/s^2, in their TOMLs)."""
+    yaw_accel_sd_radps2: float = 0.5
     """Yaw acceleration noise [rad/s^2]."""
     initial_yaw_rate_sd_radps: float = 0.3
     model: str = "ctrv"

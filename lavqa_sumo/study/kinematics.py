@@ -47,10 +47,10 @@ gives less)."""
 class KinematicsSpec:
     """``[sweep.kinematics]``: how the two cars move (module docstring)."""
 
-    kind: str = "from_rest"
-    """``"from_rest"`` (the default since issue 36, the perception criterion's choice,
-    results/calibration/perception_criterion/: both from rest, accelerating) or ``"cruise"`` (a variant,
-    the former default: the scenarios' start ranges, both cars near their limits)."""
+    kind: str = "cruise"
+    """``"cruise"`` (the code's default: the scenarios' start ranges, both cars near their limits) or
+    ``"from_rest"`` (both from rest, accelerating: the paper's study since issue 36, the perception
+    criterion's choice, set in ``experiments/paper.toml``)."""
     obstacle_accel_mps2: float = 2.5
     """``from_rest``: the obstacle's scripted acceleration [m/s^2] (the criterion's choice of
     :data:`FROM_REST_OBSTACLE_ACCELS_MPS2`)."""
