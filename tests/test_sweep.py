@@ -359,12 +359,16 @@ def test_latency_free_methods_run_once_and_equal_a_run_at_each_latency(tmp_path,
     assert config["sweep"]["tasks"] == 2 * len(LATENCY_FREE_METHODS)  # one run per trial, not per latency
     trials = pd.read_csv(out / "trials.csv", keep_default_na=False, na_values=[""])
     assert len(trials) == 2 * 2 * len(LATENCY_FREE_METHODS)
+    from lavqa_sumo.core.resources import paper_study_file
     from lavqa_sumo.decision.methods import OperatorSpec
+    from lavqa_sumo.study.kinematics import with_kinematics
+    from lavqa_sumo.study.sweep import sweep_config_from_file
 
+    sc = with_kinematics(scenarios["right_turn"], sweep_config_from_file(paper_study_file()).kinematics)
     for _, t in trials[trials.latency_ms == 400].iterrows():
         direct = run_trial(
             simulator,
-            scenarios["right_turn"],
+            sc,
             TrialConfig(
                 method=t.method,
                 latency_ms=400,

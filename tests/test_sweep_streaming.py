@@ -10,6 +10,7 @@ import tracemalloc
 import pandas as pd
 import pytest
 
+from lavqa_sumo.decision.methods import OperatorSpec
 from lavqa_sumo.study import sweep as sweep_module
 from lavqa_sumo.study.records import RECORDS_FILE, TrialRecords
 from lavqa_sumo.study.report import summary_markdown
@@ -32,6 +33,8 @@ CONFIG = SweepConfig(
     trials=4,
     seed=11,
     workers=2,
+    # the former default's protocol, whose operators collide too: the edits below need collisions to edit
+    operator=OperatorSpec(trigger="instance", yield_mode="withhold", baseline_view="stale"),
 )
 
 
