@@ -66,7 +66,9 @@ def test_sweep_writes_trials_summary_and_config(one_worker):
         assert g.seed.nunique() == 1 and g.obstacle_depart_time_s.nunique() == 1
     assert config["version"] and config["sweep"]["trials"] == 3
     assert config["sweep"]["scenarios"] == ["right_turn", "left_turn"]
-    assert config["scenarios"][0]["obstacle"]["speed_mps"]["low"] > 0
+    # the paper's study (experiments/paper.toml): both cars from rest, the obstacle scripted at 2.5 m/s^2
+    obstacle = config["scenarios"][0]["obstacle"]
+    assert obstacle["speed_mps"]["high"] == 0.0 and obstacle["accel_mps2"] == 2.5
 
 
 def test_results_do_not_depend_on_the_number_of_workers(one_worker, tmp_path):
