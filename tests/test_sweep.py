@@ -169,7 +169,11 @@ def test_the_paper_study_file_is_the_default_sweep(root):
     from lavqa_sumo.study.sweep import SweepConfig
 
     raw = load_toml(root / "experiments" / "paper.toml")
-    assert from_mapping(SweepConfig, raw["sweep"], source="paper.toml", prefix="sweep") == SweepConfig()
+    study = from_mapping(SweepConfig, raw["sweep"], source="paper.toml", prefix="sweep")
+    # The file is the code's defaults but for the kinematics the perception criterion chose (issue 36),
+    # which stay out of the code's defaults so user networks keep the cruising obstacle.
+    assert study.kinematics.kind == "from_rest" and SweepConfig().kinematics.kind == "cruise"
+    assert dataclasses.replace(study, kinematics=SweepConfig().kinematics) == SweepConfig()
 
 
 OPERATOR_COLUMNS = [
