@@ -271,7 +271,7 @@ def options_from_args(args: argparse.Namespace) -> SweepOptions:
     """The sweep file (default: the paper's study) overridden by the flags; bad input is an InputError."""
     config_file = args.config
     if config_file is None and paper_study_file().is_file():
-        config_file = str(paper_study_file())  # no --config: the paper's study (the code defaults but for its kinematics)
+        config_file = str(paper_study_file())  # no --config: the paper's study
     cfg = sweep_config_from_file(Path(config_file) if config_file else None)
     overrides: dict = {key: tuple(getattr(args, a)) for a, key in _TUPLES.items() if getattr(args, a) is not None}
     for key in ("trials", "seed", "workers", "out", "trial_timeout_s", "obstacle_speed", "kinematics"):

@@ -33,7 +33,8 @@ def test_each_variant_is_the_base_sweep_with_one_change_its_methods_and_folder(t
         seen.append(cfg)
         return SweepResult(pd.DataFrame(), _summary(0.2 + 0.1 * len(seen)), 1, 0, 1)
 
-    base = SweepConfig(trials=3, seed=5)
+    # the base as the command has it: the paper's study file (both cars from rest)
+    base = dataclasses.replace(sweep_config_from_file(EXPERIMENTS / "paper.toml"), trials=3, seed=5)
     names = list(VARIANTS)
     table, results = run_sensitivity(base, names, ("baseline", "lavqa"), tmp_path, run)
     by = dict(zip(names, seen))
@@ -43,9 +44,14 @@ def test_each_variant_is_the_base_sweep_with_one_change_its_methods_and_folder(t
         "brake",
         "decel",
     )
-    assert by["view_fresh"].operator.baseline_view == "fresh"
-    assert by["trigger_cadence"].operator.trigger == "cadence"
-    assert by["obstacle_sumo"].obstacle_speed == "sumo"
+    assert by["horizon_1"].operator.horizon_s == 1.0 and by["yield_withhold"].operator.yield_mode == "withhold"
+    assert by["trigger_instance"].operator.trigger == "instance" and base.operator.trigger == "cadence"
+    assert by["per_step"].operator.question_interval_s == 0.01 and base.operator.question_interval_s == 0.1
+    assert by["view_stale"].operator.baseline_view == "stale" and base.operator.baseline_view == "fresh"
+    assert by["placement_perception"].operator.latency_placement == "perception"
+    assert base.kinematics.kind == "from_rest" and by["default"].kinematics == base.kinematics
+    assert by["kinematics_cruise"].kinematics.kind == "cruise" and by["kinematics_cruise"].operator == base.operator
+    assert by["obstacle_sumo"].obstacle_speed == "sumo" and by["obstacle_sumo"].kinematics.kind == "cruise"
     # the network's turn speeds: the built-in turns replaced by their files, the merge kept
     net = by["speed_network"].scenarios
     assert net[0] == "merge" and [Path(s).name for s in net[1:]] == [
@@ -70,8 +76,8 @@ def test_each_variant_is_the_base_sweep_with_one_change_its_methods_and_folder(t
     assert by["horizon_0_4"].out == str(tmp_path / "horizon_0_4")
     assert len(results) == len(names) and list(table["variant"])[:3] == ["default"] * 3
     md = sensitivity_markdown(table)
-    # the fourth variant's lavqa rate is 0.6
-    assert names[3] == "risk_instant" and "80% -> 60% (1.33x, p 0.03) [10%]" in md
+    # the fifth variant's lavqa rate is 0.7
+    assert names[4] == "risk_instant" and "80% -> 70% (1.14x, p 0.03) [10%]" in md
 
 
 def test_an_interrupted_variant_stops_the_study(tmp_path):

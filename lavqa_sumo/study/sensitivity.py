@@ -2,22 +2,30 @@
 of baseline -> LAVQA collision rates across them (``python -m lavqa_sumo.sensitivity``).
 
 Each variant changes one thing of the default, the paper's loop as reconstructed from all its evidence
-(``docs/study.md``, "The reconstructed loop"), but ``text_literal``, which changes every one of them the
-paper's text states otherwise:
+and the perception criterion's reading (``docs/study.md``, "The mechanics"), but ``text_literal``, which
+changes every one of them the paper's text states otherwise:
 
-* ``default``: a 2 s horizon, one VQA instance per triggering condition, a full brake with the maneuver
-  withheld, the baseline judging the scene tau old, the turns at the speed-profile calibration's speeds;
-* ``text_literal``: the text's reading (``experiments/text_literal.toml``): a 0.4 s horizon, the brake
-  along the path at the type's ``decel``, the baseline judging the scene now, the network's turn speeds;
-* ``horizon_0_4``: the text's 40 steps of 0.01 s (l.389);
+* ``default``: ``experiments/paper.toml``: a decision every 0.1 s, a stop braking at the emergency
+  deceleration and a go releasing it, the baseline judging the scene now (tau counted once, at the
+  decision), a 2 s horizon, both cars from rest, the scenarios' EKF extrapolation;
+* ``text_literal``: the text's reading (``experiments/text_literal.toml``): a 0.4 s horizon, one VQA
+  instance, the brake along the path at the type's ``decel``, the network's turn speeds, both cars
+  cruising;
+* ``horizon_0_4``: the text's 40 steps of 0.01 s (l.389); ``horizon_1``: 1 s, between it and the default;
 * ``risk_instant``: LICP the probability at t_d alone (the Definition's instant, l.337-345), not the
   maximum over the horizon after it;
 * ``yield_brake_path``: a stop brakes along the path at the type's ``decel``, the turn kept;
-* ``view_fresh``: the baseline judges the scene now (l.406);
-* ``trigger_cadence``: a question every 0.1 s through the approach window, the latest answer wins;
+* ``yield_withhold``: a stop withholds the maneuver for good (issue 24's rule);
+* ``trigger_instance``: one VQA instance whose go commits the maneuver (issue 24's protocol);
+* ``per_step``: a decision every 0.01 s, every step, as the harness's every tick;
+* ``view_stale``: the baseline judges the scene tau old and its answer acts tau later (tau counted twice,
+  issue 24's reading);
+* ``placement_perception``: tau lies in the perception (the harness): the tracks are tau old, the answer
+  acts at once;
+* ``kinematics_cruise``: both cars cruising at their start speeds (the former kinematics);
 * ``speed_network``: the turns at the network's own speeds (``experiments/turn_speed/*_network.toml``);
 * ``obstacle_sumo``: SUMO's car-following and junction model drives the obstacle (it brakes for a vehicle
-  in its path), at most at its start speed.
+  in its path), at most at its start speed; the cars cruising, since a from-rest obstacle is scripted.
 """
 
 from __future__ import annotations
@@ -60,19 +68,25 @@ TEXT_LITERAL = {
 }
 """The operator of the text-literal reading (``experiments/text_literal.toml``), its cars cruising."""
 
+CRUISE = KinematicsSpec(kind="cruise")
+
 VARIANTS: dict[str, Callable[[SweepConfig], SweepConfig]] = {
     "default": lambda c: c,
     "text_literal": lambda c: dataclasses.replace(
-        _operator(**TEXT_LITERAL)(_network_turn_speeds(c)), kinematics=KinematicsSpec(kind="cruise")
+        _operator(**TEXT_LITERAL)(_network_turn_speeds(c)), kinematics=CRUISE
     ),
     "horizon_0_4": _operator(horizon_s=0.4),
+    "horizon_1": _operator(horizon_s=1.0),
     "risk_instant": _operator(horizon_s=0.01),
     "yield_brake_path": _operator(yield_mode="brake", yield_decel="decel"),
-    "view_fresh": _operator(baseline_view="fresh"),
-    "trigger_cadence": _operator(trigger="cadence"),
+    "yield_withhold": _operator(yield_mode="withhold"),
+    "trigger_instance": _operator(trigger="instance"),
+    "view_stale": _operator(baseline_view="stale"),
+    "placement_perception": _operator(latency_placement="perception"),
+    "kinematics_cruise": lambda c: dataclasses.replace(c, kinematics=CRUISE),
     "speed_network": _network_turn_speeds,
-    # SUMO drives an obstacle at its start speed: with the cars cruising (a from-rest obstacle is scripted)
-    "obstacle_sumo": lambda c: dataclasses.replace(c, obstacle_speed="sumo", kinematics=KinematicsSpec(kind="cruise")),
+    "obstacle_sumo": lambda c: dataclasses.replace(c, obstacle_speed="sumo", kinematics=CRUISE),
+    "per_step": _operator(question_interval_s=0.01),
 }
 """Variant name -> the change it makes to the base sweep."""
 
