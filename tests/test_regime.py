@@ -3,6 +3,7 @@ table, the profiles found, and the command's bad input (no SUMO but the last tes
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -55,6 +56,32 @@ def test_the_profiles_are_the_built_in_scenarios_and_their_turn_speed_variants(t
     assert turns[0] is None and turns[1:] == sorted(turns[1:], reverse=True) and len(turns) >= 2
     assert len({p.slug for p in found}) == len(found)
     assert [p.scenario for p in profiles(tmp_path)] == ["merge", "right_turn", "left_turn"]  # no variants there
+
+
+def test_a_cell_is_the_papers_study_at_its_profile_and_horizon(tmp_path):
+    from lavqa_sumo.core.resources import paper_study_file
+    from lavqa_sumo.study.regime import cell_config
+    from lavqa_sumo.study.sweep import sweep_config_from_file
+
+    study = sweep_config_from_file(paper_study_file())
+    p = [q for q in profiles() if q.turn_speed_mps is not None][0]
+    cfg = cell_config(p, 1.0, 40, 2026, 2, tmp_path)
+    assert cfg.kinematics == study.kinematics and cfg.kinematics.kind == "from_rest"
+    assert cfg.operator == dataclasses.replace(study.operator, horizon_s=1.0) and study.operator.horizon_s == 2.0
+    assert cfg.scenarios == (p.scenario,) and cfg.methods == METHODS and cfg.trials == 40
+
+
+def test_every_turn_speed_profile_perceives_as_its_built_in_scenario():
+    from lavqa_sumo.scenario.load import load_scenario
+
+    for p in profiles():
+        spec, built_in = load_scenario(p.scenario).spec, load_scenario(p.name).spec
+        assert (spec.perception, spec.tracking, spec.prediction) == (
+            built_in.perception,
+            built_in.tracking,
+            built_in.prediction,
+        ), p.scenario
+        assert spec.prediction.model == "ekf"  # the perception criterion's reading (issue 36)
 
 
 @pytest.mark.parametrize(

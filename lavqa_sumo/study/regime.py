@@ -77,19 +77,23 @@ def profiles(root: Path | None = None) -> list[Profile]:
     return out
 
 
-def cell_config(profile: Profile, horizon_s: float, trials: int, seed: int, workers: int, out: Path):
-    """The sweep of one cell."""
-    from lavqa_sumo.decision.methods import OperatorSpec
-    from lavqa_sumo.study.sweep import SweepConfig
+def cell_config(profile: Profile, horizon_s: float, trials: int, seed: int, workers: int, out: Path, base=None):
+    """The sweep of one cell: ``base`` (default: the paper's study, ``experiments/paper.toml``, so the
+    map follows the study's default loop and kinematics) at the profile, the horizon and the map's
+    latencies, methods, trials and seed."""
+    from lavqa_sumo.core.resources import paper_study_file
+    from lavqa_sumo.study.sweep import sweep_config_from_file
 
-    return SweepConfig(
+    base = base if base is not None else sweep_config_from_file(paper_study_file())
+    return dataclasses.replace(
+        base,
         scenarios=(profile.scenario,),
         latency_ms=LATENCIES_MS,
         methods=METHODS,
         trials=trials,
         seed=seed,
         workers=workers,
-        operator=dataclasses.replace(OperatorSpec(), horizon_s=horizon_s),
+        operator=dataclasses.replace(base.operator, horizon_s=horizon_s),
         out=str(out / f"{profile.slug}_h{horizon_s:g}".replace(".", "_")),
     )
 
