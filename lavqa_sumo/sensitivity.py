@@ -18,7 +18,13 @@ from pathlib import Path
 from lavqa_sumo.core.config import FieldError, InputError
 from lavqa_sumo.core.files import atomic_write_text
 from lavqa_sumo.study.claims import claims_markdown
-from lavqa_sumo.study.sensitivity import VARIANTS, run_sensitivity, sensitivity_markdown, variant_config
+from lavqa_sumo.study.sensitivity import (
+    VARIANTS,
+    cost_markdown,
+    run_sensitivity,
+    sensitivity_markdown,
+    variant_config,
+)
 from lavqa_sumo.study.sweep import FigureOptions, run_sweep
 from lavqa_sumo.sweep import options_from_args, split_sweep_args
 from lavqa_sumo.sweep import parser as sweep_parser
@@ -74,7 +80,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{PROG}: interrupted; run the same command again to resume", file=sys.stderr)
         return 130
     atomic_write_text(out / "sensitivity.csv", table.to_csv(index=False))
-    atomic_write_text(out / "sensitivity.md", sensitivity_markdown(table) + "\n")
+    atomic_write_text(out / "sensitivity.md", sensitivity_markdown(table) + "\n\n" + cost_markdown(table) + "\n")
     atomic_write_text(out / "claims.md", claims_markdown(table) + "\n")
     print(f"wrote {out / 'sensitivity.csv'}, {out / 'sensitivity.md'} and {out / 'claims.md'}")
     return 1 if any(r.failed or r.figures_error for r in results) else 0

@@ -7,7 +7,7 @@ import pandas as pd
 
 from lavqa_sumo.scenario.load import load_scenario
 from lavqa_sumo.sensitivity import main
-from lavqa_sumo.study.sensitivity import TEXT_LITERAL, VARIANTS, run_sensitivity, sensitivity_markdown
+from lavqa_sumo.study.sensitivity import TEXT_LITERAL, VARIANTS, cost_markdown, run_sensitivity, sensitivity_markdown
 from lavqa_sumo.study.sweep import SweepConfig, SweepResult, sweep_config_from_file
 
 EXPERIMENTS = Path(__file__).resolve().parents[1] / "experiments"
@@ -100,3 +100,26 @@ def test_bad_input_is_one_line_and_exit_2_before_any_variant_runs(tmp_path, caps
     assert len(err) == 2 and all(line.startswith("python -m lavqa_sumo.sensitivity: error:") for line in err)
     assert "--variants: unknown variant 'nonsense'" in err[0] and "--trials" in err[1]
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_cost_table_gives_each_operators_rates_completion_deadlocks_and_time_lost():
+    rows = []
+    for variant, lost in (("default", 1.0), ("per_step", 2.0)):
+        for lat, rate in ((200.0, 0.0), (400.0, 0.25)):
+            for m in ("baseline", "lavqa"):
+                rows.append(
+                    {
+                        "variant": variant,
+                        "scenario": "merge",
+                        "latency_ms": lat,
+                        "method": m,
+                        "collision_rate": rate if m == "baseline" else 0.0,
+                        "completion_rate": 1.0 if m == "baseline" else 0.5,
+                        "deadlock_rate": 0.0 if m == "baseline" else 0.5,
+                        "mean_time_lost_s": lost + (lat / 1000.0 if m == "baseline" else 0.0),
+                    }
+                )
+    md = cost_markdown(pd.DataFrame(rows))
+    assert "| reading | baseline | lavqa |" in md
+    assert "| default | 0-25% / 100% / 0% / 1.30 s | 0% / 50% / 50% / 1.00 s |" in md
+    assert "| per_step | 0-25% / 100% / 0% / 2.30 s | 0% / 50% / 50% / 2.00 s |" in md
