@@ -33,6 +33,21 @@ def scenarios():
     return {name: load_scenario(name) for name in BUILTIN_SCENARIOS}
 
 
+def former_perception(scenario):
+    """``scenario`` with the perception before issue 36's criterion: the code's defaults (observations
+    0.3 m / 0.05 rad / 0.3 m/s, process noise 1.0 / 0.5, the lane mixture), where the paper scenarios'
+    TOMLs set the criterion's reading."""
+    import dataclasses
+
+    from lavqa_sumo.risk.prediction import PredictionSpec
+    from lavqa_sumo.risk.tracking import PerceptionSpec, TrackingSpec
+
+    spec = dataclasses.replace(
+        scenario.spec, perception=PerceptionSpec(), tracking=TrackingSpec(), prediction=PredictionSpec()
+    )
+    return dataclasses.replace(scenario, spec=spec)
+
+
 MERGE_SCENARIO = """
 name = "my_merge"
 network = "merge.net.xml"

@@ -1,11 +1,11 @@
 """The paper's mechanics on real SUMO: a stop answer brakes the ego at once, the obstacle drives its
 driver model's speeds, and the predictor's 95% region covers where it goes."""
 
-import dataclasses
 import json
 
 import numpy as np
 import pytest
+from conftest import former_perception
 
 from lavqa_sumo.decision.methods import OperatorSpec
 from lavqa_sumo.study.calibration import calibration_trial, coverage_rows
@@ -72,13 +72,7 @@ def test_the_predicted_95_percent_region_covers_the_obstacle_on_a_seeded_run(sim
     docs/calibration.md); the default's EKF extrapolation is overconfident by choice of the perception
     criterion (10-49% at the default, results/calibration/coverage.csv), reported, not guarded here."""
     base = scenarios["left_turn"]
-    spec = dataclasses.replace(
-        base.spec,
-        perception=dataclasses.replace(base.spec.perception, position_sd_m=0.3, heading_sd_rad=0.05, speed_sd_mps=0.3),
-        tracking=dataclasses.replace(base.spec.tracking, accel_sd_mps2=1.0, yaw_accel_sd_radps2=0.5),
-        prediction=dataclasses.replace(base.spec.prediction, model="lanes", score="exact"),
-    )
-    sc = dataclasses.replace(base, spec=spec)
+    sc = former_perception(base)
     rng = np.random.default_rng(np.random.SeedSequence([2026, 7]))
     rows = []
     for i in range(3):

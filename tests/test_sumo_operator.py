@@ -5,6 +5,7 @@ import json
 
 import numpy as np
 import pytest
+from conftest import former_perception
 
 from lavqa_sumo.decision.methods import OperatorSpec, method_names
 from lavqa_sumo.study.trial import TrialConfig, run_trial, trial_seed
@@ -100,16 +101,9 @@ def test_with_the_reconstructed_default_the_stale_baseline_goes_like_proceed_and
     and the maneuver is committed, so it collides as the ego on its own does; LAVQA's look tau further
     says stop, the ego brakes at emergencyDecel with the turn withheld and stays off its path, asking
     nothing more. Since issue 36 that is the named variant: its operator and the former perception here."""
-    import dataclasses
 
     base = scenarios["right_turn"]
-    spec = dataclasses.replace(
-        base.spec,
-        perception=dataclasses.replace(base.spec.perception, position_sd_m=0.3, heading_sd_rad=0.05, speed_sd_mps=0.3),
-        tracking=dataclasses.replace(base.spec.tracking, accel_sd_mps2=1.0, yaw_accel_sd_radps2=0.5),
-        prediction=dataclasses.replace(base.spec.prediction, model="lanes", score="exact"),
-    )
-    sc = dataclasses.replace(base, spec=spec)
+    sc = former_perception(base)
     former = OperatorSpec(trigger="instance", yield_mode="withhold", baseline_view="stale")
     seed = trial_seed(2026, sc.name, 0)
     rows = {
