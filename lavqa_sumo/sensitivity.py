@@ -1,11 +1,13 @@
 """``python -m lavqa_sumo.sensitivity``: the study over the variants of its mechanics.
 
 For each variant in ``--variants`` (default all of :data:`lavqa_sumo.study.sensitivity.VARIANTS`: the
-text-literal reading, then the horizon, the risk's instant, the yield, the baseline's view, the trigger,
-the turn speeds and the obstacle, each one change from the reconstructed default) it runs the sweep
+text-literal reading, then the horizon, the risk's instant, the yield, the trigger, the baseline's view,
+the latency's placement, the kinematics, the turn speeds, the obstacle and the cadence, each one change
+from the default of ``experiments/paper.toml``) it runs the sweep
 (same scenarios, latencies, trials and seed; methods baseline, lavqa and zero_latency) into
 ``OUT/<variant>/``, then writes ``OUT/sensitivity.csv``, ``OUT/sensitivity.md`` and ``OUT/claims.md``
-(which reading reproduces which of the paper's claims, :mod:`lavqa_sumo.study.claims`). Arguments after
+(which reading reproduces which of the paper's claims, :mod:`lavqa_sumo.study.claims`); ``--tables-only``
+writes those three anew from the variants' ``summary.csv`` without running anything. Arguments after
 ``--`` are the sweep's own flags for every variant (e.g. ``-- --workers 2``). Exit codes as the sweep's.
 """
 
@@ -17,10 +19,9 @@ from pathlib import Path
 
 from lavqa_sumo.core.config import FieldError, InputError
 from lavqa_sumo.core.files import atomic_write_text
-from lavqa_sumo.study.claims import claims_markdown
+from lavqa_sumo.study.claims import claims_markdown, cost_markdown
 from lavqa_sumo.study.sensitivity import (
     VARIANTS,
-    cost_markdown,
     run_sensitivity,
     sensitivity_markdown,
     variant_config,
@@ -40,6 +41,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--variants", nargs="+", default=list(VARIANTS), help=f"of: {', '.join(VARIANTS)}")
     p.add_argument("--methods", nargs="+", default=["baseline", "lavqa", "zero_latency"])
     p.add_argument("--out", default="results/sensitivity")
+    p.add_argument(
+        "--tables-only",
+        action="store_true",
+        help="run nothing: write the three tables anew from the variants' summary.csv in OUT",
+    )
     args = p.parse_args(argv)
     out = Path(args.out)
     try:
@@ -57,6 +63,9 @@ def main(argv: list[str] | None = None) -> int:
     except InputError as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return 2
+
+    if args.tables_only:
+        return _write_tables(_read_summaries(out, args.variants), out, opts.config.seed)
 
     def run(cfg):
         cell_argv = [PROG, "--variants", Path(cfg.out).name, "--methods", *args.methods, "--", *extra]
@@ -79,11 +88,35 @@ def main(argv: list[str] | None = None) -> int:
     if table is None:
         print(f"{PROG}: interrupted; run the same command again to resume", file=sys.stderr)
         return 130
+    _write_tables(table, out, opts.config.seed)
+    return 1 if any(r.failed or r.figures_error for r in results) else 0
+
+
+def _read_summaries(out: Path, variants):
+    """The variants' summary rows from ``OUT/<variant>/summary.csv``, a ``variant`` column first (None,
+    with one line on stderr, when one is missing)."""
+    import pandas as pd
+
+    frames = []
+    for v in variants:
+        path = out / v / "summary.csv"
+        if not path.is_file():
+            print(f"{PROG}: error: {path}: not found (run the variant first)", file=sys.stderr)
+            return None
+        s = pd.read_csv(path)
+        s.insert(0, "variant", v)
+        frames.append(s)
+    return pd.concat(frames, ignore_index=True)
+
+
+def _write_tables(table, out: Path, seed: int) -> int:
+    if table is None:
+        return 2
     atomic_write_text(out / "sensitivity.csv", table.to_csv(index=False))
     atomic_write_text(out / "sensitivity.md", sensitivity_markdown(table) + "\n\n" + cost_markdown(table) + "\n")
-    atomic_write_text(out / "claims.md", claims_markdown(table) + "\n")
+    atomic_write_text(out / "claims.md", claims_markdown(table, seed) + "\n")
     print(f"wrote {out / 'sensitivity.csv'}, {out / 'sensitivity.md'} and {out / 'claims.md'}")
-    return 1 if any(r.failed or r.figures_error for r in results) else 0
+    return 0
 
 
 if __name__ == "__main__":

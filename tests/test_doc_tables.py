@@ -50,9 +50,15 @@ Covered (the table, by its header; the reference above it -> the files its cells
   ``results/sensitivity/claims.md`` (written next to ``sensitivity.md`` from the same CSV) ->
   ``results/sensitivity/sensitivity.csv``: per variant baseline -> LAVQA rate, LAVQA's ``mcnemar_p``,
   the zero-latency rate.
-* docs/sensitivity.md and docs/study.md, the claims (``| reading | 1 | 2``):
+* README.md, docs/sensitivity.md and docs/study.md, the claims (``| reading | 1 | 2``):
   ``results/sensitivity/claims.md`` -> ``results/sensitivity/sensitivity.csv`` through
   ``lavqa_sumo.study.claims.claim_results`` (the cells ``claims_markdown`` writes, string for string).
+* docs/sensitivity.md, the cost of each operator's safety (``| reading | baseline | lavqa |
+  zero_latency |``): ``results/sensitivity/sensitivity.md`` -> ``results/sensitivity/sensitivity.csv``
+  through ``lavqa_sumo.study.claims.cost_markdown`` (its rows, string for string).
+* README.md and docs/study.md, the regime map (``| scenario | turn speed | horizon [s] | baseline at``):
+  ``results/regime/regime.csv``: per scenario, profile and horizon ``baseline_rate`` and ``lavqa_rate``
+  at each tau of the header, and the one ``zero_latency_rate``.
 * docs/ssm.md, the triggers in time (``| scenario, tau | in time``): ``results/roc/roc.md`` ->
   ``results/roc/roc.csv``: ``in_time_rate`` and ``median_lead_s`` per trigger of the header.
 * docs/ssm.md, the TTC operators (``| scenario | tau | baseline | LAVQA | `ttc```):
@@ -514,6 +520,54 @@ def check_claims(t: Cells) -> None:
             t.equal(row, col, f"{'**yes**' if holds else 'no'} ({evidence})")
 
 
+def check_cost(t: Cells) -> None:
+    """The cost of each operator's safety, row for row as ``cost_markdown`` writes it."""
+    from lavqa_sumo.study.claims import cost_markdown
+
+    table = _csv("results/sensitivity/sensitivity.csv")
+    written = {}
+    for line in cost_markdown(table).splitlines():
+        if line.startswith("| ") and not line.startswith("| reading"):
+            cells = _cells(line)
+            written[cells[0]] = cells
+    head = Row(t.table.line, t.table.header)
+    methods = list(dict.fromkeys(table["method"]))
+    if list(t.table.header[1:]) != methods:
+        t.add(head, 1, t.table.head, f"the methods as columns: {methods}")
+        return
+    for row in t.table.rows:
+        if row.cells[0] not in written:
+            t.add(row, 0, row.cells[0], f"a reading of the CSV: {list(written)}")
+            continue
+        for col in range(1, len(t.table.header)):
+            t.equal(row, col, written[row.cells[0]][col])
+
+
+def check_regime(t: Cells) -> None:
+    """The regime map's rates: per scenario, profile and horizon the baseline's and LAVQA's at each tau
+    of the header, and the zero-latency operator's (one rate: it has no latency)."""
+    regime = "results/regime/regime.csv"
+    lats = [float(x) for x in re.findall(r"\d+", t.table.header[3].split("at", 1)[1])]
+    for row in t.table.rows:
+        scenario, profile = _scenario(row.cells[0]), row.cells[1]
+        horizon = t.key(row, 2)
+        if horizon is None:
+            continue
+        found = [
+            t.one(row, 3, regime, scenario=scenario, profile=profile, horizon_s=horizon, latency_ms=lat) for lat in lats
+        ]
+        if any(r is None for r in found):
+            continue
+        pattern = " / ".join(["#"] * len(lats)) + "%"
+        t.numbers(row, 3, pattern, *(pct(r["baseline_rate"]) for r in found))
+        t.numbers(row, 4, pattern, *(pct(r["lavqa_rate"]) for r in found))
+        zero = {r["zero_latency_rate"] for r in found}
+        if len(zero) != 1:
+            t.add(row, 5, t.cell(row, 5), f"one zero-latency rate, the CSV has {sorted(zero)}")
+            continue
+        t.numbers(row, 5, "#%", pct(found[0]["zero_latency_rate"]))
+
+
 def check_roc(t: Cells) -> None:
     roc = "results/roc/roc.csv"
     triggers = t.table.header[1].split(": ", 1)[1].split(" / ")
@@ -722,10 +776,24 @@ COVERED = (
     ),
     Spec(
         "| reading | 1 | 2 |",
-        ("docs/sensitivity.md", "docs/study.md"),
+        ("README.md", "docs/sensitivity.md", "docs/study.md"),
         "results/sensitivity/claims.md",
         ("results/sensitivity/sensitivity.csv",),
         check_claims,
+    ),
+    Spec(
+        "| reading | baseline | lavqa | zero_latency |",
+        ("docs/sensitivity.md",),
+        "results/sensitivity/sensitivity.md",
+        ("results/sensitivity/sensitivity.csv",),
+        check_cost,
+    ),
+    Spec(
+        "| scenario | turn speed | horizon [s] | baseline at",
+        ("README.md", "docs/study.md"),
+        "results/regime/regime.csv",
+        ("results/regime/regime.csv",),
+        check_regime,
     ),
     Spec(
         "| scenario, tau | in time:",

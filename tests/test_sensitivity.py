@@ -7,7 +7,8 @@ import pandas as pd
 
 from lavqa_sumo.scenario.load import load_scenario
 from lavqa_sumo.sensitivity import main
-from lavqa_sumo.study.sensitivity import TEXT_LITERAL, VARIANTS, cost_markdown, run_sensitivity, sensitivity_markdown
+from lavqa_sumo.study.claims import cost_markdown
+from lavqa_sumo.study.sensitivity import TEXT_LITERAL, VARIANTS, run_sensitivity, sensitivity_markdown
 from lavqa_sumo.study.sweep import SweepConfig, SweepResult, sweep_config_from_file
 
 EXPERIMENTS = Path(__file__).resolve().parents[1] / "experiments"
@@ -123,3 +124,31 @@ def test_the_cost_table_gives_each_operators_rates_completion_deadlocks_and_time
     assert "| reading | baseline | lavqa |" in md
     assert "| default | 0-25% / 100% / 0% / 1.30 s | 0% / 50% / 50% / 1.00 s |" in md
     assert "| per_step | 0-25% / 100% / 0% / 2.30 s | 0% / 50% / 50% / 2.00 s |" in md
+
+
+def test_tables_only_writes_the_tables_from_the_variants_summaries_and_runs_nothing(tmp_path, capsys):
+    for i, v in enumerate(("default", "horizon_1")):
+        (tmp_path / v).mkdir()
+        summary = _summary(0.2 + 0.2 * i).assign(
+            trials=40, completion_rate=1.0, deadlock_rate=0.0, mean_time_lost_s=1.0, ci_low=0.0, ci_high=1.0
+        )
+        summary = summary.assign(
+            ratio_ci_low=summary["reduction_ratio"] / 2, ratio_ci_high=summary["reduction_ratio"] * 2
+        )
+        summary.to_csv(tmp_path / v / "summary.csv", index=False)
+    args = ["--variants", "default", "horizon_1", "--out", str(tmp_path), "--tables-only"]
+    assert main([*args, "--", "--seed", "777"]) == 0
+    table = pd.read_csv(tmp_path / "sensitivity.csv")
+    assert list(table["variant"]) == ["default"] * 3 + ["horizon_1"] * 3
+    claims = (tmp_path / "claims.md").read_text()
+    assert "40 trials each, seed 777" in claims and "| horizon_1 |" in claims
+    md = (tmp_path / "sensitivity.md").read_text()
+    assert "80% -> 40% (2.00x, p 0.03) [10%]" in md and "## The cost of each operator's safety" in md
+    assert sorted(p.name for p in (tmp_path / "default").iterdir()) == ["summary.csv"]  # nothing ran
+    # a variant without its summary: one line, exit 2, the tables already written kept
+    before = (tmp_path / "claims.md").read_text()
+    capsys.readouterr()
+    assert main(["--variants", "default", "per_step", "--out", str(tmp_path), "--tables-only"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "per_step" in err[0] and "summary.csv: not found" in err[0]
+    assert (tmp_path / "claims.md").read_text() == before

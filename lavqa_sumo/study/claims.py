@@ -19,6 +19,9 @@ commit that added them):
   operator's in every cell, above or below: it compensates the latency (it does what a latency-free
   operator does), and its edge over the baseline is not an artefact of looking further ahead (far below
   the oracle) nor a loss (far above it).
+
+Beside the verdict, :func:`cost_markdown` gives what each operator's safety costs per reading: the shares
+of trials completed and deadlocked and the time lost to the yields.
 """
 
 from __future__ import annotations
@@ -27,7 +30,7 @@ import math
 
 from lavqa_sumo.study.report import PAPER_COLLISION_RATES
 
-__all__ = ["CLAIMS", "claim_results", "claims_markdown"]
+__all__ = ["CLAIMS", "claim_results", "claims_markdown", "cost_markdown"]
 
 ALPHA = 0.05
 COMPENSATION_POINTS = 0.05
@@ -107,17 +110,20 @@ def claim_results(table, variant: str) -> dict[str, tuple[bool, str]]:
     return out
 
 
-def claims_markdown(table) -> str:
+def claims_markdown(table, seed: int | None = None) -> str:
     """Rows: the readings (the variants, in the table's order); columns: the claims; cells: holds or not,
-    with the evidence in brief."""
+    with the evidence in brief. The trials per cell are the table's (``trials``), the ``seed`` the
+    sweeps'."""
     variants = list(dict.fromkeys(table["variant"]))
+    counts = sorted({int(n) for n in table["trials"]}) if "trials" in table else []
+    trials = "-".join(str(n) for n in sorted({counts[0], counts[-1]})) if counts else "?"
     lines = [
         "# Which reading of the paper's mechanics reproduces which of its claims",
         "",
         "Each cell: **yes** or no, with the evidence over the nine cells of that reading's sweep (three "
-        "scenarios x 200/300/400 ms, 100 trials each, seed 2026; the tests are stated in "
-        "`lavqa_sumo/study/claims.py`). Rows: `default`, the reconstructed loop; `text_literal`, the text's "
-        "reading; the others one change from the default. Columns:",
+        f"scenarios x 200/300/400 ms, {trials} trials each" + ("" if seed is None else f", seed {seed}") + "; the "
+        "tests are stated in `lavqa_sumo/study/claims.py`). Rows: `default`, the reconstructed loop; "
+        "`text_literal`, the text's reading; the others one change from the default. Columns:",
         "",
         *[f"{i}. {text}" for i, text in enumerate(CLAIMS.values(), 1)],
         "",
@@ -128,4 +134,40 @@ def claims_markdown(table) -> str:
         results = claim_results(table, v)
         cells = [f"{'**yes**' if results[k][0] else 'no'} ({results[k][1]})" for k in CLAIMS]
         lines.append(f"| {v} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def cost_markdown(table) -> str:
+    """The cost of each operator's safety per reading: over its nine cells, the range of its collision
+    rates, the mean shares of trials completed and deadlocked, and the mean time lost to the yields
+    (``mean_time_lost_s``: the trial's time to complete beyond the ego's own plan's). Rows the variants,
+    columns the methods (those of the table, in its order)."""
+    variants = list(dict.fromkeys(table["variant"]))
+    methods = list(dict.fromkeys(table["method"]))
+
+    def pct(x: float) -> str:
+        return "-" if math.isnan(x) else f"{100 * x:.0f}%"
+
+    def cell(g) -> str:
+        if not len(g):
+            return "-"
+        lo, hi = g["collision_rate"].min(), g["collision_rate"].max()
+        rates = pct(lo) if lo == hi else f"{100 * lo:.0f}-{pct(hi)}"
+        lost = g["mean_time_lost_s"].mean()
+        return f"{rates} / {pct(g['completion_rate'].mean())} / {pct(g['deadlock_rate'].mean())} / " + (
+            "-" if math.isnan(lost) else f"{lost:.2f} s"
+        )
+
+    lines = [
+        "## The cost of each operator's safety",
+        "",
+        "Per reading and method, over its cells: collision rates (lowest-highest) / trials completed / "
+        "deadlocked (means) / mean time lost to the yields [s].",
+        "",
+        "| reading | " + " | ".join(methods) + " |",
+        "|---|" + "---|" * len(methods),
+    ]
+    for v in variants:
+        g = table[table["variant"] == v]
+        lines.append(f"| {v} | " + " | ".join(cell(g[g["method"] == m]) for m in methods) + " |")
     return "\n".join(lines)

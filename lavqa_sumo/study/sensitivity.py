@@ -39,7 +39,7 @@ from lavqa_sumo.study.kinematics import KinematicsSpec
 from lavqa_sumo.study.report import format_ratio
 from lavqa_sumo.study.sweep import FigureOptions, SweepConfig, SweepResult, run_sweep
 
-__all__ = ["VARIANTS", "variant_config", "run_sensitivity", "sensitivity_markdown", "cost_markdown"]
+__all__ = ["VARIANTS", "variant_config", "run_sensitivity", "sensitivity_markdown"]
 
 
 def _operator(**changes) -> Callable[[SweepConfig], SweepConfig]:
@@ -129,42 +129,6 @@ def sensitivity_markdown(table) -> str:
                 out.append(cell + ("" if math.isnan(z) else f" [{100 * z:.0f}%]"))
             lines.append(f"| {lat:g} | " + " | ".join(out) + " |")
         lines.append("")
-    return "\n".join(lines)
-
-
-def cost_markdown(table) -> str:
-    """The cost of each operator's safety per reading: over its nine cells, the range of its collision
-    rates, the mean shares of trials completed and deadlocked, and the mean time lost to the yields
-    (``mean_time_lost_s``: the trial's time to complete beyond the ego's own plan's). Rows the variants,
-    columns the methods (those of the table, in its order)."""
-    variants = list(dict.fromkeys(table["variant"]))
-    methods = list(dict.fromkeys(table["method"]))
-
-    def pct(x: float) -> str:
-        return "-" if math.isnan(x) else f"{100 * x:.0f}%"
-
-    def cell(g) -> str:
-        if not len(g):
-            return "-"
-        lo, hi = g["collision_rate"].min(), g["collision_rate"].max()
-        rates = pct(lo) if lo == hi else f"{100 * lo:.0f}-{pct(hi)}"
-        lost = g["mean_time_lost_s"].mean()
-        return f"{rates} / {pct(g['completion_rate'].mean())} / {pct(g['deadlock_rate'].mean())} / " + (
-            "-" if math.isnan(lost) else f"{lost:.2f} s"
-        )
-
-    lines = [
-        "## The cost of each operator's safety",
-        "",
-        "Per reading and method, over its cells: collision rates (lowest-highest) / trials completed / "
-        "deadlocked (means) / mean time lost to the yields [s].",
-        "",
-        "| reading | " + " | ".join(methods) + " |",
-        "|---|" + "---|" * len(methods),
-    ]
-    for v in variants:
-        g = table[table["variant"] == v]
-        lines.append(f"| {v} | " + " | ".join(cell(g[g["method"] == m]) for m in methods) + " |")
     return "\n".join(lines)
 
 
