@@ -75,7 +75,7 @@ Covered (the table, by its header; the reference above it -> the files its cells
   ``rise_delay_s / cross_delay_s``.
 
 Not covered, deliberately (:data:`NOT_COVERED` has each one's reason): the tables of timings, memory and
-speed-ups (README.md's issue 26 targets, every table of docs/performance.md, docs/networks.md's demand
+speed-ups (every table of docs/performance.md, docs/networks.md's demand
 costs, docs/risk.md's evaluation speeds, docs/console.md's measured timing: logs in
 ``results/performance/*.txt`` or benchmark output, no CSV of rates); the tables of definitions, settings
 and mappings without numbers of the study (docs/console.md's keys and records, docs/risk.md's
@@ -835,7 +835,6 @@ COVERED = (
 
 _TIMINGS = "timings of the code, from a benchmark log in results/performance/*.txt, not rates of the study"
 NOT_COVERED = {
-    ("README.md", "| figure (tau 300 ms, horizon 2 s) |"): _TIMINGS + " (bench_issue26_2026-12-22.txt)",
     ("docs/console.md", "| key | what it does |"): "the console's keys, no numbers",
     ("docs/console.md", "| quantity | what it is |"): "definitions of the console's records, no numbers",
     ("docs/console.md", "| what | measured |"): "benchmarks/console_timing.py's timings, printed, not committed",
