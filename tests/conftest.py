@@ -89,6 +89,14 @@ FAULT_SWEEP = [
 """The small sweep the fault tests run (crashes, hangs, resumes, on worker processes and Dask): its trial 1
 of ``baseline`` is the one their faults hit."""
 
+HANG_LIMIT_S = 30.0
+"""The time limit the hang tests give each trial of :data:`FAULT_SWEEP` (``--trial-timeout-s``), which the
+hung one runs into and every other must finish within. It was 8 s, and a trial that was not hung once
+took longer: a fresh worker's first trial (the process's imports, SUMO's start, the kernels loaded from
+numba's cache) on 2 cores beside about seven other busy processes (``.ci/run`` of 2026-12-25, beside a
+regime run and two sweeps). 30 s leaves a margin of about 4x over that load; the hung trial then costs
+each test 30 s, not 8."""
+
 
 def shared_once(tmp_path_factory, name: str, make) -> Path:
     """The folder ``name``, made by ``make(folder)`` once per test run and shared by every test that asks

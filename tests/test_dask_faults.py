@@ -4,7 +4,7 @@ the sweep goes on; a hung trial is stopped at its time limit and its worker rest
 
 import pandas as pd
 import pytest
-from conftest import FAULT_SWEEP
+from conftest import FAULT_SWEEP, HANG_LIMIT_S
 
 from lavqa_sumo.study.executor import (
     LOST_WORKER_KEY,
@@ -66,7 +66,7 @@ def test_a_hung_trial_on_dask_is_stopped_at_its_time_limit_and_its_worker_restar
     tasks = build_tasks(config, load_scenarios(config))
     hung = next(i for i, t in enumerate(tasks) if (t.method, str(t.trial)) == FAULTY)
     got: dict[int, tuple] = {}
-    cluster = start_local_cluster(2, timeout_s=8.0)  # the sweep's own: its workers preload the trial's modules
+    cluster = start_local_cluster(2, timeout_s=HANG_LIMIT_S)  # the sweep's own: its workers preload the trial's modules
     with cluster, Client(cluster) as client:
         before = set(client.scheduler_info()["workers"])
         run_dask(
@@ -75,7 +75,7 @@ def test_a_hung_trial_on_dask_is_stopped_at_its_time_limit_and_its_worker_restar
             lambda i, rows, error: got.__setitem__(i, (rows, error, dask.config.get(LOST_WORKER_KEY))),
             scheduler=cluster.scheduler_address,
             keys=[f"lavqa-trial-{task_key_of(t)}" for t in tasks],
-            timeout_s=8.0,
+            timeout_s=HANG_LIMIT_S,
         )
         client.wait_for_workers(2, timeout=30)
         after = set(client.scheduler_info()["workers"])
@@ -85,7 +85,7 @@ def test_a_hung_trial_on_dask_is_stopped_at_its_time_limit_and_its_worker_restar
     assert {parse_timedelta(lost) for *_, lost in got.values()} == {RESTART_TIMEOUT_S}
     assert parse_timedelta(dask.config.get(LOST_WORKER_KEY)) < RESTART_TIMEOUT_S  # Dask's default again
     got = {i: (rows, error) for i, (rows, error, _) in got.items()}
-    assert got[hung] == (None, "timed out after 8 s (worker killed)")
+    assert got[hung] == (None, f"timed out after {HANG_LIMIT_S:g} s (worker killed)")
     for i, (rows, error) in got.items():
         if i != hung:
             assert error is None and [r["error"] for r in rows] == [""], (i, rows, error)
@@ -100,9 +100,9 @@ def test_a_hung_trial_on_dask_is_killed_at_the_sweeps_time_limit(warm_kernels, t
     out and the rest complete."""
     monkeypatch.setenv(FAULT_ENV, "hang:right_turn:baseline:1")
     out = tmp_path / "hang"
-    assert main([*SMALL, "--executor", "dask", "--out", str(out), "--trial-timeout-s", "8"]) == 1
-    assert "1 of 6 trials failed; first: timed out after 8 s (worker killed)" in capsys.readouterr().err
+    assert main([*SMALL, "--executor", "dask", "--out", str(out), "--trial-timeout-s", f"{HANG_LIMIT_S:g}"]) == 1
+    assert f"1 of 6 trials failed; first: timed out after {HANG_LIMIT_S:g} s (worker killed)" in capsys.readouterr().err
     b = _read(out)
     bad = (b.method == "baseline") & (b.trial == "1")
-    assert b.loc[bad, "error"].tolist() == ["timed out after 8 s (worker killed)"]
+    assert b.loc[bad, "error"].tolist() == [f"timed out after {HANG_LIMIT_S:g} s (worker killed)"]
     assert (b.loc[~bad, "error"] == "").all() and len(b) == 6

@@ -10,7 +10,7 @@ import time
 
 import pandas as pd
 import pytest
-from conftest import FAULT_SWEEP, MERGE_SCENARIO, shared_once, sweep_argv
+from conftest import FAULT_SWEEP, HANG_LIMIT_S, MERGE_SCENARIO, shared_once, sweep_argv
 from fakes import work_or_die
 
 from lavqa_sumo.study.executor import run_isolated
@@ -324,13 +324,13 @@ def test_a_hung_trial_is_killed_at_its_time_limit_and_the_sweep_goes_on(warm_ker
     monkeypatch.setenv("LAVQA_SUMO_FAULT", "hang:right_turn:baseline:1")
     out = tmp_path / "hang"
     capsys.readouterr()
-    argv = [*SMALL, "--trials", "3", "--workers", "2", "--out", str(out), "--trial-timeout-s", "8"]
+    argv = [*SMALL, "--trials", "3", "--workers", "2", "--out", str(out), "--trial-timeout-s", f"{HANG_LIMIT_S:g}"]
     assert main(argv) == 1
     err = capsys.readouterr().err
-    assert "1 of 6 trials failed; first: timed out after 8 s (worker killed)" in err
+    assert f"1 of 6 trials failed; first: timed out after {HANG_LIMIT_S:g} s (worker killed)" in err
     b = pd.read_csv(out / "trials.csv", dtype=str, keep_default_na=False)
     bad = (b.method == "baseline") & (b.trial == "1")
-    assert b.loc[bad, "error"].tolist() == ["timed out after 8 s (worker killed)"]
+    assert b.loc[bad, "error"].tolist() == [f"timed out after {HANG_LIMIT_S:g} s (worker killed)"]
     assert (b.loc[~bad, "error"] == "").all() and len(b) == 6  # the others ran, on a fresh worker too
     # the limit is how the sweep runs, not what it computes: a rerun without the fault resumes in place
     monkeypatch.delenv("LAVQA_SUMO_FAULT")
