@@ -1,12 +1,16 @@
 """The sweep's CSV tables at their stated precision (:data:`lavqa_sumo.study.tables.CSV_FLOAT_DIGITS`,
 :data:`~lavqa_sumo.study.tables.CSV_COLUMN_DECIMALS`): the same small sweep with numba's compiled kernels,
 with numba's kernels run as Python (``NUMBA_DISABLE_JIT=1``) and with the numpy references
-(``LAVQA_SUMO_JIT=0``) writes byte-identical ``trials.csv`` and ``summary.csv``, though the three round
-differently: their ``trials.jsonl``, which keep every bit, differ in ``peak_perceived_risk``."""
+(``LAVQA_SUMO_JIT=0``) writes byte-identical ``trials.csv`` and ``summary.csv``. The tracker's step, which
+amplifies a last-bit difference, has the same bits on the three paths
+(``test_the_ekf_step_has_the_same_bits_compiled_and_uncompiled``), so their ``trials.jsonl``, which keep
+every bit, agree in ``peak_perceived_risk`` to 1e-12 (relative; the numpy references of the collision
+probability round differently, about 1e-16) and in every other field exactly."""
 
 from __future__ import annotations
 
 import csv
+import math
 import os
 import subprocess
 import sys
@@ -22,8 +26,9 @@ SWEEP = [
     *("--scenario", "right_turn", "merge", "--latency-ms", "300", "--methods", "proceed", "baseline", "lavqa"),
     *("--trials", "1", "--workers", "1", "--quiet", "--no-figures"),
 ]
-"""A small sweep whose operators perceive risks (``baseline``, ``lavqa``): 6 trial rows, of which the
-``lavqa`` ones differ between the kernels in ``peak_perceived_risk`` by up to 1.2e-8 (relative)."""
+"""A small sweep whose operators perceive risks (``baseline``, ``lavqa``): 6 trial rows. Before the tracker's
+step had one arithmetic, the ``lavqa`` ones differed between the kernels in ``peak_perceived_risk`` by up
+to 1.2e-8 (relative); now by about 1e-16."""
 
 KERNELS = {"compiled": {}, "numba interpreted": {"NUMBA_DISABLE_JIT": "1"}, "numpy references": {"LAVQA_SUMO_JIT": "0"}}
 """The three arithmetic paths, by the environment that selects them (:mod:`lavqa_sumo.core.jit`)."""
@@ -99,13 +104,20 @@ def compiled_sweep(tmp_path_factory) -> Path:
 def test_compiled_and_uncompiled_kernels_write_byte_identical_tables(compiled_sweep, tmp_path, kernels):
     out = _run_sweep(tmp_path / "out", KERNELS[kernels])
     assert len((compiled_sweep / "trials.csv").read_text().splitlines()) == 1 + 6
-    # the premise: the two took different arithmetic (their records, every bit kept, differ)
-    peaks = [
-        {k: [repr(r["peak_perceived_risk"]) for r in rows] for k, rows in TrialRecords(folder).load().items()}
-        for folder in (compiled_sweep, out)
-    ]
-    assert peaks[0].keys() == peaks[1].keys()
-    assert peaks[0] != peaks[1], f"{kernels}: the records are bit-identical, so this shows nothing about the CSVs"
+    # the records, every bit kept: the same but for the last bits of a perceived risk, not amplified
+    records = [TrialRecords(folder).load() for folder in (compiled_sweep, out)]
+    assert records[0].keys() == records[1].keys()
+    for key, rows in records[0].items():
+        for a, b in zip(rows, records[1][key], strict=True):
+            assert a.keys() == b.keys(), key
+            for field, u in a.items():
+                v = b[field]
+                if isinstance(u, float) and isinstance(v, float) and math.isnan(u) and math.isnan(v):
+                    continue
+                if field == "peak_perceived_risk" and isinstance(u, float) and isinstance(v, float):
+                    assert abs(u - v) <= 1e-12 * abs(u), (key, u, v)
+                else:
+                    assert u == v, (key, field, u, v)
     for table in ("trials.csv", "summary.csv"):
         a, b = compiled_sweep / table, out / table
         assert a.read_bytes() == b.read_bytes(), f"{table}, compiled vs {kernels}: " + "; ".join(_differences(a, b))

@@ -4,7 +4,8 @@
   profile) are bit for bit the numpy code they replace.
 * Compiled kernels (the EKF step, the prediction's path modes) match their numpy reference within a
   bound set by floating-point rounding (they sum in another order), far below any physical effect.
-* Without numba (``LAVQA_SUMO_JIT=0``) a trial falls back to the numpy references and decides the same.
+* Without numba (``LAVQA_SUMO_JIT=0``) a trial falls back to the numpy references and decides the same;
+  the EKF step then runs its own loops as Python, with the compiled kernel's bits.
 """
 
 from __future__ import annotations
@@ -103,7 +104,6 @@ def test_ekf_kernel_matches_the_numpy_filter(yaw_rate_radps, start_heading_rad):
     x, y, h, v = 1.0, -2.0, start_heading_rad, 10.0
     z0 = observe(x, y, h, v, perception, rng)
     fast, ref = CTRVTracker(z0, perception, tracking), CTRVTracker(z0, perception, tracking)
-    ref.compiled = False
     worst_x = worst_p = 0.0
     for k in range(2000):
         h = (h + yaw_rate_radps * 0.01 + math.pi) % (2 * math.pi) - math.pi
@@ -111,7 +111,8 @@ def test_ekf_kernel_matches_the_numpy_filter(yaw_rate_radps, start_heading_rad):
         z = observe(x, y, h, v, perception, rng)
         fx, fp = ctrv_ekf_step(fast.x, fast.P, z, 0.01, fast._r_diag, *fast._noise)
         fast.x, fast.P = fx, fp
-        ref.step(z, 0.01)
+        ref.predict_dt(0.01)  # the numpy reference: filterpy's predict, then the Joseph-form update
+        ref.correct(z)
         dx = np.abs(fast.x - ref.x)
         dx[2] = min(dx[2], 2 * math.pi - dx[2])  # the same heading either side of the wrap
         worst_x, worst_p = max(worst_x, float(dx.max())), max(worst_p, float(np.abs(fast.P - ref.P).max()))
@@ -151,6 +152,53 @@ def test_prediction_kernel_matches_the_numpy_modes(scenarios, name, monkeypatch)
     assert compared > 30
 
 
+_EKF_BITS = """
+import json, math
+import numpy as np
+from lavqa_sumo.core import jit
+from lavqa_sumo.risk.ekf import CTRVTracker, step_trackers
+from lavqa_sumo.risk.tracking import PerceptionSpec, TrackingSpec, observe
+perception, tracking = PerceptionSpec(), TrackingSpec()
+rng = np.random.default_rng(5)
+out = []
+for w in (0.0, 0.3, -0.6, 2e-7):  # straight, turning across +-pi, just above the small-yaw branch
+    x, y, h, v = 1.0, -2.0, 3.1, 10.0
+    z0 = observe(x, y, h, v, perception, rng)
+    one, many = CTRVTracker(z0, perception, tracking), [CTRVTracker(z0, perception, tracking) for _ in range(3)]
+    for k in range(600):
+        h = (h + w * 0.01 + math.pi) % (2 * math.pi) - math.pi
+        x, y = x + v * 0.01 * math.cos(h), y + v * 0.01 * math.sin(h)
+        z = observe(x, y, h, v, perception, rng)
+        one.step(z, 0.01)
+        step_trackers(many, [z] * 3, 0.01)
+    out.append([float(a).hex() for a in np.concatenate([one.x, one.P.ravel(), *(t.x for t in many)])])
+print(json.dumps({"jit": jit.JIT, "compiles": jit.COMPILES, "bits": out}))
+"""
+
+
+def test_the_ekf_step_has_the_same_bits_compiled_and_uncompiled():
+    """The tracker's step (one tracker, and several in one batched call) over 600 steps in four motions,
+    in fresh processes: compiled, numba's kernels run as Python (``NUMBA_DISABLE_JIT=1``) and without
+    numba (``LAVQA_SUMO_JIT=0``) give the same bits. The filter amplifies a last-bit difference, so a
+    study run without the compiled kernels writes the same tables only if this holds."""
+    runs = {}
+    for name, extra in {
+        "compiled": {},
+        "interpreted": {"NUMBA_DISABLE_JIT": "1"},
+        "numpy": {"LAVQA_SUMO_JIT": "0"},
+    }.items():
+        env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_DISABLE_JIT", "LAVQA_SUMO_JIT")}
+        done = subprocess.run(
+            [sys.executable, "-c", _EKF_BITS], env={**env, **extra}, capture_output=True, text=True, timeout=300
+        )
+        assert done.returncode == 0, done.stderr[-2000:]
+        runs[name] = json.loads(done.stdout)
+    assert (runs["compiled"]["compiles"], runs["interpreted"]["compiles"], runs["numpy"]["jit"]) == (True, False, False)
+    assert runs["compiled"]["bits"] == runs["interpreted"]["bits"] == runs["numpy"]["bits"]
+    # and the batched rows are those of the single tracker, bit for bit
+    assert all(b[:5] == b[30:35] == b[35:40] == b[40:45] for b in runs["compiled"]["bits"])
+
+
 _TRIAL_ROW = """
 import json, sys
 from lavqa_sumo.core import jit
@@ -169,7 +217,7 @@ print(json.dumps({"jit": jit.JIT, "rows": rows}, default=str))
 @pytest.mark.sumo
 def test_without_numba_a_trial_falls_back_and_decides_the_same():
     """Real SUMO, two trials in a process with the compiled kernels and in one without (the numpy
-    references): the same decisions and outcome; the perceived risk equal to rounding."""
+    references): the same decisions, outcome and question log; the perceived risk equal to 1e-12."""
     out = {}
     for flag in ("1", "0"):
         env = {**os.environ, "LAVQA_SUMO_JIT": flag}
@@ -180,8 +228,10 @@ def test_without_numba_a_trial_falls_back_and_decides_the_same():
     for a, b in zip(out["1"]["rows"], out["0"]["rows"]):
         for key in a:
             if key == "peak_perceived_risk":
-                assert abs(float(a[key]) - float(b[key])) < 1e-8
-            elif key != "question_log":  # its risks are printed to full precision
+                # the tracker's step has the same bits (test above); what differs is downstream of it
+                # (the collision probability's numpy reference, about 1e-16 relative) and not amplified
+                assert abs(float(a[key]) - float(b[key])) < 1e-12
+            else:  # the question log too: its risks logged to 6 decimals
                 assert a[key] == b[key] or (a[key] != a[key] and b[key] != b[key]), key  # NaN: NaN
 
 

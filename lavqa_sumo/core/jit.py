@@ -5,7 +5,10 @@ reference implementation, which is the definition a test checks against, and may
 twin compiled by numba. :data:`JIT` says whether the twin is used: numba installed (it is a dependency,
 from PyPI) and the environment variable ``LAVQA_SUMO_JIT`` not ``0``. Without numba (an exotic platform,
 or ``LAVQA_SUMO_JIT=0``) every kernel falls back to its numpy reference, with the same results up to
-floating-point rounding and slower. Compiled code is cached on disk (numba's ``cache=True``), so a new
+floating-point rounding and slower. One exception: the tracker's step
+(:func:`lavqa_sumo.risk.tracking.ctrv_ekf_step`) runs its own loops as Python instead, with the compiled
+kernel's bits, because the filter amplifies a last-bit difference (its numpy reference is what a test
+holds it to). Compiled code is cached on disk (numba's ``cache=True``), so a new
 worker process loads it instead of compiling again.
 """
 
@@ -13,7 +16,7 @@ from __future__ import annotations
 
 import os
 
-__all__ = ["JIT", "njit"]
+__all__ = ["COMPILES", "JIT", "njit"]
 
 
 def _numba():
@@ -28,6 +31,10 @@ def _numba():
 
 _NUMBA = _numba()
 JIT: bool = _NUMBA is not None
+COMPILES: bool = JIT and not _NUMBA.config.DISABLE_JIT
+"""Whether :func:`njit` really compiles: :data:`JIT`, and numba not told to run its kernels as Python
+(``NUMBA_DISABLE_JIT=1``). A kernel whose arithmetic must not depend on it (the tracker's step, see
+:func:`lavqa_sumo.risk.tracking.ctrv_ekf_step`) picks its library calls by this."""
 
 
 def njit(fn):

@@ -54,7 +54,8 @@ class CTRVTracker(ExtendedKalmanFilter):
         self._r_diag = np.ascontiguousarray(np.diag(self.R))
         self._noise = (float(tracking.accel_sd_mps2**2), float(tracking.yaw_accel_sd_radps2**2))
         self.compiled = JIT
-        """Whether :meth:`step` runs the compiled :func:`ctrv_ekf_step` (else the numpy methods)."""
+        """Whether :meth:`step`'s :func:`ctrv_ekf_step` is compiled (else it runs as Python, to the same
+        bits); many compiled trackers are stepped in one call (:func:`step_trackers`)."""
 
     def predict_x(self, u=0):
         self.x = ctrv_transition(self.x, self._dt)
@@ -92,16 +93,19 @@ class CTRVTracker(ExtendedKalmanFilter):
         self.x[2] = float(wrap_angle(self.x[2]))
 
     def step(self, z, dt_s: float) -> None:
-        """Predict over one step, then update with its observation ``z`` (one compiled kernel where
-        :attr:`compiled`; only ``x`` and ``P`` are kept then, not filterpy's intermediate ``S``, ``K``).
+        """Predict over one step, then update with its observation ``z``: :func:`ctrv_ekf_step`, compiled
+        where :attr:`compiled`, else its loops run as Python, with the bits of the compiled kernel either
+        way (only ``x`` and ``P`` are kept, not filterpy's intermediate ``S``, ``K``).
+
+        Not :meth:`predict_dt` and :meth:`correct` without numba: those are the reference a test holds
+        the kernel to, but they round differently (numpy's products and inverse), and the filter carries
+        a last-bit difference forward and amplifies it (to about 1e-8 in a perceived risk), so a study
+        run without the compiled kernels would not write the same tables
+        (``tests/test_csv_precision.py``).
 
         ``x`` and ``P`` are new arrays after each step, never written into afterwards, so a caller may
         keep the previous ones without copying them."""
-        if self.compiled:
-            self.x, self.P = ctrv_ekf_step(self.x, self.P, z, float(dt_s), self._r_diag, *self._noise)
-            return
-        self.predict_dt(dt_s)
-        self.correct(z)
+        self.x, self.P = ctrv_ekf_step(self.x, self.P, z, float(dt_s), self._r_diag, *self._noise)
 
     @property
     def pose_mean(self) -> np.ndarray:

@@ -18,7 +18,12 @@ The filter's state covariance is what the prediction and risk layers use.
 :func:`ctrv_ekf_step`, when numba is available (:data:`lavqa_sumo.core.jit.JIT`): the same arithmetic as
 :meth:`~lavqa_sumo.risk.ekf.CTRVTracker.predict_dt` followed by
 :meth:`~lavqa_sumo.risk.ekf.CTRVTracker.correct`, in explicit loops, equal to it up to floating-point
-rounding (a test bounds the difference); otherwise those two numpy methods run.
+rounding (a test bounds the difference). Without numba the same loops run as Python, with the 4 x 4
+inverse by the LAPACK routines numba's ``np.linalg.inv`` calls (:func:`_inv4_lapack`), so the step has
+the compiled kernel's bits on every path (``LAVQA_SUMO_JIT=0``, ``NUMBA_DISABLE_JIT=1``; a test compares
+them bit for bit): the filter amplifies a last-bit difference (see
+:data:`lavqa_sumo.study.tables.CSV_COLUMN_DECIMALS`), and a study run without the compiled kernels
+writes the compiled run's tables.
 
 The filter lives in its own module so that what only needs the specs (the scenario schema, every
 command parsing its input) does not import filterpy, and with it scipy.stats (about 1 s of a process's
@@ -33,7 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from lavqa_sumo.core.config import check
-from lavqa_sumo.core.jit import njit
+from lavqa_sumo.core.jit import COMPILES, njit
 
 __all__ = [
     "PerceptionSpec",
@@ -234,6 +239,27 @@ def _residual(z, hx):
     return y
 
 
+def _inv4_lapack(S):
+    """The inverse of ``S`` by LAPACK's ``dgetrf`` and ``dgetri`` through scipy: the routines, and the
+    library, that numba's ``np.linalg.inv`` calls, so the bits of the compiled :func:`ctrv_ekf_step`'s
+    inverse (numpy's own ``inv`` rounds differently)."""
+    from scipy.linalg import lapack
+
+    lu, piv, _ = lapack.dgetrf(S)
+    inv, _ = lapack.dgetri(lu, piv)
+    return inv
+
+
+if COMPILES:
+
+    @njit
+    def _inv4(S):  # pragma: no cover - compiled
+        return np.linalg.inv(S)
+
+else:
+    _inv4 = _inv4_lapack
+
+
 @njit
 def ctrv_ekf_step(x, P, z, dt_s, r_diag, accel_var, yaw_accel_var):  # pragma: no cover - compiled
     """One EKF step (CTRV predict over ``dt_s``, then the Joseph-form update with ``z = H x``,
@@ -312,7 +338,7 @@ def _ekf_into(x, P, z, dt_s, r_diag, accel_var, yaw_accel_var, xn, Pn):  # pragm
         for j in range(4):
             S[i, j] = Pp[i, j]
         S[i, i] += r_diag[i]
-    Si = np.linalg.inv(S)
+    Si = _inv4(S)
     K = np.zeros((5, 4))
     for i in range(5):
         for j in range(4):

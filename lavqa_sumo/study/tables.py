@@ -60,27 +60,30 @@ CHUNK_ROWS = 500
 
 CSV_FLOAT_DIGITS = 10
 """Significant digits of the floats a sweep writes to its CSV tables (``trials.csv``, ``summary.csv``,
-``detection_delays.csv``; :func:`csv_text`). The compiled kernels (numba) are built for the host CPU, and
-the numpy references (``LAVQA_SUMO_JIT=0``) and numba's interpreted kernels (``NUMBA_DISABLE_JIT=1``) round
-differently again, so the last bits of a float differ from one machine or kernel to another (1e-16
-relative, e.g. a ``min_distance_m`` by 8.9e-16 on another machine: ``docs/performance.md``). At 10 digits such
-a difference shows only in a value within about 1e-15 of a rounding boundary (about 1 value in 10^5), and
-every digit the study means is kept: times on SUMO's 0.01 s grid, positions of a few hundred metres to
-1e-7 m, rates, intervals and p-values to 10 significant digits (0.8748524849), far below what a trial's
-noise resolves. A value is written as the shortest decimal that reads back as the rounded value, as
-pandas writes any float (``200.0``, ``16.67``, ``1e-05``, ``inf``): a file reads back with the same column
-types, and a value that needs no more digits is written as before."""
+``detection_delays.csv``; :func:`csv_text`). The compiled kernels (numba) are built for the host CPU, and the numpy
+references (``LAVQA_SUMO_JIT=0``) and numba's interpreted kernels (``NUMBA_DISABLE_JIT=1``) round differently again
+(but for the tracker's step, which has one arithmetic everywhere), so the last bits of a float differ from one
+machine or kernel to another (1e-16 relative, e.g. a ``min_distance_m`` by 8.9e-16 on another machine:
+``docs/performance.md``). At 10 digits such a difference shows only in a value within about 1e-15 of a rounding
+boundary (about 1 value in 10^5), and every digit the study means is kept: times on SUMO's 0.01 s grid, positions of
+a few hundred metres to 1e-7 m, rates, intervals and p-values to 10 significant digits (0.8748524849), far below what
+a trial's noise resolves. A value is written as the shortest decimal that reads back as the rounded value, as pandas
+writes any float (``200.0``, ``16.67``, ``1e-05``, ``inf``): a file reads back with the same column types, and a
+value that needs no more digits is written as before."""
 
 CSV_COLUMN_DECIMALS = {"peak_perceived_risk": 6}
 """Columns written rounded to a number of decimals instead (then as :data:`CSV_FLOAT_DIGITS`): the trial's
 largest perceived collision probability, to the 6 decimals at which ``question_log`` holds each question's
 (its JSON is written as it is). It comes through the obstacle tracker, whose CTRV EKF carries a difference of
 the last bit forward and amplifies it (the Jacobian's yaw-rate column, ``v dt cos(th2) / w - v (sin th2 -
-sin th) / w^2``, cancels at a small yaw rate ``w``), to about 1e-8 between the compiled and the uncompiled
-kernels (measured: up to 2.3e-8 relative in 144 trials; ``tests/test_csv_precision.py``) and 4.9e-7 between
-two machines (``docs/performance.md``), so its digits past about the sixth decimal are rounding noise. At 6
-decimals a difference ``d`` still shows in about ``d / 1e-6`` of the values (those near a rounding boundary):
-rarely between the kernels, in some of another machine's."""
+sin th) / w^2``, cancels at a small yaw rate ``w``): to 4.9e-7 between two machines (``docs/performance.md``),
+so its digits past about the sixth decimal are rounding noise. At 6 decimals a difference ``d`` still shows in
+about ``d / 1e-6`` of the values (those near a rounding boundary), in some of another machine's. Between the
+compiled and the uncompiled kernels on one machine the tracker's step has the same bits
+(:func:`lavqa_sumo.risk.tracking.ctrv_ekf_step` runs as Python with the compiled kernel's arithmetic and
+LAPACK routine), so nothing is amplified: the perceived risks differ by about 1e-15 relative, which 6
+decimals hide but in about 1 value in 10^9 (before, with the numpy filter as the fallback: up to 2.3e-8,
+which showed in about 1 % of the question log's risks; ``tests/test_csv_precision.py``)."""
 
 JUDGED = ("collided", "completed", "sumo_collision", "time_to_complete_s", "min_distance_m")
 """The judge's columns the summary reads; a failed trial's row has none of them."""
