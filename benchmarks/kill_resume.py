@@ -1,7 +1,7 @@
 """A sweep of about 1000 trial runs killed twice with SIGKILL and resumed twice ends identical to an
 uninterrupted one.
 
-    python benchmarks/kill_resume.py [--out /tmp/kill_resume] [--trials 42] [--workers 2]
+    python benchmarks/kill_resume.py [--out DIR] [--trials 42] [--workers 2]
 
 Runs the same ``python -m lavqa_sumo.sweep`` command (3 scenarios x 4 methods x tau 200/300/400 ms x
 ``--trials``; 42 trials give 1008 trial runs, 1512 rows) once uninterrupted into ``OUT/whole`` and
@@ -19,6 +19,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -46,7 +47,11 @@ def records(out: Path) -> int:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--out", default="/tmp/kill_resume")
+    p.add_argument(
+        "--out",
+        default=str(Path(tempfile.gettempdir()) / "kill_resume"),
+        help="default: kill_resume in the system's temporary folder",
+    )
     p.add_argument("--trials", type=int, default=42)
     p.add_argument("--workers", type=int, default=2)
     args = p.parse_args(argv)

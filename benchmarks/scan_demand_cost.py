@@ -3,7 +3,7 @@ conflict's surroundings (issue 25, item 5; :mod:`lavqa_sumo.sim.netcut`): the A1
 eclipse-sumo wheel, with its own demand (``game/A10KW.sumocfg``), per conflict and per run.
 
     python benchmarks/scan_demand_cost.py [--trials 3] [--seed 1] [--radius-m 450] [--warmup-s 120]
-        [--out /tmp/scan_demand_cost] [--conflicts SLUG ...]
+        [--out DIR] [--conflicts SLUG ...]
 
 Scans the district twice (``python -m lavqa_sumo.scan --sumocfg``: ``--cut-radius-m off``, the whole
 district's network and demand, "before"; ``--cut-radius-m R``, the cut, "after"), writes a third copy of
@@ -28,6 +28,7 @@ import argparse
 import re
 import statistics
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -133,7 +134,11 @@ def main(argv=None) -> int:
     p.add_argument("--seed", type=int, default=1, help="the sweep's seed the trial seeds derive from")
     p.add_argument("--radius-m", default="450", help="--cut-radius-m of the cut scan (default 450)")
     p.add_argument("--warmup-s", type=float, default=120.0, help="[traffic] warmup_s (default 120)")
-    p.add_argument("--out", default="/tmp/scan_demand_cost")
+    p.add_argument(
+        "--out",
+        default=str(Path(tempfile.gettempdir()) / "scan_demand_cost"),
+        help="default: scan_demand_cost in the system's temporary folder",
+    )
     p.add_argument("--conflicts", nargs="+", default=list(CONFLICTS), help="scenario slugs of the scan")
     args = p.parse_args(argv)
     out = Path(args.out)

@@ -29,6 +29,7 @@ import resource
 import shutil
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -188,7 +189,11 @@ def parser() -> argparse.ArgumentParser:
         help="existing sweep folders (or their trials.jsonl) to summarise",
     )
     p.add_argument("--in-memory", action="store_true", help="also the whole-table summary (the old path)")
-    p.add_argument("--work", default="/tmp/sweep_memory", help="folder for the sweeps (default: /tmp/sweep_memory)")
+    p.add_argument(
+        "--work",
+        default=str(Path(tempfile.gettempdir()) / "sweep_memory"),
+        help="folder for the sweeps (default: sweep_memory in the system's temporary folder)",
+    )
     p.add_argument("--no-summary", action="store_true", help="the sweeps only (e.g. of an older version)")
     return p
 

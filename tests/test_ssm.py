@@ -175,7 +175,7 @@ def test_the_foe_falls_back_to_drac_then_pet():
 
 
 def test_the_device_options_state_sumos_defaults():
-    opts = SSMSettings().options("ego", "/tmp/x.xml")
+    opts = SSMSettings().options("ego", "out/x.xml")
     assert opts[opts.index("--device.ssm.thresholds") + 1] == "3 3 2"
     assert opts[opts.index("--device.ssm.range") + 1] == "50"
     assert opts[opts.index("--device.ssm.extratime") + 1] == "5"
