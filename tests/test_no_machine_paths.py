@@ -12,7 +12,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 MACHINE_PATH = re.compile(r"(?<![\w.<>~-])/(?:" + "|".join(["tmp", "home", "root", "Users", "work"]) + r")(?:/|\b)")
 """An absolute path into a temporary folder, a home or this machine's work folder (not part of a longer
-path or a URL, whose ``/tmp`` would follow a name)."""
+path or a URL, where the folder's name follows another name)."""
 
 
 def _committed_files() -> list[str]:
@@ -21,10 +21,11 @@ def _committed_files() -> list[str]:
 
 
 def test_the_pattern_finds_a_machine_path_and_not_a_url():
-    assert MACHINE_PATH.search("run from /tmp)") and MACHINE_PATH.search("--out /tmp/study1")
-    assert MACHINE_PATH.search('"/home/user/x"') and MACHINE_PATH.search("cd /work/main")
-    assert not MACHINE_PATH.search("https://example.org/tmp/x") and not MACHINE_PATH.search("networks/work")
-    assert not MACHINE_PATH.search("<tmp>/nk_a") and not MACHINE_PATH.search("~/tmp")
+    tmp, home, work = ("/" + name for name in ("tmp", "home", "work"))  # not spelled out: this file is scanned too
+    assert MACHINE_PATH.search(f"run from {tmp})") and MACHINE_PATH.search(f"--out {tmp}/study1")
+    assert MACHINE_PATH.search(f'"{home}/user/x"') and MACHINE_PATH.search(f"cd {work}/main")
+    assert not MACHINE_PATH.search(f"https://example.org{tmp}/x") and not MACHINE_PATH.search(f"networks{work}")
+    assert not MACHINE_PATH.search("<tmp>/nk_a") and not MACHINE_PATH.search(f"~{tmp}")
 
 
 def test_no_committed_file_names_a_machine_path():
