@@ -25,6 +25,7 @@ from lavqa_sumo.study.sensitivity import (
     run_sensitivity,
     sensitivity_markdown,
     variant_config,
+    variant_table,
 )
 from lavqa_sumo.study.sweep import FigureOptions, run_sweep
 from lavqa_sumo.sweep import options_from_args, split_sweep_args
@@ -97,16 +98,14 @@ def _read_summaries(out: Path, variants):
     with one line on stderr, when one is missing)."""
     import pandas as pd
 
-    frames = []
+    summaries = {}
     for v in variants:
         path = out / v / "summary.csv"
         if not path.is_file():
             print(f"{PROG}: error: {path}: not found (run the variant first)", file=sys.stderr)
             return None
-        s = pd.read_csv(path)
-        s.insert(0, "variant", v)
-        frames.append(s)
-    return pd.concat(frames, ignore_index=True)
+        summaries[v] = pd.read_csv(path)
+    return variant_table(summaries)
 
 
 def _write_tables(table, out: Path, seed: int) -> int:

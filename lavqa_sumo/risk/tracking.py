@@ -19,7 +19,7 @@ The filter's state covariance is what the prediction and risk layers use.
 :meth:`~lavqa_sumo.risk.ekf.CTRVTracker.predict_dt` followed by
 :meth:`~lavqa_sumo.risk.ekf.CTRVTracker.correct`, in explicit loops, equal to it up to floating-point
 rounding (a test bounds the difference). Without numba the same loops run as Python, with the 4 x 4
-inverse by the LAPACK routines numba's ``np.linalg.inv`` calls (:func:`_inv4_lapack`), so the step has
+inverse by the LAPACK routines numba's ``np.linalg.inv`` calls (``_inv4``), so the step has
 the compiled kernel's bits on every path (``LAVQA_SUMO_JIT=0``, ``NUMBA_DISABLE_JIT=1``; a test compares
 them bit for bit): the filter amplifies a last-bit difference (see
 :data:`lavqa_sumo.study.tables.CSV_COLUMN_DECIMALS`), and a study run without the compiled kernels
@@ -239,17 +239,6 @@ def _residual(z, hx):
     return y
 
 
-def _inv4_lapack(S):
-    """The inverse of ``S`` by LAPACK's ``dgetrf`` and ``dgetri`` through scipy: the routines, and the
-    library, that numba's ``np.linalg.inv`` calls, so the bits of the compiled :func:`ctrv_ekf_step`'s
-    inverse (numpy's own ``inv`` rounds differently)."""
-    from scipy.linalg import lapack
-
-    lu, piv, _ = lapack.dgetrf(S)
-    inv, _ = lapack.dgetri(lu, piv)
-    return inv
-
-
 if COMPILES:
 
     @njit
@@ -257,7 +246,17 @@ if COMPILES:
         return np.linalg.inv(S)
 
 else:
-    _inv4 = _inv4_lapack
+
+    def _inv4(S):
+        """The inverse of ``S`` by LAPACK's ``dgetrf`` and ``dgetri`` through scipy: the routines, and
+        the library, that numba's ``np.linalg.inv`` calls, so the bits of the compiled
+        :func:`ctrv_ekf_step`'s inverse (numpy's own ``inv`` rounds differently). scipy is imported on
+        the first call (a lookup on the later ones), so what imports only the specs stays without it."""
+        from scipy.linalg import lapack
+
+        lu, piv, _ = lapack.dgetrf(S)
+        inv, _ = lapack.dgetri(lu, piv)
+        return inv
 
 
 @njit

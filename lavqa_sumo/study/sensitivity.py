@@ -39,7 +39,7 @@ from lavqa_sumo.study.kinematics import KinematicsSpec
 from lavqa_sumo.study.report import format_ratio
 from lavqa_sumo.study.sweep import FigureOptions, SweepConfig, SweepResult, run_sweep
 
-__all__ = ["VARIANTS", "variant_config", "run_sensitivity", "sensitivity_markdown"]
+__all__ = ["VARIANTS", "variant_config", "run_sensitivity", "variant_table", "sensitivity_markdown"]
 
 
 def _operator(**changes) -> Callable[[SweepConfig], SweepConfig]:
@@ -142,16 +142,25 @@ def run_sensitivity(
     """Run every variant (``run(config)``, default :func:`run_sweep` without figures) and return
     ``(table, results)``: the variants' summary rows with a ``variant`` column (pandas DataFrame, None
     if one was interrupted) and each one's :class:`SweepResult`. Stops at an interrupted variant."""
-    import pandas as pd
-
     run = run or (lambda cfg: run_sweep(cfg, cfg.out, figures=FigureOptions(study=False)))
-    frames, results = [], []
+    summaries, results = {}, []
     for v in variants:
         result = run(variant_config(base, v, methods, Path(out)))
         results.append(result)
         if result.interrupted or result.summary is None:
             return None, results
-        s = result.summary.copy()
+        summaries[v] = result.summary
+    return variant_table(summaries), results
+
+
+def variant_table(summaries):
+    """The sensitivity's table: each variant's summary rows (``{variant: DataFrame}``, in order), a
+    ``variant`` column first (what :func:`sensitivity_markdown` and :mod:`lavqa_sumo.study.claims` read)."""
+    import pandas as pd
+
+    frames = []
+    for v, summary in summaries.items():
+        s = summary.copy()
         s.insert(0, "variant", v)
         frames.append(s)
-    return pd.concat(frames, ignore_index=True), results
+    return pd.concat(frames, ignore_index=True)
